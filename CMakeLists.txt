@@ -1,0 +1,86 @@
+cmake_minimum_required(VERSION 3.22)
+project(fabrics VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Header-only geometric fabrics and PPO for manipulator motion generation")
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+if(CMAKE_CURRENT_SOURCE_DIR STREQUAL CMAKE_SOURCE_DIR)
+  set(FABRICS_TOP_LEVEL ON)
+else()
+  set(FABRICS_TOP_LEVEL OFF)
+endif()
+option(FABRICS_BUILD_TESTS "Build the Catch2 tests" ${FABRICS_TOP_LEVEL})
+option(FABRICS_BUILD_BENCH "Build the Google Benchmark benchmarks" ${FABRICS_TOP_LEVEL})
+option(FABRICS_BUILD_EXAMPLES "Build the examples" ${FABRICS_TOP_LEVEL})
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(ccd REQUIRED)
+find_package(fcl 0.7 REQUIRED)
+find_package(urdfdom REQUIRED)
+
+# fabrics::core — spec algebra, energies, geometries, potentials (Eigen only).
+add_library(fabrics_core INTERFACE)
+add_library(fabrics::core ALIAS fabrics_core)
+set_target_properties(fabrics_core PROPERTIES EXPORT_NAME core)
+target_include_directories(fabrics_core INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(fabrics_core INTERFACE Eigen3::Eigen)
+target_compile_features(fabrics_core INTERFACE cxx_std_17)
+
+# fabrics::fabrics — everything: core + robots, world (FCL/libccd), URDF loading (urdfdom).
+add_library(fabrics_fabrics INTERFACE)
+add_library(fabrics::fabrics ALIAS fabrics_fabrics)
+set_target_properties(fabrics_fabrics PROPERTIES EXPORT_NAME fabrics)
+target_link_libraries(fabrics_fabrics INTERFACE fabrics_core fcl ccd urdfdom::urdfdom_model)
+target_compile_features(fabrics_fabrics INTERFACE cxx_std_17)
+
+# fabrics::ppo — header-only PPO (Eigen only; knows nothing of fabrics).
+add_library(fabrics_ppo INTERFACE)
+add_library(fabrics::ppo ALIAS fabrics_ppo)
+set_target_properties(fabrics_ppo PROPERTIES EXPORT_NAME ppo)
+target_include_directories(fabrics_ppo INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(fabrics_ppo INTERFACE Eigen3::Eigen)
+target_compile_features(fabrics_ppo INTERFACE cxx_std_17)
+
+# Install + export: find_package(fabrics CONFIG REQUIRED) from another project.
+install(DIRECTORY include/fabrics include/ppo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS fabrics_core fabrics_fabrics fabrics_ppo EXPORT fabricsTargets)
+set(FABRICS_CMAKE_DIR ${CMAKE_INSTALL_DATADIR}/cmake/fabrics)
+install(EXPORT fabricsTargets NAMESPACE fabrics:: DESTINATION ${FABRICS_CMAKE_DIR})
+# The config template is written here, so the top level keeps exactly the layout of the brief.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfig.cmake.in [=[
+@PACKAGE_INIT@
+include(CMakeFindDependencyMacro)
+find_dependency(Eigen3 3.4 NO_MODULE)
+find_dependency(ccd)
+find_dependency(fcl 0.7)
+find_dependency(urdfdom)
+include("${CMAKE_CURRENT_LIST_DIR}/fabricsTargets.cmake")
+check_required_components(fabrics)
+]=])
+configure_package_config_file(${CMAKE_CURRENT_BINARY_DIR}/fabricsConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfig.cmake INSTALL_DESTINATION ${FABRICS_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/fabricsConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfigVersion.cmake
+        DESTINATION ${FABRICS_CMAKE_DIR})
+
+if(FABRICS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(test)
+endif()
+if(FABRICS_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(FABRICS_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()

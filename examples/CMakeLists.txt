@@ -1,0 +1,2 @@
+add_executable(fabric_2link fabric_2link.cpp)
+target_link_libraries(fabric_2link PRIVATE fabrics::core)

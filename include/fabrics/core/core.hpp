@@ -1,0 +1,10 @@
+/// \file
+/// The Eigen-only core of fabrics: spec algebra, energies, geometries, potentials, expressions.
+#pragma once
+
+#include <fabrics/core/energies.hpp>
+#include <fabrics/core/expressions.hpp>
+#include <fabrics/core/geometries.hpp>
+#include <fabrics/core/potentials.hpp>
+#include <fabrics/core/spec.hpp>
+#include <fabrics/core/types.hpp>

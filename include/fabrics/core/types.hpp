@@ -1,0 +1,28 @@
+/// \file
+/// Basic types of the fabrics library: fixed-size Eigen aliases and the error type.
+/// Units: SI throughout (m, rad, s, kg).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <stdexcept>
+#include <string>
+
+namespace fabrics {
+
+/// Column vector of compile-time size N (Eigen::Dynamic allowed only for runtime counts).
+template <int N>
+using Vec = Eigen::Matrix<double, N, 1>;
+
+/// Matrix of compile-time size R x C.
+template <int R, int C>
+using Mat = Eigen::Matrix<double, R, C>;
+
+/// The one exception type of the library. Every rejected input throws it, and its message names
+/// the file, field, joint, term or tensor at fault.
+struct Error : std::runtime_error {
+  /// Builds an error carrying \p what as its message.
+  explicit Error(const std::string& what) : std::runtime_error(what) {}
+};
+
+}  // namespace fabrics

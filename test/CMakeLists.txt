@@ -1,0 +1,17 @@
+find_package(Catch2 2.13 REQUIRED)
+include(Catch)
+
+# One executable for the core: heavy templates instantiated once per test binary.
+add_executable(fabrics_core_tests main.cpp test_core_spec.cpp test_core_terms.cpp test_core_fabric.cpp
+                                  test_instantiations.cpp)
+target_link_libraries(fabrics_core_tests PRIVATE fabrics::core Catch2::Catch2)
+# Eigen's malloc guard armed and its assertions throwing, in every TU of the binary (see eigen_config.hpp).
+target_compile_options(fabrics_core_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp
+                                                  -Wall -Wextra)
+catch_discover_tests(fabrics_core_tests)
+
+# Packaging: install into a temporary prefix, then build and run a consumer project against it.
+add_test(NAME packaging.find_package_consumer
+         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/packaging
+                 -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/packaging -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/run.cmake)
+set_tests_properties(packaging.find_package_consumer PROPERTIES TIMEOUT 600)

@@ -1,0 +1,21 @@
+# Installs fabrics into a fresh temporary prefix, then configures, builds and runs the consumer
+# project in this folder against it with find_package(fabrics CONFIG REQUIRED).
+file(REMOVE_RECURSE ${WORK_DIR})
+file(MAKE_DIRECTORY ${WORK_DIR})
+set(prefix ${WORK_DIR}/prefix)
+
+function(run)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "command failed (${rc}): ${ARGN}\n${out}\n${err}")
+  endif()
+endfunction()
+
+run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/lib -DCMAKE_INSTALL_PREFIX=${prefix}
+    -DFABRICS_BUILD_TESTS=OFF -DFABRICS_BUILD_BENCH=OFF -DFABRICS_BUILD_EXAMPLES=OFF)
+run(${CMAKE_COMMAND} --install ${WORK_DIR}/lib)
+run(${CMAKE_COMMAND} -S ${CONSUMER_DIR} -B ${WORK_DIR}/consumer -DCMAKE_PREFIX_PATH=${prefix}
+    -DCMAKE_BUILD_TYPE=Release)
+run(${CMAKE_COMMAND} --build ${WORK_DIR}/consumer -j2)
+run(${WORK_DIR}/consumer/consumer)
+message(STATUS "consumer built and ran against ${prefix}")

@@ -1,0 +1,6 @@
+#!/usr/bin/env bash
+# The README's test command: installs what is missing, builds every test and runs them with ctest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+tools/install_deps.sh
+cmake --workflow --preset test
