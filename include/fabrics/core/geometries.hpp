@@ -32,9 +32,8 @@ class PotentialGeometry : public Geometry<PotentialGeometry<Pot>, Pot::dim> {
   explicit PotentialGeometry(const Pot& potential) : potential_(potential) {}
   /// h₂ = ‖ẋ‖² ∂ψ(x).
   [[nodiscard]] Vec<D> h2(const Vec<D>& x, const Vec<D>& xd) const {
-    double psi;
     Vec<D> g;
-    potential_.evaluate(x, psi, g);
+    potential_.evaluate_gradient(x, g);
     return xd.squaredNorm() * g;
   }
   /// The potential (mutable, e.g. to move an attractor's target).

@@ -44,10 +44,15 @@ class Potential {
   }
   /// ∂ψ/∂x.
   [[nodiscard]] Vec<D> gradient(const Vec<D>& x) const {
-    double psi;
     Vec<D> g;
-    derived().evaluate(x, psi, g);
+    derived().evaluate_gradient(x, g);
     return g;
+  }
+  /// ∂ψ/∂x alone into \p grad; derived types override it when the value costs extra work
+  /// (geometries need only the gradient).
+  void evaluate_gradient(const Vec<D>& x, Vec<D>& grad) const {
+    double psi;
+    derived().evaluate(x, psi, grad);
   }
   /// The derived object.
   const Derived& derived() const { return static_cast<const Derived&>(*this); }
@@ -73,6 +78,13 @@ class LogCoshPotential : public Potential<LogCoshPotential<D>, D> {
     const Vec<D> e = x - target_;
     const double d = e.norm();
     psi = k_ * internal::log_cosh(alpha_ * d);
+    const double s = d > 1e-9 ? std::tanh(alpha_ * d) / d : alpha_;
+    grad = (k_ * alpha_ * s) * e;
+  }
+  /// Gradient alone (no log-cosh evaluation).
+  void evaluate_gradient(const Vec<D>& x, Vec<D>& grad) const {
+    const Vec<D> e = x - target_;
+    const double d = e.norm();
     const double s = d > 1e-9 ? std::tanh(alpha_ * d) / d : alpha_;
     grad = (k_ * alpha_ * s) * e;
   }
@@ -121,13 +133,22 @@ class BarrierPotential : public Potential<BarrierPotential, 1> {
     scalar(xv[0], psi, d);
     grad[0] = d;
   }
+  /// ψ′ alone.
+  void evaluate_gradient(const Vec<1>& xv, Vec<1>& grad) const { grad[0] = derivative(xv[0]); }
   /// ψ(x) and ψ′(x) on a plain double.
   void scalar(double x, double& psi, double& dpsi) const {
     const double xe = std::max(x, p_.floor);
-    const double z = -p_.sharpness * (xe - p_.offset);
-    psi = p_.barrier_gain / xe + (p_.relu_gain / p_.sharpness) * internal::softplus(z);
-    dpsi = -p_.barrier_gain / (xe * xe) - p_.relu_gain * internal::sigmoid(z);
+    psi = p_.barrier_gain / xe;
+    if (p_.relu_gain != 0.0) psi += (p_.relu_gain / p_.sharpness) * internal::softplus(-p_.sharpness * (xe - p_.offset));
+    dpsi = derivative(x);
     if (x < p_.floor) psi += dpsi * (x - p_.floor);  // tangent-line continuation
+  }
+  /// ψ′(x) on a plain double (constant ψ′(x_min) below the floor).
+  [[nodiscard]] double derivative(double x) const {
+    const double xe = std::max(x, p_.floor);
+    double d = -p_.barrier_gain / (xe * xe);
+    if (p_.relu_gain != 0.0) d -= p_.relu_gain * internal::sigmoid(-p_.sharpness * (xe - p_.offset));
+    return d;
   }
   /// The parameters.
   [[nodiscard]] const BarrierParams& params() const { return p_; }
