@@ -15,3 +15,10 @@ add_test(NAME packaging.find_package_consumer
          COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/packaging
                  -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/packaging -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/run.cmake)
 set_tests_properties(packaging.find_package_consumer PROPERTIES TIMEOUT 600)
+
+# Robot models, kinematics, dynamics, URDF loading (links FCL and urdfdom through fabrics::fabrics).
+add_executable(fabrics_robot_tests main.cpp test_robot_kinematics.cpp test_robot_dynamics.cpp)
+target_link_libraries(fabrics_robot_tests PRIVATE fabrics::fabrics Catch2::Catch2)
+target_compile_options(fabrics_robot_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
+target_compile_definitions(fabrics_robot_tests PRIVATE FABRICS_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
+catch_discover_tests(fabrics_robot_tests)

@@ -14,6 +14,18 @@ namespace fabrics {
 template <int N>
 using Vec = Eigen::Matrix<double, N, 1>;
 
+namespace internal {
+template <class T>
+struct identity {
+  using type = T;
+};
+}  // namespace internal
+
+/// Vec<N> as a function parameter that does not take part in template deduction, so Eigen
+/// expressions (e.g. Vec<N>::Zero()) can be passed where N is deduced from another argument.
+template <int N>
+using VecIn = typename internal::identity<Vec<N>>::type;
+
 /// Matrix of compile-time size R x C.
 template <int R, int C>
 using Mat = Eigen::Matrix<double, R, C>;

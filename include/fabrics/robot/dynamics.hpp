@@ -78,7 +78,7 @@ inline Vec<6> cross_force(const Vec<6>& v, const Vec<6>& f) {
 }
 /// Link poses, motion subspaces and spatial inertias at q.
 template <int N>
-void dynamics_geometry(const RobotModel<N>& model, DynamicsData<N>& d, const Vec<N>& q) {
+void dynamics_geometry(const RobotModel<N>& model, DynamicsData<N>& d, const VecIn<N>& q) {
   forward_kinematics(model, d.kin, q);
   for (int i = 0; i < N; ++i) {
     const Eigen::Vector3d& z = d.kin.z[i];
@@ -100,7 +100,7 @@ void dynamics_geometry(const RobotModel<N>& model, DynamicsData<N>& d, const Vec
 /// Inverse dynamics τ = M(q)q̈ + C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm.
 /// Returns a reference to data.tau.
 template <int N>
-const Vec<N>& rnea(const RobotModel<N>& model, DynamicsData<N>& d, const Vec<N>& q, const Vec<N>& qd, const Vec<N>& qdd) {
+const Vec<N>& rnea(const RobotModel<N>& model, DynamicsData<N>& d, const VecIn<N>& q, const VecIn<N>& qd, const VecIn<N>& qdd) {
   internal::dynamics_geometry(model, d, q);
   Vec<6> v = Vec<6>::Zero(), a;
   a << 0, 0, 0, -model.gravity;
@@ -120,7 +120,7 @@ const Vec<N>& rnea(const RobotModel<N>& model, DynamicsData<N>& d, const Vec<N>&
 /// Joint-space inertia matrix M(q) by the composite-rigid-body algorithm (symmetric positive
 /// definite). Returns a reference to data.M.
 template <int N>
-const Mat<N, N>& crba(const RobotModel<N>& model, DynamicsData<N>& d, const Vec<N>& q) {
+const Mat<N, N>& crba(const RobotModel<N>& model, DynamicsData<N>& d, const VecIn<N>& q) {
   internal::dynamics_geometry(model, d, q);
   SpatialInertia Ic;
   for (int i = N - 1; i >= 0; --i) {
@@ -133,7 +133,7 @@ const Mat<N, N>& crba(const RobotModel<N>& model, DynamicsData<N>& d, const Vec<
 
 /// Forward dynamics q̈ = M⁻¹(τ − C q̇ − g) by the articulated-body algorithm. Returns data.qdd.
 template <int N>
-const Vec<N>& aba(const RobotModel<N>& model, DynamicsData<N>& d, const Vec<N>& q, const Vec<N>& qd, const Vec<N>& tau) {
+const Vec<N>& aba(const RobotModel<N>& model, DynamicsData<N>& d, const VecIn<N>& q, const VecIn<N>& qd, const VecIn<N>& tau) {
   internal::dynamics_geometry(model, d, q);
   Vec<6> v = Vec<6>::Zero();
   for (int i = 0; i < N; ++i) {
@@ -166,35 +166,34 @@ const Vec<N>& aba(const RobotModel<N>& model, DynamicsData<N>& d, const Vec<N>& 
 
 /// Gravity torques g(q) = rnea(q, 0, 0). Returns data.tau.
 template <int N>
-const Vec<N>& gravity_torques(const RobotModel<N>& model, DynamicsData<N>& d, const Vec<N>& q) {
+const Vec<N>& gravity_torques(const RobotModel<N>& model, DynamicsData<N>& d, const VecIn<N>& q) {
   return rnea(model, d, q, Vec<N>::Zero(), Vec<N>::Zero());
 }
 
 /// Coriolis and centrifugal torques C(q, q̇)q̇ = rnea(q, q̇, 0) − g(q). Returns data.tau.
 template <int N>
-const Vec<N>& coriolis_torques(const RobotModel<N>& model, DynamicsData<N>& d, const Vec<N>& q, const Vec<N>& qd) {
-  RobotModel<N> const& m = model;
-  Vec<N> g = gravity_torques(m, d, q);
-  rnea(m, d, q, qd, Vec<N>::Zero());
+const Vec<N>& coriolis_torques(const RobotModel<N>& model, DynamicsData<N>& d, const VecIn<N>& q, const VecIn<N>& qd) {
+  const Vec<N> g = gravity_torques(model, d, q);
+  rnea(model, d, q, qd, Vec<N>::Zero());
   d.tau -= g;
   return d.tau;
 }
 
 /// Convenience: τ = rnea(q, q̇, q̈) by value (allocates its buffers; use the data overload in loops).
 template <int N>
-[[nodiscard]] Vec<N> rnea(const RobotModel<N>& model, const Vec<N>& q, const Vec<N>& qd, const Vec<N>& qdd) {
+[[nodiscard]] Vec<N> rnea(const RobotModel<N>& model, const VecIn<N>& q, const VecIn<N>& qd, const VecIn<N>& qdd) {
   DynamicsData<N> d(model);
   return rnea(model, d, q, qd, qdd);
 }
 /// Convenience: M(q) by value.
 template <int N>
-[[nodiscard]] Mat<N, N> crba(const RobotModel<N>& model, const Vec<N>& q) {
+[[nodiscard]] Mat<N, N> crba(const RobotModel<N>& model, const VecIn<N>& q) {
   DynamicsData<N> d(model);
   return crba(model, d, q);
 }
 /// Convenience: q̈ = aba(q, q̇, τ) by value.
 template <int N>
-[[nodiscard]] Vec<N> aba(const RobotModel<N>& model, const Vec<N>& q, const Vec<N>& qd, const Vec<N>& tau) {
+[[nodiscard]] Vec<N> aba(const RobotModel<N>& model, const VecIn<N>& q, const VecIn<N>& qd, const VecIn<N>& tau) {
   DynamicsData<N> d(model);
   return aba(model, d, q, qd, tau);
 }

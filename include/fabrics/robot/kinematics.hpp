@@ -56,7 +56,7 @@ inline Eigen::Isometry3d joint_motion(JointType type, const Eigen::Vector3d& axi
 
 /// Link poses and joint axes at q (no velocities). Fills data.X_BL, data.z, data.o.
 template <int N>
-void forward_kinematics(const RobotModel<N>& model, KinematicsData<N>& data, const Vec<N>& q) {
+void forward_kinematics(const RobotModel<N>& model, KinematicsData<N>& data, const VecIn<N>& q) {
   data.q = q;
   for (int i = 0; i < N; ++i) {
     const Eigen::Isometry3d X_BJ = i == 0 ? model.joint_origins[0] : data.X_BL[i - 1] * model.joint_origins[i];
@@ -68,7 +68,7 @@ void forward_kinematics(const RobotModel<N>& model, KinematicsData<N>& data, con
 
 /// Link poses, velocities and velocity-product accelerations (q̈ = 0) at (q, q̇).
 template <int N>
-void forward_kinematics(const RobotModel<N>& model, KinematicsData<N>& data, const Vec<N>& q, const Vec<N>& qd) {
+void forward_kinematics(const RobotModel<N>& model, KinematicsData<N>& data, const VecIn<N>& q, const VecIn<N>& qd) {
   forward_kinematics(model, data, q);
   data.qd = qd;
   Eigen::Vector3d w = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
@@ -164,7 +164,7 @@ void sphere_jdot_qdot(const RobotModel<N>& model, KinematicsData<N>& data) {
 
 /// Pose of the model's tip frame (for robots::panda(): panda_hand) in the base frame.
 template <int N>
-[[nodiscard]] Eigen::Isometry3d ee_pose(const RobotModel<N>& model, const Vec<N>& q) {
+[[nodiscard]] Eigen::Isometry3d ee_pose(const RobotModel<N>& model, const VecIn<N>& q) {
   KinematicsData<N> data;
   forward_kinematics(model, data, q);
   return frame_pose(model, data, model.tip_frame);
@@ -172,7 +172,7 @@ template <int N>
 
 /// 6×N geometric Jacobian [linear; angular] of the tip frame in the base frame.
 template <int N>
-[[nodiscard]] Mat<6, N> ee_jacobian(const RobotModel<N>& model, const Vec<N>& q) {
+[[nodiscard]] Mat<6, N> ee_jacobian(const RobotModel<N>& model, const VecIn<N>& q) {
   KinematicsData<N> data;
   forward_kinematics(model, data, q);
   return frame_jacobian(model, data, model.tip_frame);
@@ -180,7 +180,7 @@ template <int N>
 
 /// Pose of the frame called \p frame_name. \throws Error if the model has no such frame.
 template <int N>
-[[nodiscard]] Eigen::Isometry3d frame_pose(const RobotModel<N>& model, const Vec<N>& q, const std::string& frame_name) {
+[[nodiscard]] Eigen::Isometry3d frame_pose(const RobotModel<N>& model, const VecIn<N>& q, const std::string& frame_name) {
   const int f = model.frame_index(frame_name);
   KinematicsData<N> data;
   forward_kinematics(model, data, q);
