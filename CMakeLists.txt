@@ -74,6 +74,10 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfigVersion.cmake
         DESTINATION ${FABRICS_CMAKE_DIR})
 
+option(FABRICS_BUILD_TOOLS "Build the command-line tools" ${FABRICS_TOP_LEVEL})
+if(FABRICS_BUILD_TOOLS OR FABRICS_BUILD_TESTS)
+  add_subdirectory(tools)
+endif()
 if(FABRICS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)

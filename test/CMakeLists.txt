@@ -17,8 +17,21 @@ add_test(NAME packaging.find_package_consumer
 set_tests_properties(packaging.find_package_consumer PROPERTIES TIMEOUT 600)
 
 # Robot models, kinematics, dynamics, URDF loading (links FCL and urdfdom through fabrics::fabrics).
-add_executable(fabrics_robot_tests main.cpp test_robot_kinematics.cpp test_robot_dynamics.cpp)
+add_executable(fabrics_robot_tests main.cpp test_robot_kinematics.cpp test_robot_dynamics.cpp test_robot_models.cpp)
 target_link_libraries(fabrics_robot_tests PRIVATE fabrics::fabrics Catch2::Catch2)
 target_compile_options(fabrics_robot_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
 target_compile_definitions(fabrics_robot_tests PRIVATE FABRICS_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")
 catch_discover_tests(fabrics_robot_tests)
+
+# The bundled model headers are fabrics-model-gen's output: regenerate them and compare.
+foreach(robot panda ur5e)
+  if(robot STREQUAL "panda")
+    set(root ${PROJECT_SOURCE_DIR}/../shared/data)
+  else()
+    set(root ${PROJECT_SOURCE_DIR})
+  endif()
+  add_test(NAME models.regenerate_${robot}
+           COMMAND ${CMAKE_COMMAND} -DGEN=$<TARGET_FILE:fabrics-model-gen> -DARGS=${PROJECT_SOURCE_DIR}/tools/models/${robot}.args
+                   -DROOT=${root} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/${robot}.hpp
+                   -DEXPECTED=${PROJECT_SOURCE_DIR}/include/fabrics/robots/${robot}.hpp -P ${CMAKE_CURRENT_SOURCE_DIR}/regenerate.cmake)
+endforeach()

@@ -3,4 +3,6 @@
 #pragma once
 
 #include <fabrics/core/core.hpp>
+#include <fabrics/robot/robot.hpp>
+#include <fabrics/robots/robots.hpp>
 #include <fabrics/version.hpp>
