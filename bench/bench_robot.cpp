@@ -50,7 +50,7 @@ void BM_SpherePositionsJacobians(benchmark::State& st) {
   for (auto _ : st) {
     forward_kinematics(m, d, q);
     sphere_kinematics(m, d);
-    benchmark::DoNotOptimize(d.sphere_jacobians.back().data());
+    benchmark::DoNotOptimize(d.sphere_J[2].data());
   }
   st.counters["spheres"] = static_cast<double>(m.spheres.size());
 }

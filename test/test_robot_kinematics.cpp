@@ -44,11 +44,11 @@ void check_kinematics_fd(const RobotModel<N>& model, const Vec<N>& q, const Vec<
   forward_kinematics(model, dm, Vec<N>(q - h * qd));
   sphere_kinematics(model, dp);
   sphere_kinematics(model, dm);
-  for (size_t s = 0; s < model.spheres.size(); ++s) {
-    const Eigen::Vector3d vel_fd = (dp.sphere_centers.col(s) - dm.sphere_centers.col(s)) / (2 * h);
-    CHECK(rel_err(vel_fd, data.sphere_jacobians[s] * qd) < 1e-7);
-    const Eigen::Vector3d acc_fd = (dp.sphere_jacobians[s] - dm.sphere_jacobians[s]) * qd / (2 * h);
-    CHECK(rel_err(acc_fd, data.sphere_jdot_qdot.col(s)) < 1e-7);
+  for (int s = 0; s < static_cast<int>(model.spheres.size()); ++s) {
+    const Eigen::Vector3d vel_fd = (dp.sphere_centers.row(s).transpose() - dm.sphere_centers.row(s).transpose()) / (2 * h);
+    CHECK(rel_err(vel_fd, data.sphere_jacobian(s) * qd) < 1e-7);
+    const Eigen::Vector3d acc_fd = (dp.sphere_jacobian(s) - dm.sphere_jacobian(s)) * qd / (2 * h);
+    CHECK(rel_err(acc_fd, data.sphere_jdot_qdot.row(s).transpose()) < 1e-7);
   }
   // Link velocities agree with the tip Jacobian.
   const Mat<6, N> Jtip = frame_jacobian(model, data, model.frames.size() > 0 ? model.tip_frame : 0);

@@ -214,11 +214,11 @@ TEST_CASE("bundled models: kinematics against finite differences, including sing
     forward_kinematics(panda, dm, Vec<7>(q - kFdStep * qd));
     sphere_kinematics(panda, dp);
     sphere_kinematics(panda, dm);
-    for (size_t s = 0; s < panda.spheres.size(); ++s) {
-      CHECK(rel_err(Eigen::Vector3d((dp.sphere_centers.col(s) - dm.sphere_centers.col(s)) / (2 * kFdStep)),
-                    Eigen::Vector3d(d.sphere_jacobians[s] * qd)) < 1e-7);
-      CHECK(rel_err(Eigen::Vector3d((dp.sphere_jacobians[s] - dm.sphere_jacobians[s]) * qd / (2 * kFdStep)),
-                    Eigen::Vector3d(d.sphere_jdot_qdot.col(s))) < 1e-7);
+    for (int s = 0; s < static_cast<int>(panda.spheres.size()); ++s) {
+      CHECK(rel_err(Eigen::Vector3d((dp.sphere_centers.row(s).transpose() - dm.sphere_centers.row(s).transpose()) / (2 * kFdStep)),
+                    Eigen::Vector3d(d.sphere_jacobian(s) * qd)) < 1e-7);
+      CHECK(rel_err(Eigen::Vector3d((dp.sphere_jacobian(s) - dm.sphere_jacobian(s)) * qd / (2 * kFdStep)),
+                    Eigen::Vector3d(d.sphere_jdot_qdot.row(s).transpose())) < 1e-7);
     }
     const Mat<6, 7> J = ee_jacobian(panda, q);
     for (int j = 0; j < 7; ++j) {

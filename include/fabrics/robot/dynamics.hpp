@@ -51,6 +51,9 @@ struct DynamicsData {
   std::array<Vec<6>, N> S;                ///< joint motion subspaces
   std::array<Vec<6>, N> vel, acc, f, c, pA, U;
   std::array<Mat<6, 6>, N> IA;            ///< articulated inertias (ABA)
+  std::array<Eigen::Matrix3d, N> R_local; ///< rotation of link i in its parent (RNEA)
+  std::array<Eigen::Vector3d, N> p_local; ///< origin of link i in its parent (RNEA)
+  std::array<Eigen::Vector3d, N> F, Nm;   ///< link force and moment at the com, local axes (RNEA)
   Vec<N> D, u;
   Vec<N> tau = Vec<N>::Zero();            ///< result of rnea / gravity / coriolis
   Vec<N> qdd = Vec<N>::Zero();            ///< result of aba
@@ -97,22 +100,50 @@ void dynamics_geometry(const RobotModel<N>& model, DynamicsData<N>& d, const Vec
 }
 }  // namespace internal
 
-/// Inverse dynamics τ = M(q)q̈ + C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm.
+/// Inverse dynamics τ = M(q)q̈ + C(q, q̇)q̇ + g(q) by the recursive Newton–Euler algorithm, in
+/// link-local coordinates (3-D vectors; link inertias used as stored, no rotation of tensors).
 /// Returns a reference to data.tau.
 template <int N>
 const Vec<N>& rnea(const RobotModel<N>& model, DynamicsData<N>& d, const VecIn<N>& q, const VecIn<N>& qd, const VecIn<N>& qdd) {
-  internal::dynamics_geometry(model, d, q);
-  Vec<6> v = Vec<6>::Zero(), a;
-  a << 0, 0, 0, -model.gravity;
+  Eigen::Vector3d w = Eigen::Vector3d::Zero(), dw = Eigen::Vector3d::Zero(), a = -model.gravity;
   for (int i = 0; i < N; ++i) {
-    const Vec<6> sq = d.S[i] * qd[i];
-    v += sq;
-    a += d.S[i] * qdd[i] + internal::cross_motion(v, sq);
-    d.f[i] = d.I[i] * a + internal::cross_force(v, d.I[i] * v);
+    // pose of link i in its parent: R_i, p_i
+    Eigen::Matrix3d& R = d.R_local[i];
+    Eigen::Vector3d& p = d.p_local[i];
+    R = model.joint_origins[i].linear();
+    p = model.joint_origins[i].translation();
+    const Eigen::Vector3d& z = model.joint_axes[i];
+    const bool prismatic = model.joint_types[i] == JointType::Prismatic;
+    if (prismatic) {
+      p.noalias() += R * (z * q[i]);
+    } else {
+      internal::rotate_about_axis(R, z, q[i]);
+    }
+    const Eigen::Vector3d a_parent = a + dw.cross(p) + w.cross(w.cross(p));
+    const Eigen::Vector3d wp = R.transpose() * w, dwp = R.transpose() * dw;
+    a.noalias() = R.transpose() * a_parent;
+    if (prismatic) {
+      w = wp;
+      dw = dwp;
+      a += 2.0 * w.cross(z * qd[i]) + z * qdd[i];
+    } else {
+      w = wp + z * qd[i];
+      dw = dwp + wp.cross(z * qd[i]) + z * qdd[i];
+    }
+    const Inertia& in = model.link_inertias[i];
+    const Eigen::Vector3d ac = a + dw.cross(in.com) + w.cross(w.cross(in.com));
+    d.F[i] = in.mass * ac;
+    d.Nm[i] = in.I_com * dw + w.cross(in.I_com * w);
   }
+  Eigen::Vector3d f = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
   for (int i = N - 1; i >= 0; --i) {
-    d.tau[i] = d.S[i].dot(d.f[i]);
-    if (i > 0) d.f[i - 1] += d.f[i];
+    const Inertia& in = model.link_inertias[i];
+    // f, n hold the child's force and moment expressed in this link (R_{i+1} f_{i+1})
+    const Eigen::Vector3d fi = d.F[i] + f;
+    const Eigen::Vector3d ni = d.Nm[i] + n + in.com.cross(d.F[i]) + (i + 1 < N ? d.p_local[i + 1].cross(f) : Eigen::Vector3d::Zero());
+    d.tau[i] = model.joint_types[i] == JointType::Prismatic ? model.joint_axes[i].dot(fi) : model.joint_axes[i].dot(ni);
+    f.noalias() = d.R_local[i] * fi;
+    n.noalias() = d.R_local[i] * ni;
   }
   return d.tau;
 }

@@ -25,32 +25,58 @@ struct KinematicsData {
   std::array<Eigen::Vector3d, N> dw;      ///< angular acceleration of link i at q̈ = 0
   std::array<Eigen::Vector3d, N> dv;      ///< linear acceleration of link i's origin at q̈ = 0
 
-  Eigen::Matrix3Xd sphere_centers;              ///< 3×S sphere centres in the base frame
-  std::vector<Mat<3, N>> sphere_jacobians;      ///< ∂c/∂q per sphere
-  Eigen::Matrix3Xd sphere_jdot_qdot;            ///< 3×S J̇q̇ per sphere
+  /// Sphere centres in the base frame, one row per sphere (S×3).
+  Eigen::Matrix<double, Eigen::Dynamic, 3> sphere_centers;
+  /// Sphere-centre Jacobians by rows of x, y, z: sphere_J[a](s, j) = ∂c_s,a/∂q_j (three S×N).
+  std::array<Eigen::Matrix<double, Eigen::Dynamic, N>, 3> sphere_J;
+  /// J̇q̇ of every sphere centre, one row per sphere (S×3).
+  Eigen::Matrix<double, Eigen::Dynamic, 3> sphere_jdot_qdot;
+  /// Sphere centres in their link frames (S×3, copied from the model).
+  Eigen::Matrix<double, Eigen::Dynamic, 3> sphere_local;
+  /// Scratch buffer (one value per sphere), so no pass allocates.
+  Eigen::VectorXd sphere_scratch;
+  /// Spheres of link k (−1 = base) are rows [link_begin[k + 1], link_begin[k + 2]).
+  std::array<int, N + 2> link_begin{};
 
-  KinematicsData() = default;
-  /// Preallocates for \p model's spheres.
-  explicit KinematicsData(const RobotModel<N>& model) { resize(model); }
+  KinematicsData() { X_BL.fill(Eigen::Isometry3d::Identity()); }
+  /// Preallocates for \p model's spheres (which RobotModel::validate requires sorted by link).
+  explicit KinematicsData(const RobotModel<N>& model) : KinematicsData() { resize(model); }
   /// Preallocates for \p model's spheres.
   void resize(const RobotModel<N>& model) {
     const auto S = static_cast<Eigen::Index>(model.spheres.size());
-    sphere_centers.setZero(3, S);
-    sphere_jdot_qdot.setZero(3, S);
-    sphere_jacobians.assign(model.spheres.size(), Mat<3, N>::Zero());
+    sphere_centers.setZero(S, 3);
+    sphere_jdot_qdot.setZero(S, 3);
+    sphere_local.resize(S, 3);
+    sphere_scratch.setZero(S);
+    for (auto& J : sphere_J) J.setZero(S, N);
+    link_begin.fill(0);
+    for (Eigen::Index s = 0; s < S; ++s) {
+      sphere_local.row(s) = model.spheres[s].center.transpose();
+      for (int k = model.spheres[s].link + 2; k < N + 2; ++k) ++link_begin[k];
+    }
+  }
+  /// The 3×N Jacobian of sphere \p s's centre (a copy).
+  [[nodiscard]] Mat<3, N> sphere_jacobian(int s) const {
+    Mat<3, N> J;
+    for (int a = 0; a < 3; ++a) J.row(a) = sphere_J[a].row(s);
+    return J;
   }
 };
 
 namespace internal {
-/// Local transform of joint i at position qi: translation or rotation about the unit axis.
-inline Eigen::Isometry3d joint_motion(JointType type, const Eigen::Vector3d& axis, double qi) {
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  if (type == JointType::Prismatic) {
-    X.translation() = axis * qi;
-  } else {
-    X.linear() = Eigen::AngleAxisd(qi, axis).toRotationMatrix();
+/// R ← R · Rot(axis, qi) in place (fast path for the common axis +z of URDF joints).
+inline void rotate_about_axis(Eigen::Matrix3d& R, const Eigen::Vector3d& axis, double qi) {
+  const double c = std::cos(qi), s = std::sin(qi);
+  if (axis.x() == 0.0 && axis.y() == 0.0 && axis.z() == 1.0) {
+    const Eigen::Vector3d c0 = R.col(0), c1 = R.col(1);
+    R.col(0) = c * c0 + s * c1;
+    R.col(1) = c * c1 - s * c0;
+    return;
   }
-  return X;
+  Eigen::Matrix3d K;
+  K << 0, -axis.z(), axis.y(), axis.z(), 0, -axis.x(), -axis.y(), axis.x(), 0;
+  const Eigen::Matrix3d Rot = Eigen::Matrix3d::Identity() + s * K + (1.0 - c) * (K * K);
+  R = (R * Rot).eval();
 }
 }  // namespace internal
 
@@ -59,10 +85,27 @@ template <int N>
 void forward_kinematics(const RobotModel<N>& model, KinematicsData<N>& data, const VecIn<N>& q) {
   data.q = q;
   for (int i = 0; i < N; ++i) {
-    const Eigen::Isometry3d X_BJ = i == 0 ? model.joint_origins[0] : data.X_BL[i - 1] * model.joint_origins[i];
-    data.z[i] = X_BJ.linear() * model.joint_axes[i];
-    data.X_BL[i] = X_BJ * internal::joint_motion(model.joint_types[i], model.joint_axes[i], q[i]);
-    data.o[i] = data.X_BL[i].translation();
+    const Eigen::Isometry3d& X_PJ = model.joint_origins[i];
+    Eigen::Matrix3d R;
+    Eigen::Vector3d p;
+    if (i == 0) {
+      R = X_PJ.linear();
+      p = X_PJ.translation();
+    } else {
+      const Eigen::Matrix3d& Rp = data.X_BL[i - 1].linear();
+      R.noalias() = Rp * X_PJ.linear();
+      p.noalias() = Rp * X_PJ.translation();
+      p += data.X_BL[i - 1].translation();
+    }
+    data.z[i].noalias() = R * model.joint_axes[i];
+    if (model.joint_types[i] == JointType::Prismatic) {
+      p += data.z[i] * q[i];
+    } else {
+      internal::rotate_about_axis(R, model.joint_axes[i], q[i]);
+    }
+    data.X_BL[i].linear() = R;
+    data.X_BL[i].translation() = p;
+    data.o[i] = p;
   }
 }
 
@@ -134,32 +177,62 @@ template <int N>
   return data.dv[link] + data.dw[link].cross(r) + data.w[link].cross(data.w[link].cross(r));
 }
 
-/// Centres and 3×N Jacobians of every collision sphere, after forward_kinematics.
+/// Centres and Jacobians of every collision sphere, after forward_kinematics. Works link by link
+/// on contiguous rows (spheres are sorted by link), so the inner loops vectorise.
 template <int N>
 void sphere_kinematics(const RobotModel<N>& model, KinematicsData<N>& data) {
-  const int S = static_cast<int>(model.spheres.size());
-  for (int s = 0; s < S; ++s) {
-    const CollisionSphere& sp = model.spheres[s];
-    Mat<3, N>& J = data.sphere_jacobians[s];
-    if (sp.link < 0) {
-      data.sphere_centers.col(s) = sp.center;
-      J.setZero();
+  (void)model;
+  const int S = static_cast<int>(data.sphere_local.rows());
+  const int nb = data.link_begin[1];
+  data.sphere_centers.topRows(nb) = data.sphere_local.topRows(nb);
+  for (int k = 0; k < N; ++k) {
+    const int b = data.link_begin[k + 1], n = data.link_begin[k + 2] - b;
+    if (n == 0) continue;
+    const Eigen::Matrix3d& R = data.X_BL[k].linear();
+    const auto lx = data.sphere_local.col(0).segment(b, n).array();
+    const auto ly = data.sphere_local.col(1).segment(b, n).array();
+    const auto lz = data.sphere_local.col(2).segment(b, n).array();
+    for (int a = 0; a < 3; ++a)  // explicit, not a small dynamic-size GEMM (call overhead dominates)
+      data.sphere_centers.col(a).segment(b, n).array() = R(a, 0) * lx + R(a, 1) * ly + R(a, 2) * lz + data.o[k][a];
+  }
+  for (int j = 0; j < N; ++j) {
+    const int b = data.link_begin[j + 1], n = S - b;
+    if (n == 0) continue;
+    const Eigen::Vector3d& z = data.z[j];
+    if (model.joint_types[j] == JointType::Prismatic) {
+      for (int a = 0; a < 3; ++a) data.sphere_J[a].col(j).segment(b, n).setConstant(z[a]);
       continue;
     }
-    const Eigen::Vector3d p = data.X_BL[sp.link] * sp.center;
-    data.sphere_centers.col(s) = p;
-    for (int j = 0; j <= sp.link; ++j)
-      J.col(j) = model.joint_types[j] == JointType::Prismatic ? data.z[j] : data.z[j].cross(p - data.o[j]);
-    for (int j = sp.link + 1; j < N; ++j) J.col(j).setZero();
+    const Eigen::Vector3d m = data.o[j].cross(z);  // z × (p − o) = z × p + o × z
+    const auto px = data.sphere_centers.col(0).segment(b, n).array();
+    const auto py = data.sphere_centers.col(1).segment(b, n).array();
+    const auto pz = data.sphere_centers.col(2).segment(b, n).array();
+    data.sphere_J[0].col(j).segment(b, n).array() = z.y() * pz - z.z() * py + m.x();
+    data.sphere_J[1].col(j).segment(b, n).array() = z.z() * px - z.x() * pz + m.y();
+    data.sphere_J[2].col(j).segment(b, n).array() = z.x() * py - z.y() * px + m.z();
   }
 }
 
-/// J̇q̇ of every collision sphere centre, after the velocity pass and sphere_kinematics.
+/// J̇q̇ of every collision sphere centre, after the velocity pass and sphere_kinematics:
+/// a = dv + dw × r + w (w·r) − ‖w‖² r, r = c − o, link by link.
 template <int N>
 void sphere_jdot_qdot(const RobotModel<N>& model, KinematicsData<N>& data) {
-  const int S = static_cast<int>(model.spheres.size());
-  for (int s = 0; s < S; ++s)
-    data.sphere_jdot_qdot.col(s) = point_jdot_qdot(data, model.spheres[s].link, data.sphere_centers.col(s));
+  (void)model;
+  data.sphere_jdot_qdot.topRows(data.link_begin[1]).setZero();
+  for (int k = 0; k < N; ++k) {
+    const int b = data.link_begin[k + 1], n = data.link_begin[k + 2] - b;
+    if (n == 0) continue;
+    const Eigen::Vector3d &w = data.w[k], &dw = data.dw[k], &dv = data.dv[k], &o = data.o[k];
+    const double w2 = w.squaredNorm();
+    const auto rx = data.sphere_centers.col(0).segment(b, n).array() - o.x();
+    const auto ry = data.sphere_centers.col(1).segment(b, n).array() - o.y();
+    const auto rz = data.sphere_centers.col(2).segment(b, n).array() - o.z();
+    auto wr = data.sphere_scratch.segment(b, n).array();
+    wr = w.x() * rx + w.y() * ry + w.z() * rz;
+    data.sphere_jdot_qdot.col(0).segment(b, n).array() = dv.x() + dw.y() * rz - dw.z() * ry + w.x() * wr - w2 * rx;
+    data.sphere_jdot_qdot.col(1).segment(b, n).array() = dv.y() + dw.z() * rx - dw.x() * rz + w.y() * wr - w2 * ry;
+    data.sphere_jdot_qdot.col(2).segment(b, n).array() = dv.z() + dw.x() * ry - dw.y() * rx + w.z() * wr - w2 * rz;
+  }
 }
 
 /// Pose of the model's tip frame (for robots::panda(): panda_hand) in the base frame.

@@ -92,7 +92,7 @@ struct RobotModel {
   std::vector<Frame> frames;             ///< every named frame: base, links, folded fixed children
   int tip_frame = -1;                    ///< index in frames of the end-effector (tip) frame
 
-  std::vector<CollisionSphere> spheres;        ///< collision spheres (world collision)
+  std::vector<CollisionSphere> spheres;        ///< collision spheres, sorted by link (base first)
   std::vector<std::pair<int, int>> self_pairs; ///< sphere index pairs checked for self-collision
 
   Eigen::Vector3d gravity{0.0, 0.0, -9.81};    ///< gravity in the base frame (m/s²)
@@ -143,9 +143,13 @@ struct RobotModel {
     }
     if (tip_frame < 0 || tip_frame >= static_cast<int>(frames.size()))
       throw Error("RobotModel '" + name + "': tip frame not set");
-    for (const CollisionSphere& s : spheres)
+    for (size_t k = 0; k < spheres.size(); ++k) {
+      const CollisionSphere& s = spheres[k];
       if (s.link < -1 || s.link >= N || !(s.radius > 0) || !s.center.allFinite())
-        throw Error("RobotModel '" + name + "': invalid collision sphere");
+        throw Error("RobotModel '" + name + "': collision sphere " + std::to_string(k) + " is invalid (link, radius or centre)");
+      if (k > 0 && s.link < spheres[k - 1].link)
+        throw Error("RobotModel '" + name + "': collision spheres must be sorted by link (sphere " + std::to_string(k) + ")");
+    }
   }
 };
 

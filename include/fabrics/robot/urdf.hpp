@@ -22,6 +22,7 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <algorithm>
 #include <fstream>
 #include <functional>
 #include <iterator>
@@ -366,6 +367,8 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
       }
     }
   }
+  std::stable_sort(m.spheres.begin(), m.spheres.end(),
+                   [](const CollisionSphere& a, const CollisionSphere& b) { return a.link < b.link; });
   m.make_default_self_pairs(options.self_collision_link_gap);
   for (int k = 0; k < N; ++k) {
     const double lo = m.q_min[k], hi = m.q_max[k];
