@@ -5,4 +5,8 @@
 #include <fabrics/core/core.hpp>
 #include <fabrics/robot/robot.hpp>
 #include <fabrics/robots/robots.hpp>
+#include <fabrics/world/collision.hpp>
+#include <fabrics/world/world.hpp>
+#include <fabrics/components/components.hpp>
+#include <fabrics/controller.hpp>
 #include <fabrics/version.hpp>

@@ -432,7 +432,17 @@ class ForcedExpr : public FabricExpr<ForcedExpr<F, P>> {
   P p_;
 };
 
-/// damp(fabric, B): adds B q̇ with a scalar B = b I (b > 0) or a symmetric positive definite matrix.
+/// Damping proportional to the fabric's own metric: B = b I + β Mₑ (b > 0, β ≥ 0). B is positive
+/// definite, so Hₑ + ψ still decreases (dH/dt = −q̇ᵀBq̇); the β part damps every task in its own
+/// metric, so an overdamped fabric descends its potential along −(βMₑ)⁻¹∂ψ, a well-conditioned
+/// (Gauss–Newton-like) direction, instead of the plain gradient.
+struct MetricDamping {
+  double b = 1.0;     ///< isotropic part (N·m·s/rad)
+  double beta = 0.0;  ///< multiple of Mₑ (1/s)
+};
+
+/// damp(fabric, B): adds B q̇ with a scalar B = b I (b > 0), a symmetric positive definite matrix,
+/// or MetricDamping (B = b I + β Mₑ).
 template <class F, class BType>
 class DampedExpr : public FabricExpr<DampedExpr<F, BType>> {
  public:
@@ -444,6 +454,9 @@ class DampedExpr : public FabricExpr<DampedExpr<F, BType>> {
     f_.accumulate(ctx, ws);
     if constexpr (std::is_arithmetic<BType>::value) {
       ws.damping += B_ * ctx.qd;
+    } else if constexpr (std::is_same<BType, MetricDamping>::value) {
+      ws.damping += B_.b * ctx.qd;
+      ws.damping.noalias() += B_.beta * (ws.M * ctx.qd);
     } else {
       ws.damping.noalias() += B_ * ctx.qd;
     }
@@ -510,6 +523,14 @@ template <class F>
 [[nodiscard]] DampedExpr<F, double> damp(const FabricExpr<F>& f, double b) {
   if (!(b > 0 && std::isfinite(b))) throw Error("damp: damping gain must be positive, got " + std::to_string(b));
   return DampedExpr<F, double>(f.derived(), b);
+}
+
+/// Damps a fabric with B = b I + β Mₑ. \throws Error unless b > 0 and β ≥ 0 (finite).
+template <class F>
+[[nodiscard]] DampedExpr<F, MetricDamping> damp(const FabricExpr<F>& f, const MetricDamping& B) {
+  if (!(B.b > 0 && std::isfinite(B.b)) || !(B.beta >= 0 && std::isfinite(B.beta)))
+    throw Error("damp: MetricDamping needs b > 0 and beta >= 0");
+  return DampedExpr<F, MetricDamping>(f.derived(), B);
 }
 
 /// Damps a fabric with a matrix B. \throws Error unless B is symmetric positive definite.

@@ -65,11 +65,11 @@ class Potential {
 template <int D>
 class LogCoshPotential : public Potential<LogCoshPotential<D>, D> {
  public:
-  /// \param gain k (> 0), \param sharpness α in 1/(unit of x) (> 0), \param target x_d.
-  /// \throws Error if gain or sharpness is not a positive finite number.
+  /// \param gain k (≥ 0; 0 switches the term off), \param sharpness α in 1/(unit of x) (> 0),
+  /// \param target x_d. \throws Error if gain is negative or sharpness not positive, or either is not finite.
   LogCoshPotential(double gain, double sharpness, const Vec<D>& target = Vec<D>::Zero())
       : k_(gain), alpha_(sharpness), target_(target) {
-    if (!(gain > 0 && std::isfinite(gain))) throw Error("LogCoshPotential: gain must be positive, got " + std::to_string(gain));
+    if (!(gain >= 0 && std::isfinite(gain))) throw Error("LogCoshPotential: gain must be >= 0, got " + std::to_string(gain));
     if (!(sharpness > 0 && std::isfinite(sharpness)))
       throw Error("LogCoshPotential: sharpness must be positive, got " + std::to_string(sharpness));
   }
