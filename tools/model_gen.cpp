@@ -186,7 +186,8 @@ std::string generate(const Args& a) {
   o << "  };\n  m.tip_frame = " << m.tip_frame << ";\n  m.spheres = {\n";
   for (const fabrics::CollisionSphere& s : m.spheres)
     o << "      {" << s.link << ", Eigen::Vector3d" << vec3(s.center) << ", " << num(s.radius) << "},\n";
-  o << "  };\n  m.make_default_self_pairs(" << 2 << ");\n  m.validate();\n  return m;\n}\n\n}  // namespace fabrics::robots\n";
+  o << "  };\n  m.validate();\n  m.make_default_self_pairs(2);\n  prune_self_pairs(m, m.q_neutral, " << num(opt.self_pair_neutral_clearance)
+    << ");\n  return m;\n}\n\n}  // namespace fabrics::robots\n";
   return o.str();
 }
 

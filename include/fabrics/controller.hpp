@@ -57,21 +57,27 @@ struct FabricParams {
   double joint_forcing_gain = 0.0, joint_forcing_sharpness = 1.0;
 
   // --- distance-space repulsion (thesis 3.3.3) ---
-  /// Obstacle barrier geometry ψ = k_b/x + (k_r/α)log(1 + e^{−α(x − x₀)}) (franka_fabric_config:
-  /// k_b 10, k_r 800, α 20, x₀ 0.25; scaled to this controller's attractor gains).
-  BarrierParams obstacle_barrier{0.05, 30.0, 20.0, 0.15, 1e-3};
-  /// Obstacle barrier energy gain k in Lₑ = (k/2x)s(ẋ)ẋ².
-  double obstacle_metric = 0.5;
-  /// Weak forcing copy of the obstacle barrier (numerical stability, thesis 3.3.3).
-  BarrierParams obstacle_forcing{0.002, 0.0, 20.0, 0.0, 1e-3};
-  /// Self-collision barrier, energy gain and forcing (as for obstacles, shorter range).
-  BarrierParams self_barrier{0.02, 10.0, 30.0, 0.05, 1e-3};
-  double self_metric = 0.3;
-  BarrierParams self_forcing{0.001, 0.0, 20.0, 0.0, 1e-3};
-  /// Joint-limit barrier on q − q_min and q_max − q (rad), energy gain and forcing.
-  BarrierParams limit_barrier{0.02, 10.0, 10.0, 0.2, 1e-3};
-  double limit_metric = 0.3;
-  BarrierParams limit_forcing{0.001, 0.0, 20.0, 0.0, 1e-3};
+  /// Obstacle barrier geometry ψ = k_b/x + (k_r/α)log(1 + e^{−α(x − x₀)}): the values NVIDIA/UW use
+  /// for the Franka (franka_fabric_config.yaml: k_b 10, k_r 800, α 20, x₀ 0.25). The geometry acts
+  /// with ẋ², so it is strong while approaching and vanishes at rest.
+  BarrierParams obstacle_barrier{10.0, 800.0, 20.0, 0.25, 1e-3};
+  /// Obstacle barrier energy gain k in Lₑ = (k/2x)s(ẋ)ẋ² (franka_fabric_config: 1).
+  double obstacle_metric = 1.0;
+  /// Forcing copy of the obstacle barrier (thesis 3.3.3: much weaker, for numerical stability): a
+  /// soft ramp of at most k_r = 2 N per sphere pair that fades within ~5 cm (α 50, x₀ 0.05). A 1/x
+  /// term here would add up over the ~60 sphere pairs in range and hold the hand centimetres off
+  /// its goal at rest.
+  BarrierParams obstacle_forcing{0.0, 2.0, 50.0, 0.05, 1e-3};
+  /// Self-collision barrier, energy gain and forcing (as for obstacles, weaker and shorter range).
+  BarrierParams self_barrier{1.0, 100.0, 30.0, 0.05, 1e-3};
+  double self_metric = 0.5;
+  BarrierParams self_forcing{0.0, 1.0, 50.0, 0.02, 1e-3};
+  /// Joint-limit barrier on q − q_min and q_max − q (rad), energy gain and forcing
+  /// (franka_fabric_config uses k_b 1, k_r 1200, α 20, x₀ 1.0, k 1.5; a ramp reaching 1 rad into
+  /// the range cost many reachable goals here, so it starts at 0.2 rad).
+  BarrierParams limit_barrier{1.0, 100.0, 20.0, 0.2, 1e-3};
+  double limit_metric = 1.5;
+  BarrierParams limit_forcing{0.0, 1.0, 50.0, 0.05, 1e-3};
   /// Activation distances of the repulsion terms.
   ActivationParams activation;
 
@@ -277,8 +283,8 @@ class FabricController {
     pos(p.activation.joint_limit, "activation.joint_limit");
   }
 
-  /// q̈ = −(Mₑ + αI)⁻¹f with the smallest α (bisection) keeping |q̈ⱼ| ≤ q̈′ⱼ and the next velocity
-  /// within limits, then clamped per joint so the next position stays inside the limits with room
+  /// q̈ = −(Mₑ + αI)⁻¹f with the smallest α (bisection) keeping |q̈ⱼ| ≤ q̈′ⱼ, then clamped per joint
+  /// so the next velocity stays within its limit and the next position inside its limits with room
   /// to brake at 0.98 q̈′ (so the limits hold at every later step too).
   Vec<N> limited_acceleration(const FabricState<N>& st, double dt, const Mat<N, N>& M, const Vec<N>& f) {
     const RobotModel<N>& m = impl_->model;
@@ -290,9 +296,11 @@ class FabricController {
       hi[j] = std::min(abound[j], (vmax[j] - st.qd[j]) / dt);
       if (lo[j] > hi[j]) lo[j] = hi[j] = std::clamp(-st.qd[j] / dt, -abound[j], abound[j]);  // over speed: brake
     }
-    // the α rule needs a box that contains q̈ = 0 (its limit as α → ∞)
-    const Vec<N> lo0 = lo.cwiseMin(0.0), hi0 = hi.cwiseMax(0.0);
-    auto inside = [&](const Vec<N>& a) { return ((a - lo0).minCoeff() >= 0) && ((hi0 - a).minCoeff() >= 0); };
+    // The α rule (thesis eq. 3.9) enforces the symmetric acceleration/jerk bound |q̈ⱼ| ≤ q̈′ⱼ only.
+    // Velocity and position bounds are left to the per-joint clamp below: folding them into α would
+    // let one joint at its velocity limit shrink every joint's acceleration to ~0, and the arm would
+    // coast, unable to brake, into an obstacle.
+    auto inside = [&](const Vec<N>& a) { return (a.cwiseAbs() - abound).maxCoeff() <= 0; };
     Eigen::LLT<Mat<N, N>> llt(M);
     Vec<N> a = -llt.solve(f);
     diag_.alpha_limit = 0.0;

@@ -260,4 +260,23 @@ template <int N>
   return frame_pose(model, data, f);
 }
 
+/// Removes from model.self_pairs every sphere pair whose clearance at configuration \p q is below
+/// \p min_clearance (m). Pairs that nearly touch in a comfortable pose (e.g. the Panda's wrist
+/// housings, 1.5 cm apart in its ready pose) are close by design, like the pairs MoveIt disables
+/// because they collide in the default pose; a barrier on them would only fight the attractors.
+template <int N>
+void prune_self_pairs(RobotModel<N>& model, const VecIn<N>& q, double min_clearance) {
+  KinematicsData<N> kin(model);
+  forward_kinematics(model, kin, q);
+  sphere_kinematics(model, kin);
+  std::vector<std::pair<int, int>> kept;
+  kept.reserve(model.self_pairs.size());
+  for (const auto& [a, b] : model.self_pairs) {
+    const double x = (kin.sphere_centers.row(a) - kin.sphere_centers.row(b)).norm() - model.spheres[a].radius -
+                     model.spheres[b].radius;
+    if (x >= min_clearance) kept.emplace_back(a, b);
+  }
+  model.self_pairs = std::move(kept);
+}
+
 }  // namespace fabrics

@@ -13,6 +13,7 @@
 /// Units: SI.
 #pragma once
 
+#include <fabrics/robot/kinematics.hpp>
 #include <fabrics/robot/model.hpp>
 #include <fabrics/robot/sphere_cover.hpp>
 #include <fabrics/robot/sphere_file.hpp>
@@ -54,6 +55,9 @@ struct UrdfOptions {
   /// When spheres are generated from collision meshes: skip a mesh file that cannot be found
   /// instead of refusing the model.
   bool ignore_missing_meshes = false;
+  /// Self pairs closer than this (m) at the neutral pose (0 clamped into the limits) are dropped
+  /// (see prune_self_pairs).
+  double self_pair_neutral_clearance = 0.03;
   /// Sphere pairs on links at least this far apart in the chain are checked for self-collision.
   int self_collision_link_gap = 2;
 };
@@ -369,12 +373,13 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
   }
   std::stable_sort(m.spheres.begin(), m.spheres.end(),
                    [](const CollisionSphere& a, const CollisionSphere& b) { return a.link < b.link; });
-  m.make_default_self_pairs(options.self_collision_link_gap);
   for (int k = 0; k < N; ++k) {
     const double lo = m.q_min[k], hi = m.q_max[k];
     m.q_neutral[k] = std::isfinite(lo) && std::isfinite(hi) ? std::min(std::max(0.0, lo), hi) : 0.0;
   }
   m.validate();
+  m.make_default_self_pairs(options.self_collision_link_gap);
+  prune_self_pairs(m, m.q_neutral, options.self_pair_neutral_clearance);
   return m;
 }
 

@@ -145,8 +145,9 @@ inline RobotModel<7> panda() {
       {6, Eigen::Vector3d{-0.038890872965260115, -0.038890872965260108, 0.18739999999999998}, 0.012},
       {6, Eigen::Vector3d{-0.033941125496954286, -0.033941125496954279, 0.20939999999999998}, 0.012},
   };
-  m.make_default_self_pairs(2);
   m.validate();
+  m.make_default_self_pairs(2);
+  prune_self_pairs(m, m.q_neutral, 0.029999999999999999);
   return m;
 }
 

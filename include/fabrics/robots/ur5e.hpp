@@ -123,8 +123,9 @@ inline RobotModel<6> ur5e() {
       {5, Eigen::Vector3d{0.0, 0.0, -0.040000000000000001}, 0.049244289008980521},
       {5, Eigen::Vector3d{0.0, 0.0, 0.0}, 0.049244289008980521},
   };
-  m.make_default_self_pairs(2);
   m.validate();
+  m.make_default_self_pairs(2);
+  prune_self_pairs(m, m.q_neutral, 0.029999999999999999);
   return m;
 }
 
