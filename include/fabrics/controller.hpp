@@ -108,9 +108,9 @@ struct FabricDiagnostics {
 };
 
 namespace internal {
-/// The controller's terms and expression tree; never moves (the tree references its leaves).
+/// The leaves of the controller's tree: task maps (ComponentKinematics), terms and potentials.
 template <int N>
-struct FabricImpl {
+struct FabricLeaves {
   using PointTerm = Term<AttractorGeometry<3>, TanhMassEnergy<3>>;
   using JointTerm = Term<AttractorGeometry<N>, IsotropicEnergy<N>>;
   using BarrierTerm = Term<BarrierGeometry, BarrierEnergy>;
@@ -124,22 +124,9 @@ struct FabricImpl {
   LogCoshPotential<N> joint_forcing;
   BarrierTerm obstacle_term, self_term, limit_term;
   BarrierPotential obstacle_forcing, self_forcing, limit_forcing;
+  MetricDamping damping;
 
-  static auto make_tree(const FabricImpl& s) {
-    const auto& c = s.comp;
-    return damp(force(energize(pull(c.ee_points[0], s.point_terms[0]) + pull(c.ee_points[1], s.point_terms[1]) +
-                               pull(c.ee_points[2], s.point_terms[2]) + pull(IdentityMap<N>{}, s.joint_term) +
-                               pull(c.obstacle_pairs, s.obstacle_term) + pull(c.self_pairs, s.self_term) +
-                               pull(c.joint_limits, s.limit_term)),
-                      pull(c.ee_points[0], s.point_forcing[0]) + pull(c.ee_points[1], s.point_forcing[1]) +
-                          pull(c.ee_points[2], s.point_forcing[2]) + pull(IdentityMap<N>{}, s.joint_forcing) +
-                          pull(c.obstacle_pairs, s.obstacle_forcing) + pull(c.self_pairs, s.self_forcing) +
-                          pull(c.joint_limits, s.limit_forcing)),
-                MetricDamping{s.params.damping, s.params.metric_damping});
-  }
-  using Tree = decltype(make_tree(std::declval<const FabricImpl&>()));
-
-  FabricImpl(const RobotModel<N>& m, const FabricParams& p)
+  FabricLeaves(const RobotModel<N>& m, const FabricParams& p)
       : model(m),
         params(p),
         comp(m, m.tip_frame, p.ee_point_offset),
@@ -155,16 +142,39 @@ struct FabricImpl {
         limit_term(BarrierGeometry(BarrierPotential(p.limit_barrier)), BarrierEnergy(p.limit_metric, p.limit_barrier.floor)),
         obstacle_forcing(p.obstacle_forcing),
         self_forcing(p.self_forcing),
-        limit_forcing(p.limit_forcing),
-        tree(make_tree(*this)) {}
-  FabricImpl(const FabricImpl&) = delete;
-  FabricImpl& operator=(const FabricImpl&) = delete;
+        limit_forcing(p.limit_forcing) {
+    damping.b = p.damping;
+    damping.beta = p.metric_damping;
+  }
+  FabricLeaves(const FabricLeaves&) = delete;
+  FabricLeaves& operator=(const FabricLeaves&) = delete;
 
   static PointTerm make_point_term(const FabricParams& p) {
     return PointTerm(AttractorGeometry<3>(LogCoshPotential<3>(p.ee_geometry_gain, p.ee_geometry_sharpness)),
                      TanhMassEnergy<3>(p.ee_mass));
   }
+};
 
+/// The thesis's fabric (eq. 3.1) over the leaves \p s, which it references.
+template <int N>
+auto make_fabric_tree(const FabricLeaves<N>& s) {
+  const auto& c = s.comp;
+  const auto geometry = pull(c.ee_points[0], s.point_terms[0]) + pull(c.ee_points[1], s.point_terms[1]) +
+                        pull(c.ee_points[2], s.point_terms[2]) + pull(IdentityMap<N>{}, s.joint_term) +
+                        pull(c.obstacle_pairs, s.obstacle_term) + pull(c.self_pairs, s.self_term) +
+                        pull(c.joint_limits, s.limit_term);
+  const auto potential = pull(c.ee_points[0], s.point_forcing[0]) + pull(c.ee_points[1], s.point_forcing[1]) +
+                         pull(c.ee_points[2], s.point_forcing[2]) + pull(IdentityMap<N>{}, s.joint_forcing) +
+                         pull(c.obstacle_pairs, s.obstacle_forcing) + pull(c.self_pairs, s.self_forcing) +
+                         pull(c.joint_limits, s.limit_forcing);
+  return damp(force(energize(geometry), potential), s.damping);
+}
+
+/// Leaves plus the tree built over them; never moves (the tree references the leaves).
+template <int N>
+struct FabricImpl : FabricLeaves<N> {
+  using Tree = decltype(make_fabric_tree(std::declval<const FabricLeaves<N>&>()));
+  FabricImpl(const RobotModel<N>& m, const FabricParams& p) : FabricLeaves<N>(m, p), tree(make_fabric_tree<N>(*this)) {}
   Tree tree;
   Workspace<N> ws;
 };
@@ -180,9 +190,7 @@ class FabricController {
   /// The goal starts at the tip pose of model.q_neutral, the joint target at model.q_neutral.
   /// \throws Error if a parameter is out of range.
   explicit FabricController(const RobotModel<N>& model, const FabricParams& params = {})
-      : impl_(std::make_unique<internal::FabricImpl<N>>(model, params)) {
-    model.validate();
-    check_params(params);
+      : impl_(std::make_unique<internal::FabricImpl<N>>(model, checked(model, params))) {
     KinematicsData<N> kin;
     forward_kinematics(model, kin, model.q_neutral);
     set_goal(frame_pose(model, kin, model.tip_frame));
@@ -269,6 +277,11 @@ class FabricController {
   }
 
  private:
+  static const FabricParams& checked(const RobotModel<N>& model, const FabricParams& p) {
+    model.validate();
+    check_params(p);
+    return p;
+  }
   static void check_params(const FabricParams& p) {
     auto pos = [](double v, const char* name) {
       if (!(v > 0 && std::isfinite(v))) throw Error(std::string("FabricParams::") + name + " must be positive");
