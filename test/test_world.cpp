@@ -188,6 +188,7 @@ TEST_CASE("obstacle, self and limit distance maps agree with finite differences"
   act.obstacle = 5.0;  // every pair active, so the pair lists match at ±h
   act.self = 5.0;
   act.joint_limit = 10.0;
+  act.forcing = 10.0;  // every pair also in the forcing lists, which keep moving-away pairs
   Rng rng(404);
   for (int t = 0; t < 5; ++t) {
     const Vec<7> q = panda.q_neutral + random_mat<7, 1>(rng, -0.3, 0.3), qd = random_mat<7, 1>(rng);
@@ -211,9 +212,9 @@ TEST_CASE("obstacle, self and limit distance maps agree with finite differences"
       }
       CHECK(ok >= b.size() * 95 / 100);
     };
-    check_batch(c.obstacle_pairs, cp.obstacle_pairs, cm.obstacle_pairs);
-    check_batch(c.self_pairs, cp.self_pairs, cm.self_pairs);
-    check_batch(c.joint_limits, cp.joint_limits, cm.joint_limits);
+    check_batch(c.obstacle_close, cp.obstacle_close, cm.obstacle_close);
+    check_batch(c.self_close, cp.self_close, cm.self_close);
+    check_batch(c.limits_close, cp.limits_close, cm.limits_close);
     for (int k = 0; k < 3; ++k) {
       const Eigen::Vector3d v_fd = (cp.ee_points[k].state.x - cm.ee_points[k].state.x) / (2 * h);
       const Eigen::Vector3d a_fd = (cp.ee_points[k].state.J - cm.ee_points[k].state.J) * qd / (2 * h);

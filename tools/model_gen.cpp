@@ -186,8 +186,14 @@ std::string generate(const Args& a) {
   o << "  };\n  m.tip_frame = " << m.tip_frame << ";\n  m.spheres = {\n";
   for (const fabrics::CollisionSphere& s : m.spheres)
     o << "      {" << s.link << ", Eigen::Vector3d" << vec3(s.center) << ", " << num(s.radius) << "},\n";
-  o << "  };\n  m.validate();\n  m.make_default_self_pairs(2);\n  prune_self_pairs(m, m.q_neutral, " << num(opt.self_pair_neutral_clearance)
-    << ");\n  return m;\n}\n\n}  // namespace fabrics::robots\n";
+  // Self pairs are baked in (pruning needs a kinematics sweep, too slow for every construction).
+  m.make_default_self_pairs(2);
+  fabrics::prune_self_pairs(m, m.q_neutral, opt.self_pair_neutral_clearance);
+  fabrics::prune_unreachable_self_pairs(m, opt.self_pair_samples, 0.1, 1);
+  o << "  };\n  m.self_pairs = {";
+  for (size_t k = 0; k < m.self_pairs.size(); ++k)
+    o << (k % 12 == 0 ? "\n      " : " ") << "{" << m.self_pairs[k].first << ", " << m.self_pairs[k].second << "},";
+  o << "\n  };\n  m.validate();\n  return m;\n}\n\n}  // namespace fabrics::robots\n";
   return o.str();
 }
 

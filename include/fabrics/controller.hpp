@@ -165,8 +165,8 @@ auto make_fabric_tree(const FabricLeaves<N>& s) {
                         pull(c.joint_limits, s.limit_term);
   const auto potential = pull(c.ee_points[0], s.point_forcing[0]) + pull(c.ee_points[1], s.point_forcing[1]) +
                          pull(c.ee_points[2], s.point_forcing[2]) + pull(IdentityMap<N>{}, s.joint_forcing) +
-                         pull(c.obstacle_pairs, s.obstacle_forcing) + pull(c.self_pairs, s.self_forcing) +
-                         pull(c.joint_limits, s.limit_forcing);
+                         pull(c.obstacle_close, s.obstacle_forcing) + pull(c.self_close, s.self_forcing) +
+                         pull(c.limits_close, s.limit_forcing);
   return damp(force(energize(geometry), potential), s.damping);
 }
 
@@ -294,6 +294,7 @@ class FabricController {
     pos(p.activation.obstacle, "activation.obstacle");
     pos(p.activation.self, "activation.self");
     pos(p.activation.joint_limit, "activation.joint_limit");
+    pos(p.activation.forcing, "activation.forcing");
   }
 
   /// q̈ = −(Mₑ + αI)⁻¹f with the smallest α (bisection) keeping |q̈ⱼ| ≤ q̈′ⱼ, then clamped per joint

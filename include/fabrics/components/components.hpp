@@ -45,9 +45,9 @@ struct PrecomputedBatch : BatchMapTag {
 
 /// Which pairs and limits the repulsion terms consider, and what the tick measured.
 struct ComponentStats {
-  int obstacle_pairs = 0;   ///< sphere–obstacle pairs within activation
-  int self_pairs = 0;       ///< self sphere pairs within activation
-  int limit_barriers = 0;   ///< joint-limit barriers within activation
+  int obstacle_pairs = 0;   ///< sphere–obstacle pairs within activation and approaching
+  int self_pairs = 0;       ///< self sphere pairs within activation and approaching
+  int limit_barriers = 0;   ///< joint-limit barriers within activation and approaching
   double min_clearance = std::numeric_limits<double>::infinity();       ///< min sphere–obstacle distance seen (m)
   double min_self_clearance = std::numeric_limits<double>::infinity();  ///< min self pair distance seen (m)
 };
@@ -63,6 +63,9 @@ struct ActivationParams {
   double self = 0.1;
   /// Joint-limit barriers act within this distance of a limit (rad or m).
   double joint_limit = 0.5;
+  /// The forcing copies of the barriers are evaluated only within this distance (m or rad); the
+  /// default forcing ramps have faded to < 1e-4 of their peak there.
+  double forcing = 0.25;
 };
 
 /// Computes, from one kinematics pass, every precomputed task map of the thesis's fabric.
@@ -73,9 +76,12 @@ class ComponentKinematics {
   static constexpr int kPoints = 3;
 
   std::array<PrecomputedMap<3, N>, kPoints> ee_points;  ///< the three attractor points
-  PrecomputedBatch<N> obstacle_pairs;                   ///< sphere–obstacle distances
-  PrecomputedBatch<N> self_pairs;                       ///< sphere–sphere distances
-  PrecomputedBatch<N> joint_limits;                     ///< distances to joint limits
+  PrecomputedBatch<N> obstacle_pairs;                   ///< approaching sphere–obstacle pairs (barrier terms)
+  PrecomputedBatch<N> self_pairs;                       ///< approaching sphere–sphere pairs
+  PrecomputedBatch<N> joint_limits;                     ///< joints approaching a limit
+  PrecomputedBatch<N> obstacle_close;                   ///< pairs within forcing range (forcing terms)
+  PrecomputedBatch<N> self_close;                       ///< self pairs within forcing range
+  PrecomputedBatch<N> limits_close;                     ///< limits within forcing range
   KinematicsData<N> kin;                                ///< the shared kinematics pass
   ComponentStats stats;                                 ///< what the last update saw
 
@@ -113,7 +119,9 @@ class ComponentKinematics {
       self_groups_.back().end = static_cast<int>(i) + 1;
     }
     self_pairs.states.reserve(sorted.size());
+    self_close.states.reserve(sorted.size());
     joint_limits.states.reserve(2 * N);
+    limits_close.states.reserve(2 * N);
     reserve_obstacles(16);
   }
 
@@ -131,7 +139,9 @@ class ComponentKinematics {
 
   /// Reserves room for \p obstacles obstacles, so updates do not allocate.
   void reserve_obstacles(int obstacles) {
-    obstacle_pairs.states.reserve(std::max<size_t>(1, model_->spheres.size() * static_cast<size_t>(std::max(obstacles, 1))));
+    const size_t n = std::max<size_t>(1, model_->spheres.size() * static_cast<size_t>(std::max(obstacles, 1)));
+    obstacle_pairs.states.reserve(n);
+    obstacle_close.states.reserve(n);
   }
 
   /// One kinematics pass at (q, q̇) and every task state of the tick.
@@ -154,6 +164,7 @@ class ComponentKinematics {
       ts.xd = ts.J * qd;
       ts.Jdot_qdot = point_jdot_qdot(kin, f.link, p);
     }
+    forcing_range_ = act.forcing;
     update_obstacles(qd, world, act.obstacle);
     update_self(qd, act.self);
     update_limits(q, qd, act.joint_limit);
@@ -166,6 +177,9 @@ class ComponentKinematics {
 
   Eigen::Vector3d sphere_center(int s) const { return kin.sphere_centers.row(s).transpose(); }
   Eigen::Vector3d sphere_accel(int s) const { return kin.sphere_jdot_qdot.row(s).transpose(); }
+  Eigen::Vector3d sphere_velocity(int s, const Vec<N>& qd) const {
+    return Eigen::Vector3d(kin.sphere_J[0].row(s).dot(qd), kin.sphere_J[1].row(s).dot(qd), kin.sphere_J[2].row(s).dot(qd));
+  }
   /// nᵀ J_s as a row.
   Mat<1, N> project(const Eigen::Vector3d& n, int s) const {
     return n.x() * kin.sphere_J[0].row(s) + n.y() * kin.sphere_J[1].row(s) + n.z() * kin.sphere_J[2].row(s);
@@ -176,6 +190,7 @@ class ComponentKinematics {
 
   void update_obstacles(const Vec<N>& qd, const World* world, double activation) {
     obstacle_pairs.states.clear();
+    obstacle_close.states.clear();
     if (!world) return;
     const RobotModel<N>& m = *model_;
     for (const Obstacle& ob : world->obstacles()) {
@@ -196,12 +211,13 @@ class ComponentKinematics {
           TaskState<1, N> ts;
           ts.x[0] = x;
           ts.J = project(pd.normal, s);
-          const Eigen::Vector3d cd = Eigen::Vector3d(kin.sphere_J[0].row(s).dot(qd), kin.sphere_J[1].row(s).dot(qd),
-                                                     kin.sphere_J[2].row(s).dot(qd));
-          const Eigen::Vector3d rel = cd - ob.velocity_at(c);
+          const Eigen::Vector3d rel = sphere_velocity(s, qd) - ob.velocity_at(c);
           ts.xd[0] = pd.normal.dot(rel);
+          const bool close = x < forcing_range_;
+          if (!(ts.xd[0] < 0) && !close) continue;  // moving away: the barrier term is off
           ts.Jdot_qdot[0] = pd.normal.dot(sphere_accel(s)) + rel.dot(pd.hessian * rel);
-          obstacle_pairs.states.push_back(ts);
+          if (ts.xd[0] < 0) obstacle_pairs.states.push_back(ts);
+          if (close) obstacle_close.states.push_back(ts);
         }
       }
     }
@@ -210,6 +226,7 @@ class ComponentKinematics {
 
   void update_self(const Vec<N>& qd, double activation) {
     self_pairs.states.clear();
+    self_close.states.clear();
     const RobotModel<N>& m = *model_;
     for (const SelfGroup& g : self_groups_) {
       const double reach = link_radius_[g.link_a + 1] + link_radius_[g.link_b + 1] + activation;
@@ -217,8 +234,15 @@ class ComponentKinematics {
       for (int i = g.begin; i < g.end; ++i) {
         const int a = self_sorted_[i].first, b = self_sorted_[i].second;
         const Eigen::Vector3d delta = sphere_center(a) - sphere_center(b);
-        const double rho = delta.norm();
-        const double x = rho - m.spheres[a].radius - m.spheres[b].radius;
+        const double rr = m.spheres[a].radius + m.spheres[b].radius;
+        const double d2 = delta.squaredNorm();
+        if (d2 >= (rr + activation) * (rr + activation)) {  // cheap rejection before the square root
+          if (d2 < (rr + stats.min_self_clearance) * (rr + stats.min_self_clearance))
+            stats.min_self_clearance = std::sqrt(d2) - rr;
+          continue;
+        }
+        const double rho = std::sqrt(d2);
+        const double x = rho - rr;
         stats.min_self_clearance = std::min(stats.min_self_clearance, x);
         if (x >= activation || rho < 1e-9) continue;
         const Eigen::Vector3d n = delta / rho;
@@ -226,12 +250,12 @@ class ComponentKinematics {
         ts.x[0] = x;
         ts.J = project(n, a) - project(n, b);
         ts.xd[0] = ts.J.dot(qd);
-        const Eigen::Vector3d dv = Eigen::Vector3d(kin.sphere_J[0].row(a).dot(qd), kin.sphere_J[1].row(a).dot(qd),
-                                                   kin.sphere_J[2].row(a).dot(qd)) -
-                                   Eigen::Vector3d(kin.sphere_J[0].row(b).dot(qd), kin.sphere_J[1].row(b).dot(qd),
-                                                   kin.sphere_J[2].row(b).dot(qd));
+        const bool close = x < forcing_range_;
+        if (!(ts.xd[0] < 0) && !close) continue;
+        const Eigen::Vector3d dv = sphere_velocity(a, qd) - sphere_velocity(b, qd);
         ts.Jdot_qdot[0] = n.dot(sphere_accel(a) - sphere_accel(b)) + (dv.squaredNorm() - std::pow(n.dot(dv), 2)) / rho;
-        self_pairs.states.push_back(ts);
+        if (ts.xd[0] < 0) self_pairs.states.push_back(ts);
+        if (close) self_close.states.push_back(ts);
       }
     }
     stats.self_pairs = self_pairs.size();
@@ -239,6 +263,7 @@ class ComponentKinematics {
 
   void update_limits(const Vec<N>& q, const Vec<N>& qd, double activation) {
     joint_limits.states.clear();
+    limits_close.states.clear();
     const RobotModel<N>& m = *model_;
     for (int j = 0; j < N; ++j) {
       if (m.joint_types[j] == JointType::Continuous) continue;
@@ -251,13 +276,15 @@ class ComponentKinematics {
         ts.J(0, j) = side == 0 ? 1.0 : -1.0;
         ts.xd[0] = ts.J(0, j) * qd[j];
         ts.Jdot_qdot[0] = 0.0;
-        joint_limits.states.push_back(ts);
+        if (ts.xd[0] < 0) joint_limits.states.push_back(ts);
+        if (x < forcing_range_) limits_close.states.push_back(ts);
       }
     }
     stats.limit_barriers = joint_limits.size();
   }
 
   const RobotModel<N>* model_;
+  double forcing_range_ = 0.25;
   int frame_ = 0;
   std::array<Eigen::Vector3d, kPoints> offsets_;
   std::array<Eigen::Vector3d, N + 1> link_center_;

@@ -279,4 +279,43 @@ void prune_self_pairs(RobotModel<N>& model, const VecIn<N>& q, double min_cleara
   model.self_pairs = std::move(kept);
 }
 
+/// Removes from model.self_pairs every pair that never comes within \p reach (m) of touching in
+/// \p samples configurations drawn uniformly within the joint limits (continuous joints: ±π) by a
+/// generator seeded with \p seed — the pairs MoveIt's setup assistant calls "never in collision".
+/// Deterministic for a given seed; a barrier on such pairs would only cost time.
+template <int N>
+void prune_unreachable_self_pairs(RobotModel<N>& model, int samples, double reach, unsigned long long seed) {
+  std::vector<char> keep(model.self_pairs.size(), 0);
+  KinematicsData<N> kin(model);
+  unsigned long long state = seed ? seed : 1;
+  auto uniform01 = [&]() {  // splitmix64: portable, so the generated headers are identical everywhere
+    state += 0x9E3779B97F4A7C15ull;
+    unsigned long long z = state;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    return static_cast<double>(z >> 11) * (1.0 / 9007199254740992.0);
+  };
+  for (int k = 0; k < samples; ++k) {
+    Vec<N> q;
+    for (int i = 0; i < N; ++i) {
+      const bool bounded = std::isfinite(model.q_min[i]) && std::isfinite(model.q_max[i]);
+      const double lo = bounded ? model.q_min[i] : -M_PI, hi = bounded ? model.q_max[i] : M_PI;
+      q[i] = lo + (hi - lo) * uniform01();
+    }
+    forward_kinematics(model, kin, q);
+    sphere_kinematics(model, kin);
+    for (size_t p = 0; p < model.self_pairs.size(); ++p) {
+      if (keep[p]) continue;
+      const auto [a, b] = model.self_pairs[p];
+      const double rr = model.spheres[a].radius + model.spheres[b].radius + reach;
+      if ((kin.sphere_centers.row(a) - kin.sphere_centers.row(b)).squaredNorm() < rr * rr) keep[p] = 1;
+    }
+  }
+  std::vector<std::pair<int, int>> kept;
+  for (size_t p = 0; p < model.self_pairs.size(); ++p)
+    if (keep[p]) kept.push_back(model.self_pairs[p]);
+  model.self_pairs = std::move(kept);
+}
+
 }  // namespace fabrics

@@ -58,6 +58,9 @@ struct UrdfOptions {
   /// Self pairs closer than this (m) at the neutral pose (0 clamped into the limits) are dropped
   /// (see prune_self_pairs).
   double self_pair_neutral_clearance = 0.03;
+  /// Self pairs that never come within 0.1 m in this many seeded random configurations are dropped
+  /// (see prune_unreachable_self_pairs); 0 keeps them all.
+  int self_pair_samples = 2000;
   /// Sphere pairs on links at least this far apart in the chain are checked for self-collision.
   int self_collision_link_gap = 2;
 };
@@ -380,6 +383,7 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
   m.validate();
   m.make_default_self_pairs(options.self_collision_link_gap);
   prune_self_pairs(m, m.q_neutral, options.self_pair_neutral_clearance);
+  if (options.self_pair_samples > 0) prune_unreachable_self_pairs(m, options.self_pair_samples, 0.1, 1);
   return m;
 }
 

@@ -2,7 +2,6 @@
 /// Small constructors used by the generated model headers (include/fabrics/robots/*.hpp).
 #pragma once
 
-#include <fabrics/robot/kinematics.hpp>
 #include <fabrics/robot/model.hpp>
 
 #include <initializer_list>
