@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# The README's main job: installs what is missing, builds in Release, runs the example and the
-# benchmarks (medians of 5 repetitions).
+# The README's main job: installs what is missing, builds in Release, runs the reach example (the
+# Panda reaching behind a box; trajectory in build/release/reach_trajectory.csv) and the benchmarks
+# (medians of 5 repetitions).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install_deps.sh
 cmake --workflow --preset release
+./build/release/examples/reach build/release/reach_trajectory.csv
 ./build/release/examples/fabric_2link
-for b in build/release/bench/bench_*; do
-  "$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true --benchmark_min_time=0.2
+for b in bench_controller bench_robot bench_core; do
+  "./build/release/bench/$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 done
