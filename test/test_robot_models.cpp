@@ -58,9 +58,24 @@ std::string two_link_urdf(const std::string& joint2_type = "revolute", const std
 </robot>)";
 }
 
+/// ee_jacobian against central differences of ee_pose, one joint at a time.
+template <int N>
+void check_ee_jacobian_fd(const RobotModel<N>& model, const Vec<N>& q) {
+  const Mat<6, N> J = ee_jacobian(model, q);
+  for (int j = 0; j < N; ++j) {
+    Vec<N> e = Vec<N>::Zero();
+    e[j] = kFdStep;
+    const Eigen::Isometry3d Xp = ee_pose(model, Vec<N>(q + e)), Xm = ee_pose(model, Vec<N>(q - e));
+    CHECK(rel_err(Eigen::Vector3d((Xp.translation() - Xm.translation()) / (2 * kFdStep)),
+                  Eigen::Vector3d(J.template block<3, 1>(0, j))) < 1e-7);
+    const Eigen::AngleAxisd aa(Xp.linear() * Xm.linear().transpose());
+    CHECK(rel_err(Eigen::Vector3d(aa.angle() * aa.axis() / (2 * kFdStep)), Eigen::Vector3d(J.template block<3, 1>(3, j))) < 1e-7);
+  }
+}
+
 }  // namespace
 
-TEST_CASE("robots::panda() agrees with loading its URDF", "[robot][urdf][panda]") {
+TEST_CASE("robots::panda() agrees with loading its URDF", "[robot][urdf][panda][data]") {
   const RobotModel<7> bundled = robots::panda();
   const RobotModel<7> loaded = panda_from_urdf();
   Rng rng(301);
@@ -128,7 +143,7 @@ TEST_CASE("robots::ur5e(): a 6-DOF model with its published numbers", "[robot][u
   CHECK(m.spheres.size() > 10);
 }
 
-TEST_CASE("the UR5 + Robotiq URDF of the MotionBenchMaker problems loads as 6 DOF", "[robot][urdf][ur5]") {
+TEST_CASE("the UR5 + Robotiq URDF of the MotionBenchMaker problems loads as 6 DOF", "[robot][urdf][ur5][data]") {
   UrdfOptions o;
   o.ignore_missing_meshes = true;  // the staged copy lacks some meshes
   const RobotModel<6> m = load_urdf<6>(kData + "/robots/ur/vamp_ur5/ur5.urdf", "base_link", "ee_link", o);
@@ -220,27 +235,9 @@ TEST_CASE("bundled models: kinematics against finite differences, including sing
       CHECK(rel_err(Eigen::Vector3d((dp.sphere_jacobian(s) - dm.sphere_jacobian(s)) * qd / (2 * kFdStep)),
                     Eigen::Vector3d(d.sphere_jdot_qdot.row(s).transpose())) < 1e-7);
     }
-    const Mat<6, 7> J = ee_jacobian(panda, q);
-    for (int j = 0; j < 7; ++j) {
-      Vec<7> e = Vec<7>::Zero();
-      e[j] = kFdStep;
-      const Eigen::Isometry3d Xp = ee_pose(panda, Vec<7>(q + e)), Xm = ee_pose(panda, Vec<7>(q - e));
-      CHECK(rel_err(Eigen::Vector3d((Xp.translation() - Xm.translation()) / (2 * kFdStep)), Eigen::Vector3d(J.block<3, 1>(0, j))) < 1e-7);
-      const Eigen::AngleAxisd aa(Xp.linear() * Xm.linear().transpose());
-      CHECK(rel_err(Eigen::Vector3d(aa.angle() * aa.axis() / (2 * kFdStep)), Eigen::Vector3d(J.block<3, 1>(3, j))) < 1e-7);
-    }
+    check_ee_jacobian_fd<7>(panda, q);
   }
-  for (const Vec<6>& q : qs6) {
-    const Mat<6, 6> J = ee_jacobian(ur5e, q);
-    for (int j = 0; j < 6; ++j) {
-      Vec<6> e = Vec<6>::Zero();
-      e[j] = kFdStep;
-      const Eigen::Isometry3d Xp = ee_pose(ur5e, Vec<6>(q + e)), Xm = ee_pose(ur5e, Vec<6>(q - e));
-      CHECK(rel_err(Eigen::Vector3d((Xp.translation() - Xm.translation()) / (2 * kFdStep)), Eigen::Vector3d(J.block<3, 1>(0, j))) < 1e-7);
-      const Eigen::AngleAxisd aa(Xp.linear() * Xm.linear().transpose());
-      CHECK(rel_err(Eigen::Vector3d(aa.angle() * aa.axis() / (2 * kFdStep)), Eigen::Vector3d(J.block<3, 1>(3, j))) < 1e-7);
-    }
-  }
+  for (const Vec<6>& q : qs6) check_ee_jacobian_fd<6>(ur5e, q);
   // the singular configurations really are singular (rank-deficient Jacobian)
   CHECK(Eigen::JacobiSVD<Mat<6, 6>>(ee_jacobian(ur5e, qs6[1])).singularValues()[5] < 1e-6);
   CHECK(Eigen::JacobiSVD<Mat<6, 6>>(ee_jacobian(ur5e, qs6[2])).singularValues()[5] < 1e-6);
