@@ -48,12 +48,17 @@ class CollisionChecker {
     for (int o = 0; o < world.size(); ++o) {
       const Obstacle& ob = world.obstacles()[o];
       const Aabb box = ob.aabb();
-      const auto geom = make_geometry(ob);
+      std::shared_ptr<fcl::CollisionGeometryd> geom;  // made only when a sphere passes the broad phase
+      bool made = false;
       const fcl::Transform3d tf_o = to_fcl(ob.X_WO);
       for (int s = 0; s < S; ++s) {
         const Eigen::Vector3d c = kin.sphere_centers.row(s).transpose();
         const double r = model_->spheres[s].radius;
         if (box.squared_distance(c) > r * r) continue;  // broad phase
+        if (!made) {
+          geom = make_geometry(ob);
+          made = true;
+        }
         bool hit;
         if (geom) {
           fcl::CollisionRequestd req;
