@@ -96,8 +96,8 @@ TEST_CASE("free space: seeded random reachable goals reached to 1 cm / 15 deg wi
   }
   const double rate = static_cast<double>(reached) / goals;
   std::printf("free-space reach rate: %d / %d = %.1f %%\n", reached, goals, 100 * rate);
-  // Regression floor under the measured rate (see the issue note: the target is 95 %).
-  CHECK(rate >= 0.65);
+  // Regression floor under the measured 80.6 % (the issue's target is 95 %; see the README).
+  CHECK(rate >= 0.75);
 }
 
 TEST_CASE("limits: position, velocity, acceleration and jerk are never exceeded", "[controller][limits]") {
@@ -178,7 +178,8 @@ TEST_CASE("hand-made scenes: every visited state is collision-free", "[controlle
 TEST_CASE("stability: with the limiter off, H_e + psi never increases", "[controller][theorem]") {
   const RobotModel<7>& m = panda();
   FabricParams p;
-  p.limit_acceleration = false;
+  p.limit_acceleration = false;   // the theorem is about the fabric itself: no (Mₑ + αI) rule
+  p.enforce_state_limits = false;  // and no velocity clamp (which would hold the arm at speed)
   FabricController<7> fabric(m, p);
   Eigen::Isometry3d G = ee_pose(m, m.q_neutral);
   G.translation() += Eigen::Vector3d(0.1, 0.15, -0.1);

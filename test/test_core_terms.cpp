@@ -115,6 +115,20 @@ TEST_CASE("barrier energy: switches off moving away and stays finite at and belo
   CHECK(e.eval(Vec<1>(0.3), Vec<1>(0.0)).M(0, 0) == 0.0);
 }
 
+TEST_CASE("barrier cutoffs: energy and potential fall continuously to 0 at the cutoff", "[core][energy][potential]") {
+  const BarrierEnergy e(1.5, 1e-3, 0.4);
+  CHECK(e.eval(Vec<1>(0.4 - 1e-9), Vec<1>(-1.0)).L == Approx(0.0).margin(1e-7));
+  CHECK(e.eval(Vec<1>(0.5), Vec<1>(-1.0)).L == 0.0);
+  check_energy_derivatives<1>(e, Vec<1>(0.2), Vec<1>(-0.7));  // derivatives unchanged below the cutoff
+  BarrierParams bp{0.5, 20.0, 20.0, 0.1, 1e-3};
+  bp.cutoff = 0.3;
+  const BarrierPotential b(bp);
+  CHECK(b.value(Vec<1>(0.3 - 1e-9)) == Approx(0.0).margin(1e-6));
+  CHECK(b.value(Vec<1>(0.35)) == 0.0);
+  CHECK(b.gradient(Vec<1>(0.35))[0] == 0.0);
+  check_potential_gradient<1>(b, Vec<1>(0.15), 1e-6);
+}
+
 TEST_CASE("potentials: gradients agree with central differences", "[core][potential]") {
   Rng rng(12);
   for (int trial = 0; trial < 30; ++trial) {

@@ -32,9 +32,10 @@ struct FabricState {
 struct FabricParams {
   // --- end-effector attractor (thesis 3.3.1) ---
   /// Distance (m) of the 2nd and 3rd attractor points from the frame origin along its x and y axes:
-  /// 0.2 m turns a 15° orientation error into a 5 cm point error, so orientation pulls about as
-  /// hard as position (0.1 m left too many goals at the right position, wrong orientation).
-  double ee_point_offset = 0.2;
+  /// 0.3 m turns a 15° orientation error into an 8 cm point error, so orientation pulls about as
+  /// hard as position (0.1 m left many goals at the right position with the wrong orientation;
+  /// on seeded random Panda goals 0.1 / 0.2 / 0.3 m reached 16 / 73 / 75 %).
+  double ee_point_offset = 0.3;
   /// Geometry potential k log cosh(α‖x_d − x‖): gain k and sharpness α (1/m). The geometry acts
   /// with ‖ẋ‖²: it bends the path toward the goal while moving, without setting the speed.
   double ee_geometry_gain = 2.0, ee_geometry_sharpness = 10.0;
@@ -50,8 +51,10 @@ struct FabricParams {
   // --- joint-space attractor (thesis 3.3.2) ---
   /// Geometry potential toward the joint target (null-space posture), gain and sharpness (1/rad).
   double joint_geometry_gain = 0.5, joint_geometry_sharpness = 1.0;
-  /// Isotropic joint-space mass (kg·m²): keeps the combined metric full rank.
-  double joint_mass = 0.3;
+  /// Isotropic joint-space mass (kg·m²): keeps the combined metric full rank. It regularises the
+  /// metric like the damping of a damped-least-squares step: smaller lets the attractor points steer
+  /// more directly (0.3 / 0.1 / 0.05 reached 75 / 82 / 81 % of seeded random goals with the 0.3 m offset).
+  double joint_mass = 0.1;
   /// Optional forcing toward the joint target; 0 (thesis: the joint attractor is a geometry only, so
   /// it never pulls the hand away from its goal at rest).
   double joint_forcing_gain = 0.0, joint_forcing_sharpness = 1.0;
@@ -95,6 +98,9 @@ struct FabricParams {
   /// Acceleration/jerk limiting with (Mₑ + αI) (thesis 3.3.4). Position and velocity limits are
   /// always enforced.
   bool limit_acceleration = true;
+  /// Keep the integrated state inside the model's position and velocity limits (per-joint clamp
+  /// with braking room). Only switch it off to study the raw fabric (e.g. its stability theorem).
+  bool enforce_state_limits = true;
 };
 
 /// Per-step diagnostics.
@@ -137,18 +143,26 @@ struct FabricLeaves {
         joint_term(AttractorGeometry<N>(LogCoshPotential<N>(p.joint_geometry_gain, p.joint_geometry_sharpness, m.q_neutral)),
                    IsotropicEnergy<N>(p.joint_mass)),
         joint_forcing(p.joint_forcing_gain, p.joint_forcing_sharpness, m.q_neutral),
-        obstacle_term(BarrierGeometry(BarrierPotential(p.obstacle_barrier)), BarrierEnergy(p.obstacle_metric, p.obstacle_barrier.floor)),
-        self_term(BarrierGeometry(BarrierPotential(p.self_barrier)), BarrierEnergy(p.self_metric, p.self_barrier.floor)),
-        limit_term(BarrierGeometry(BarrierPotential(p.limit_barrier)), BarrierEnergy(p.limit_metric, p.limit_barrier.floor)),
-        obstacle_forcing(p.obstacle_forcing),
-        self_forcing(p.self_forcing),
-        limit_forcing(p.limit_forcing) {
+        obstacle_term(BarrierGeometry(BarrierPotential(p.obstacle_barrier)),
+                      BarrierEnergy(p.obstacle_metric, p.obstacle_barrier.floor, p.activation.obstacle)),
+        self_term(BarrierGeometry(BarrierPotential(p.self_barrier)), BarrierEnergy(p.self_metric, p.self_barrier.floor, p.activation.self)),
+        limit_term(BarrierGeometry(BarrierPotential(p.limit_barrier)),
+                   BarrierEnergy(p.limit_metric, p.limit_barrier.floor, p.activation.joint_limit)),
+        obstacle_forcing(with_cutoff(p.obstacle_forcing, p.activation.forcing)),
+        self_forcing(with_cutoff(p.self_forcing, p.activation.forcing)),
+        limit_forcing(with_cutoff(p.limit_forcing, p.activation.forcing)) {
     damping.b = p.damping;
     damping.beta = p.metric_damping;
   }
   FabricLeaves(const FabricLeaves&) = delete;
   FabricLeaves& operator=(const FabricLeaves&) = delete;
 
+  /// The barrier energies and forcing potentials are cut off where their terms leave the active
+  /// sets, so Hₑ + ψ stays continuous when a barrier switches on or off.
+  static BarrierParams with_cutoff(BarrierParams b, double cutoff) {
+    b.cutoff = std::min(b.cutoff, cutoff);
+    return b;
+  }
   static PointTerm make_point_term(const FabricParams& p) {
     return PointTerm(AttractorGeometry<3>(LogCoshPotential<3>(p.ee_geometry_gain, p.ee_geometry_sharpness)),
                      TanhMassEnergy<3>(p.ee_mass));
@@ -339,6 +353,7 @@ class FabricController {
     }
     // Position guard with braking room, then the hard box.
     diag_.clamped_joints = 0;
+    if (!impl_->params.enforce_state_limits) return a;
     for (int j = 0; j < N; ++j) {
       double alo = -abound[j], ahi = abound[j];
       alo = std::max(alo, lo[j]);

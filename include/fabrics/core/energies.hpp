@@ -8,6 +8,7 @@
 #include <fabrics/core/spec.hpp>
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace fabrics {
@@ -130,11 +131,16 @@ class TanhMassEnergy : public Energy<TanhMassEnergy<D>, D> {
 /// on x, so fₑ = 0 there: metric and force stay finite for every x ∈ ℝ.
 class BarrierEnergy : public Energy<BarrierEnergy, 1> {
  public:
-  /// \param gain k (> 0), \param floor x_min (> 0; default 1e-3, as BarrierParams::floor).
+  /// \param gain k (> 0), \param floor x_min (> 0; default 1e-3, as BarrierParams::floor),
+  /// \param cutoff x_c (> floor, default ∞): with a finite cutoff the metric is k(1/x − 1/x_c), so
+  /// Lₑ falls continuously to 0 at x_c where a term is switched off (no jump in the energy when a
+  /// barrier enters or leaves the active set); fₑ is unchanged.
   /// \throws Error on a non-positive or non-finite argument.
-  explicit BarrierEnergy(double gain = 1.0, double floor = 1e-3) : k_(gain), floor_(floor) {
+  explicit BarrierEnergy(double gain = 1.0, double floor = 1e-3, double cutoff = std::numeric_limits<double>::infinity())
+      : k_(gain), floor_(floor), inv_cutoff_(1.0 / cutoff) {
     if (!(gain > 0 && std::isfinite(gain))) throw Error("BarrierEnergy: gain must be positive");
     if (!(floor > 0 && std::isfinite(floor))) throw Error("BarrierEnergy: floor must be positive");
+    if (!(cutoff > floor)) throw Error("BarrierEnergy: cutoff must be larger than the floor");
   }
   /// Lₑ, Mₑ, fₑ at (x, ẋ).
   void evaluate(const Vec<1>& x, const Vec<1>& xd, EnergyEval<1>& out) const {
@@ -151,15 +157,19 @@ class BarrierEnergy : public Energy<BarrierEnergy, 1> {
       return;
     }
     const double xe = std::max(x, floor_);
-    M = k_ / xe;
+    if (!(1.0 / xe > inv_cutoff_)) {  // beyond the cutoff: off
+      L = M = f = 0.0;
+      return;
+    }
+    M = k_ * (1.0 / xe - inv_cutoff_);
     L = 0.5 * M * xd * xd;
-    f = x > floor_ ? -L / xe : 0.0;
+    f = x > floor_ ? -0.5 * k_ * xd * xd / (xe * xe) : 0.0;
   }
   /// The gain k.
   [[nodiscard]] double gain() const { return k_; }
 
  private:
-  double k_, floor_;
+  double k_, floor_, inv_cutoff_;
 };
 
 }  // namespace fabrics

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace fabrics {
 
@@ -113,6 +114,9 @@ struct BarrierParams {
   /// (and keep pushing outward) at contact and in penetration (x ≤ 0). 1e-3 by default: a
   /// millimetre in metres, or a milliradian for joint limits.
   double floor = 1e-3;
+  /// Cutoff x_c (default ∞): with a finite cutoff ψ is shifted by −ψ(x_c) and is 0 (with zero
+  /// gradient) beyond x_c, so it is continuous where a term enters or leaves the active set.
+  double cutoff = std::numeric_limits<double>::infinity();
 };
 
 /// The thesis's distance barrier on a scalar distance x. Continuous and C¹ for every x ∈ ℝ.
@@ -126,6 +130,11 @@ class BarrierPotential : public Potential<BarrierPotential, 1> {
     if (bad(p.sharpness) || !(p.sharpness > 0)) throw Error("BarrierPotential: sharpness must be > 0");
     if (bad(p.offset)) throw Error("BarrierPotential: offset must be finite");
     if (bad(p.floor) || !(p.floor > 0)) throw Error("BarrierPotential: floor must be > 0");
+    if (!(p.cutoff > p.floor)) throw Error("BarrierPotential: cutoff must be larger than the floor");
+    if (std::isfinite(p.cutoff)) {
+      double d;
+      raw(p.cutoff, psi_cutoff_, d);
+    }
   }
   /// ψ and ψ′ at the scalar distance x (as a 1-vector).
   void evaluate(const Vec<1>& xv, double& psi, Vec<1>& grad) const {
@@ -137,24 +146,35 @@ class BarrierPotential : public Potential<BarrierPotential, 1> {
   void evaluate_gradient(const Vec<1>& xv, Vec<1>& grad) const { grad[0] = derivative(xv[0]); }
   /// ψ(x) and ψ′(x) on a plain double.
   void scalar(double x, double& psi, double& dpsi) const {
+    if (!(x < p_.cutoff)) {
+      psi = dpsi = 0.0;
+      return;
+    }
+    raw(x, psi, dpsi);
+    psi -= psi_cutoff_;
+  }
+  /// ψ′(x) on a plain double (constant ψ′(x_min) below the floor, 0 beyond the cutoff).
+  [[nodiscard]] double derivative(double x) const { return x < p_.cutoff ? raw_derivative(x) : 0.0; }
+  /// The parameters.
+  [[nodiscard]] const BarrierParams& params() const { return p_; }
+
+ private:
+  void raw(double x, double& psi, double& dpsi) const {
     const double xe = std::max(x, p_.floor);
     psi = p_.barrier_gain / xe;
     if (p_.relu_gain != 0.0) psi += (p_.relu_gain / p_.sharpness) * internal::softplus(-p_.sharpness * (xe - p_.offset));
-    dpsi = derivative(x);
+    dpsi = raw_derivative(x);
     if (x < p_.floor) psi += dpsi * (x - p_.floor);  // tangent-line continuation
   }
-  /// ψ′(x) on a plain double (constant ψ′(x_min) below the floor).
-  [[nodiscard]] double derivative(double x) const {
+  double raw_derivative(double x) const {
     const double xe = std::max(x, p_.floor);
     double d = -p_.barrier_gain / (xe * xe);
     if (p_.relu_gain != 0.0) d -= p_.relu_gain * internal::sigmoid(-p_.sharpness * (xe - p_.offset));
     return d;
   }
-  /// The parameters.
-  [[nodiscard]] const BarrierParams& params() const { return p_; }
 
- private:
   BarrierParams p_;
+  double psi_cutoff_ = 0.0;
 };
 
 }  // namespace fabrics
