@@ -33,8 +33,9 @@ struct FabricParams {
   // --- end-effector attractor (thesis 3.3.1) ---
   /// Distance (m) of the 2nd and 3rd attractor points from the frame origin along its x and y axes:
   /// 0.3 m turns a 15° orientation error into an 8 cm point error, so orientation pulls about as
-  /// hard as position (0.1 m left many goals at the right position with the wrong orientation;
-  /// on seeded random Panda goals 0.1 / 0.2 / 0.3 m reached 16 / 73 / 75 %).
+  /// hard as position (with 0.1 m many goals ended at the right position with the wrong
+  /// orientation). Chosen with an out-of-tree sweep on seeded random Panda goals; the in-tree check
+  /// is the free-space reach test of test/test_controller.cpp.
   double ee_point_offset = 0.3;
   /// Geometry potential k log cosh(α‖x_d − x‖): gain k and sharpness α (1/m). The geometry acts
   /// with ‖ẋ‖²: it bends the path toward the goal while moving, without setting the speed.
@@ -53,7 +54,7 @@ struct FabricParams {
   double joint_geometry_gain = 0.5, joint_geometry_sharpness = 1.0;
   /// Isotropic joint-space mass (kg·m²): keeps the combined metric full rank. It regularises the
   /// metric like the damping of a damped-least-squares step: smaller lets the attractor points steer
-  /// more directly (0.3 / 0.1 / 0.05 reached 75 / 82 / 81 % of seeded random goals with the 0.3 m offset).
+  /// more directly; 0.1 did best in the same out-of-tree sweep (0.05 no better, 0.3 worse).
   double joint_mass = 0.1;
   /// Optional forcing toward the joint target; 0 (thesis: the joint attractor is a geometry only, so
   /// it never pulls the hand away from its goal at rest).
@@ -90,8 +91,8 @@ struct FabricParams {
   double damping = 1.0;
   /// Metric-proportional damping β (1/s) in B = b I + β Mₑ: damps each task in its own metric, so
   /// the arm descends the attractor along a well-conditioned direction instead of creeping down a
-  /// narrow valley of the plain gradient (with b I alone, most far goals took > 10 s). 5/s measured
-  /// best on seeded random Panda goals (2–40 tried): faster is underdamped at 60 Hz, slower creeps.
+  /// narrow valley of the plain gradient (with b I alone, most far goals took > 10 s). 5/s did best
+  /// in the same out-of-tree sweep (2–40 tried; both larger and smaller reached fewer goals).
   double metric_damping = 5.0;
   /// Fraction of the model's velocity limits the fabric may use (1 = the full limits).
   double velocity_scale = 0.9;

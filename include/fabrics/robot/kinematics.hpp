@@ -181,7 +181,6 @@ template <int N>
 /// on contiguous rows (spheres are sorted by link), so the inner loops vectorise.
 template <int N>
 void sphere_kinematics(const RobotModel<N>& model, KinematicsData<N>& data) {
-  (void)model;
   const int S = static_cast<int>(data.sphere_local.rows());
   const int nb = data.link_begin[1];
   data.sphere_centers.topRows(nb) = data.sphere_local.topRows(nb);

@@ -69,21 +69,11 @@ struct Obstacle {
   }
   /// A cylinder (axis = local z, centred on the origin).
   static Obstacle cylinder(double radius, double length, const Eigen::Isometry3d& X_WO) {
-    Obstacle o;
-    o.type = ShapeType::Cylinder;
-    o.radius = radius;
-    o.length = length;
-    o.X_WO = X_WO;
-    return o;
+    return swept(ShapeType::Cylinder, radius, length, X_WO);
   }
   /// A capsule (segment along local z of \p length, centred on the origin, swept by \p radius).
   static Obstacle capsule(double radius, double length, const Eigen::Isometry3d& X_WO) {
-    Obstacle o;
-    o.type = ShapeType::Capsule;
-    o.radius = radius;
-    o.length = length;
-    o.X_WO = X_WO;
-    return o;
+    return swept(ShapeType::Capsule, radius, length, X_WO);
   }
 
   /// Checks sizes, pose and velocities. \throws Error naming \p what (e.g. "obstacle 3") and the field.
@@ -130,15 +120,29 @@ struct Obstacle {
       case ShapeType::Sphere:
         half.setConstant(radius);
         break;
+      case ShapeType::Cylinder:  // the box around the cylinder's bounding box
+        half = A * Eigen::Vector3d(radius, radius, 0.5 * length);
+        break;
+      case ShapeType::Capsule:
       default:
         half = A.col(2) * (0.5 * length) + Eigen::Vector3d::Constant(radius);
-        if (type == ShapeType::Cylinder) half = A * Eigen::Vector3d(radius, radius, 0.5 * length);
     }
     return Aabb{X_WO.translation() - half, X_WO.translation() + half};
   }
 
   /// Signed distance from world point \p p_W to the obstacle, with closest point, normal, Hessian.
   [[nodiscard]] PointDistance distance(const Eigen::Vector3d& p_W) const;
+
+ private:
+  /// A shape of \p radius around a z segment of \p length (cylinder or capsule).
+  static Obstacle swept(ShapeType type, double radius, double length, const Eigen::Isometry3d& X_WO) {
+    Obstacle o;
+    o.type = type;
+    o.radius = radius;
+    o.length = length;
+    o.X_WO = X_WO;
+    return o;
+  }
 };
 
 namespace internal {
