@@ -22,6 +22,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(ccd REQUIRED)
 find_package(fcl 0.7 REQUIRED)
 find_package(urdfdom REQUIRED)
+find_package(Threads REQUIRED)
 
 # fabrics::core — spec algebra, energies, geometries, potentials (Eigen only).
 add_library(fabrics_core INTERFACE)
@@ -40,14 +41,14 @@ set_target_properties(fabrics_fabrics PROPERTIES EXPORT_NAME fabrics)
 target_link_libraries(fabrics_fabrics INTERFACE fabrics_core fcl ccd urdfdom::urdfdom_model)
 target_compile_features(fabrics_fabrics INTERFACE cxx_std_17)
 
-# fabrics::ppo — header-only PPO (Eigen only; knows nothing of fabrics).
+# fabrics::ppo — header-only PPO (Eigen and std::thread only; knows nothing of fabrics).
 add_library(fabrics_ppo INTERFACE)
 add_library(fabrics::ppo ALIAS fabrics_ppo)
 set_target_properties(fabrics_ppo PROPERTIES EXPORT_NAME ppo)
 target_include_directories(fabrics_ppo INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(fabrics_ppo INTERFACE Eigen3::Eigen)
+target_link_libraries(fabrics_ppo INTERFACE Eigen3::Eigen Threads::Threads)
 target_compile_features(fabrics_ppo INTERFACE cxx_std_17)
 
 # Install + export: find_package(fabrics CONFIG REQUIRED) from another project.
@@ -63,6 +64,7 @@ find_dependency(Eigen3 3.4 NO_MODULE)
 find_dependency(ccd)
 find_dependency(fcl 0.7)
 find_dependency(urdfdom)
+find_dependency(Threads)
 include("${CMAKE_CURRENT_LIST_DIR}/fabricsTargets.cmake")
 check_required_components(fabrics)
 ]=])

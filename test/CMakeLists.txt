@@ -53,3 +53,9 @@ add_executable(fabrics_controller_tests main.cpp test_world.cpp test_controller.
 target_link_libraries(fabrics_controller_tests PRIVATE fabrics::fabrics Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
 catch_discover_tests(fabrics_controller_tests)
+
+# ppo: networks, losses, optimiser, checkpoints, the Pendulum learning test (Eigen only).
+add_executable(fabrics_ppo_tests main.cpp test_ppo_nn.cpp test_ppo_algo.cpp)
+target_link_libraries(fabrics_ppo_tests PRIVATE fabrics::ppo Catch2::Catch2)
+target_compile_options(fabrics_ppo_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
+catch_discover_tests(fabrics_ppo_tests)

@@ -1,0 +1,551 @@
+/// \file
+/// Proximal policy optimisation (Schulman et al. 2017) for any environment type.
+///
+/// The environment concept (see README):
+/// \code
+///   struct MyEnv {
+///     ppo::Index obs_dim() const;
+///     ppo::Index act_dim() const;
+///     Eigen::VectorXf reset(std::uint64_t seed);           // first observation of an episode
+///     ppo::StepResult step(const Eigen::VectorXf& action); // {observation, reward, terminated, truncated}
+///   };
+/// \endcode
+/// `terminated`: the episode ended in a terminal state (no bootstrap); `truncated`: it was cut off
+/// (time limit), and the value of its final observation is bootstrapped. After either, the trainer
+/// calls reset() with a fresh seed derived from the configuration seed, the environment index and
+/// the episode count. Actions passed to step() are the unclipped Gaussian samples.
+///
+/// One update reads top to bottom like the algorithm: collect() a rollout of `horizon` steps in every
+/// environment, bootstrap, gae(), normalise, then `epochs` × shuffled minibatches of clipped
+/// surrogate + clipped value loss − entropy bonus (+ bounds loss), global gradient-norm clip, Adam,
+/// learning-rate schedule. Gradients of a minibatch are computed in fixed shards of `shard_size`
+/// samples and reduced in shard order, so results are bit-identical for any thread count.
+#pragma once
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <numeric>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <ppo/actor_critic.hpp>
+#include <ppo/losses.hpp>
+#include <ppo/normalizers.hpp>
+#include <ppo/optim.hpp>
+#include <ppo/rng.hpp>
+#include <ppo/serialization.hpp>
+#include <ppo/thread_pool.hpp>
+
+namespace ppo {
+
+/// What an environment's step() returns.
+struct StepResult {
+  Eigen::VectorXf observation;  ///< Observation after the step (the final one when the episode ends).
+  float reward = 0;             ///< Reward of the step.
+  bool terminated = false;      ///< Terminal state reached: no bootstrapping.
+  bool truncated = false;       ///< Cut off (time limit): bootstrap with V(observation).
+};
+
+/// Hyper-parameters. Defaults follow rl-games as the thesis used it (Table 3.6: ε 0.2, γ 0.99,
+/// λ 0.95, lr 5e-4) and rl-games' IsaacGym configurations for the rest.
+struct PPOConfig {
+  Index horizon = 32;            ///< Steps per environment per update (rl-games horizon_length).
+  int epochs = 5;                ///< Passes over each rollout (rl-games mini_epochs).
+  Index minibatch_size = 1024;   ///< Samples per gradient step (the last minibatch may be smaller).
+  Index shard_size = 256;        ///< Samples per gradient shard (threads' unit of work; fixes the arithmetic).
+  double gamma = 0.99;           ///< Discount γ (thesis).
+  double lambda = 0.95;          ///< GAE λ (thesis).
+  LossCoefficients loss;         ///< Clip ε, value clipping, loss weights.
+  double lr = 5e-4;              ///< Initial learning rate (thesis).
+  LrSchedule schedule = LrSchedule::kAdaptiveKl;  ///< rl-games "adaptive".
+  double kl_target = 0.008;      ///< Adaptive schedule's KL target (rl-games kl_threshold).
+  double max_grad_norm = 1.0;    ///< Global gradient-norm clip (rl-games grad_norm); ≤ 0: off.
+  bool normalize_advantage = true;  ///< Zero-mean unit-variance advantages per minibatch.
+  bool normalize_obs = true;     ///< Running observation normalisation (rl-games normalize_input).
+  double obs_clip = 5.0;         ///< Clip of normalised observations (rl-games clip_observations 5).
+  bool normalize_value = true;   ///< The critic predicts normalised returns (rl-games normalize_value).
+  bool scale_rewards = false;    ///< Divide rewards by the running std of the discounted return.
+  double log_std_init = 0.0;     ///< Initial log σ (σ = 1).
+  int threads = 1;               ///< Worker threads (the caller included).
+  std::uint64_t seed = 0;        ///< Seed of every random choice (initialisation, actions, shuffles, resets).
+};
+
+/// Diagnostics of one update.
+struct UpdateStats {
+  std::int64_t update = 0;          ///< Updates done, this one included.
+  std::int64_t env_steps = 0;       ///< Environment steps done in all.
+  std::int64_t episodes = 0;        ///< Episodes completed during this rollout.
+  double mean_return = 0;           ///< Mean undiscounted return of those episodes (NaN if none).
+  double mean_length = 0;           ///< Their mean length (NaN if none).
+  double policy_loss = 0;           ///< Mean clipped surrogate.
+  double value_loss = 0;            ///< Mean value loss (normalised space when normalize_value).
+  double bounds_loss = 0;           ///< Mean bounds loss.
+  double entropy = 0;               ///< Policy entropy (per sample).
+  double approx_kl = 0;             ///< Mean KL estimate over the minibatches.
+  double clip_fraction = 0;         ///< Mean fraction of clipped ratios.
+  double explained_variance = 0;    ///< Of the rollout's values for its returns.
+  double grad_norm = 0;             ///< Mean global gradient norm before clipping.
+  double lr = 0;                    ///< Learning rate at the end of the update.
+  double mean_std = 0;              ///< Mean σ of the policy.
+  double collect_seconds = 0;       ///< Wall time of the rollout.
+  double learn_seconds = 0;         ///< Wall time of the learning phase.
+  double steps_per_second = 0;      ///< Rollout steps / (collect + learn) seconds.
+};
+
+/// The PPO trainer over environments of type Env (float32 networks).
+template <class Env>
+class PPO {
+ public:
+  using Mat = Eigen::MatrixXf;  ///< Batch matrix.
+  using Vec = Eigen::VectorXf;  ///< Flat vector.
+
+  /// Trains \p model on \p envs with \p config; initialises the model's parameters from config.seed.
+  PPO(std::vector<Env> envs, ActorCritic<float> model, PPOConfig config)
+      : envs_(std::move(envs)), model_(std::move(model)), cfg_(config), pool_(config.threads), rng_(config.seed) {
+    E_ = static_cast<Index>(envs_.size());
+    if (E_ == 0) throw Error("PPO: no environments");
+    if (cfg_.horizon < 1 || cfg_.epochs < 1 || cfg_.minibatch_size < 1 || cfg_.shard_size < 1)
+      throw Error("PPO: horizon, epochs, minibatch_size and shard_size must be positive");
+    for (Index e = 0; e < E_; ++e) {
+      if (envs_[e].obs_dim() != model_.obs_dim() || envs_[e].act_dim() != model_.act_dim())
+        throw Error("PPO: environment " + std::to_string(e) + " has obs/act dims " + std::to_string(envs_[e].obs_dim()) +
+                    "/" + std::to_string(envs_[e].act_dim()) + ", the model " + std::to_string(model_.obs_dim()) + "/" +
+                    std::to_string(model_.act_dim()));
+    }
+    const Index D = model_.obs_dim(), A = model_.act_dim(), N = E_ * cfg_.horizon;
+    Rng init_rng(derive_seed(cfg_.seed, 0x1417));
+    model_.init(init_rng, cfg_.log_std_init);
+    adam_.resize(model_.params().size());
+    sched_.kind = cfg_.schedule, sched_.initial = sched_.lr = cfg_.lr, sched_.kl_target = cfg_.kl_target;
+    obs_norm_.reset(D);
+    value_norm_.reset(1);
+    ret_norm_.reset(1);
+    obs_.resize(D, N), act_.resize(A, N);
+    logp_.resize(N), val_.resize(N), rew_.resize(N), nval_.resize(N), adv_.resize(N), ret_.resize(N);
+    val_l_.resize(N), ret_l_.resize(N);
+    term_.assign(N, 0), trunc_.assign(N, 0);
+    raw_.resize(D, E_), cur_.resize(D, E_), final_raw_.resize(D, E_), step_act_.resize(A, E_);
+    ep_return_.assign(E_, 0.0), ep_length_.assign(E_, 0), ep_count_.assign(E_, 0), disc_ret_.assign(E_, 0.0);
+    env_rng_.clear();
+    for (Index e = 0; e < E_; ++e) env_rng_.emplace_back(derive_seed(cfg_.seed, 0x10000 + e));
+    const Index cap = std::max<Index>(cfg_.shard_size, 1);
+    work_.resize(pool_.size());
+    for (auto& w : work_) model_.reserve(w, cap);
+    const Index shards = (std::min(cfg_.minibatch_size, N) + cap - 1) / cap;
+    shard_grad_.assign(std::max<Index>(shards, 1), Vec::Zero(model_.params().size()));
+    shard_dlog_.assign(shard_grad_.size(), Vec::Zero(A));
+    shard_stats_.resize(shard_grad_.size());
+    shard_work_.resize(shard_grad_.size());
+    for (auto& r : shard_work_) r.resize(1, cap);
+    grad_.setZero(model_.params().size());
+    mb_obs_.resize(D, std::min(cfg_.minibatch_size, N)), mb_act_.resize(A, mb_obs_.cols());
+    mb_.resize(4, mb_obs_.cols());
+    perm_.resize(N);
+    reset_all();
+  }
+
+  /// Number of environments.
+  Index num_envs() const { return E_; }
+  /// The model being trained.
+  const ActorCritic<float>& model() const { return model_; }
+  /// The model (mutable: e.g. to set log σ clamps).
+  ActorCritic<float>& model() { return model_; }
+  /// The configuration.
+  const PPOConfig& config() const { return cfg_; }
+  /// Observation statistics.
+  const RunningMeanStd& obs_normalizer() const { return obs_norm_; }
+  /// The environments.
+  std::vector<Env>& envs() { return envs_; }
+  /// Environment steps done.
+  std::int64_t env_steps() const { return steps_; }
+  /// Updates done.
+  std::int64_t updates() const { return updates_; }
+  /// Current learning rate.
+  double lr() const { return sched_.lr; }
+
+  /// One update: collect, bootstrap, GAE, learn. Returns its diagnostics.
+  UpdateStats update(std::int64_t planned_updates = 0) {
+    UpdateStats st;
+    const auto t0 = std::chrono::steady_clock::now();
+    collect(st);
+    const auto t1 = std::chrono::steady_clock::now();
+    advantages(st);
+    sched_.on_update(updates_, planned_updates);
+    learn(st);
+    const auto t2 = std::chrono::steady_clock::now();
+    ++updates_;
+    st.update = updates_;
+    st.env_steps = steps_;
+    st.lr = sched_.lr;
+    st.mean_std = model_.log_std().unaryExpr([&](float x) { return std::exp(model_.distribution().clamped(x)); }).mean();
+    st.collect_seconds = std::chrono::duration<double>(t1 - t0).count();
+    st.learn_seconds = std::chrono::duration<double>(t2 - t1).count();
+    st.steps_per_second = static_cast<double>(E_ * cfg_.horizon) / std::max(1e-9, st.collect_seconds + st.learn_seconds);
+    return st;
+  }
+
+  /// Runs as many whole updates as fit in \p total_steps environment steps (at least one), so the
+  /// budget is never exceeded; \p on_update(stats) after each (return false from it to stop early).
+  template <class Callback>
+  void train(std::int64_t total_steps, Callback&& on_update) {
+    const std::int64_t per = E_ * cfg_.horizon;
+    const std::int64_t planned = updates_ + std::max<std::int64_t>(1, (total_steps - steps_) / per);
+    while (updates_ < planned) {
+      const UpdateStats st = update(planned);
+      if (!on_update(st)) break;
+    }
+  }
+  /// Runs as many whole updates as fit in \p total_steps environment steps (at least one).
+  void train(std::int64_t total_steps) {
+    train(total_steps, [](const UpdateStats&) { return true; });
+  }
+
+  /// Writes the whole training state (weights, Adam moments, normalisers, RNG states, counters) as
+  /// safetensors, atomically. Environments are not saved: on load every environment starts a new episode.
+  void save_checkpoint(const std::string& path) const {
+    SafetensorsWriter w;
+    w.metadata("format", "ppo-checkpoint");
+    w.metadata("spec", model_.spec());
+    for (const TensorInfo& t : model_.tensors()) {
+      w.add(t.name, shape64(t.shape), model_.params().data() + t.offset, t.size());
+      w.add("optim.m." + t.name, shape64(t.shape), adam_.m().data() + t.offset, t.size());
+      w.add("optim.v." + t.name, shape64(t.shape), adam_.v().data() + t.offset, t.size());
+    }
+    const std::int64_t counters[3] = {adam_.steps(), steps_, updates_};
+    w.add("progress.counters", {3}, counters, 3);
+    w.add("optim.lr", {1}, &sched_.lr, 1);
+    add_norm(w, "obs_norm", obs_norm_);
+    add_norm(w, "value_norm", value_norm_);
+    add_norm(w, "reward_scale", ret_norm_);
+    w.add("rng.state", {4}, rng_.state().data(), 4);
+    std::vector<std::uint64_t> env_states;
+    for (const auto& r : env_rng_) env_states.insert(env_states.end(), r.state().begin(), r.state().end());
+    w.add("rng.envs", {E_, 4}, env_states.data(), env_states.size());
+    std::vector<std::int64_t> counts(ep_count_.begin(), ep_count_.end());
+    w.add("progress.episodes", {E_}, counts.data(), counts.size());
+    w.write(path);
+  }
+
+  /// Restores a checkpoint of save_checkpoint(); everything is validated before anything changes.
+  void load_checkpoint(const std::string& path) {
+    const SafetensorsFile f = SafetensorsFile::load(path);
+    if (f.metadata("format") != "ppo-checkpoint")
+      throw Error("'" + path + "': not a ppo checkpoint (metadata format '" + f.metadata("format") + "')");
+    if (f.metadata("spec") != model_.spec())
+      throw Error("'" + path + "': network structure differs: file has '" + f.metadata("spec") + "', model is '" +
+                  model_.spec() + "'");
+    Vec p(model_.params().size()), m(p.size()), v(p.size());
+    for (const TensorInfo& t : model_.tensors()) {
+      f.read(t.name, shape64(t.shape), p.data() + t.offset, t.size());
+      f.read("optim.m." + t.name, shape64(t.shape), m.data() + t.offset, t.size());
+      f.read("optim.v." + t.name, shape64(t.shape), v.data() + t.offset, t.size());
+    }
+    if (!p.allFinite() || !m.allFinite() || !v.allFinite()) throw Error("'" + path + "': non-finite parameters or moments");
+    std::int64_t counters[3];
+    f.read("progress.counters", {3}, counters, 3);
+    double lr = 0;
+    f.read("optim.lr", {1}, &lr, 1);
+    RunningMeanStd on = read_norm(f, "obs_norm", model_.obs_dim()), vn = read_norm(f, "value_norm", 1),
+                   rn = read_norm(f, "reward_scale", 1);
+    std::array<std::uint64_t, 4> rs;
+    f.read("rng.state", {4}, rs.data(), 4);
+    std::vector<std::uint64_t> es(4 * E_);
+    f.read("rng.envs", {E_, 4}, es.data(), es.size());
+    std::vector<std::int64_t> counts(E_);
+    f.read("progress.episodes", {E_}, counts.data(), counts.size());
+    // Everything read and valid: commit.
+    model_.params() = p;
+    adam_.m() = m, adam_.v() = v, adam_.steps() = counters[0];
+    steps_ = counters[1], updates_ = counters[2];
+    sched_.lr = lr;
+    obs_norm_ = on, value_norm_ = vn, ret_norm_ = rn;
+    rng_.set_state(rs);
+    for (Index e = 0; e < E_; ++e) env_rng_[e].set_state({es[4 * e], es[4 * e + 1], es[4 * e + 2], es[4 * e + 3]});
+    for (Index e = 0; e < E_; ++e) ep_count_[e] = counts[e];
+    reset_all(false);
+  }
+
+  /// Writes the policy alone (actor weights, log σ, observation normaliser) for ppo::Policy.
+  void export_policy(const std::string& path) const {
+    SafetensorsWriter w;
+    w.metadata("format", "ppo-policy");
+    w.metadata("spec", model_.actor().spec());
+    w.metadata("act_dim", std::to_string(model_.act_dim()));
+    w.metadata("obs_clip", std::to_string(cfg_.normalize_obs ? cfg_.obs_clip : 0.0));
+    w.metadata("normalize_obs", cfg_.normalize_obs ? "true" : "false");
+    for (const TensorInfo& t : model_.actor().tensors())
+      w.add(t.name, shape64(t.shape), model_.params().data() + t.offset, t.size());
+    w.add("actor.log_std", {model_.act_dim()}, model_.params().data() + model_.log_std_offset(), model_.act_dim());
+    add_norm(w, "obs_norm", obs_norm_);
+    w.write(path);
+  }
+
+  /// Deterministic action (the mean) for one raw observation, normalised as in training.
+  Vec act_deterministic(const Vec& obs) {
+    Mat x(model_.obs_dim(), 1);
+    normalize_obs(obs, x);
+    model_.forward(work_[0], x);
+    return model_.mean(work_[0], 1);
+  }
+
+ private:
+  static std::vector<std::int64_t> shape64(const std::vector<Index>& s) { return {s.begin(), s.end()}; }
+  static void add_norm(SafetensorsWriter& w, const std::string& name, const RunningMeanStd& n) {
+    w.add(name + ".mean", {n.dim()}, n.mean().data(), n.dim());
+    w.add(name + ".var", {n.dim()}, n.var().data(), n.dim());
+    const double c = n.count();
+    w.add(name + ".count", {1}, &c, 1);
+  }
+  static RunningMeanStd read_norm(const SafetensorsFile& f, const std::string& name, Index dim) {
+    Eigen::VectorXd mean(dim), var(dim);
+    double count = 0;
+    f.read(name + ".mean", {dim}, mean.data(), dim);
+    f.read(name + ".var", {dim}, var.data(), dim);
+    f.read(name + ".count", {1}, &count, 1);
+    RunningMeanStd n(dim);
+    try {
+      n.set(mean, var, count);
+    } catch (const Error& e) {
+      throw Error("'" + f.what() + "': " + name + ": " + e.what());
+    }
+    return n;
+  }
+
+  template <class In, class Out>
+  void normalize_obs(const In& raw, Out& out) const {
+    if (cfg_.normalize_obs) obs_norm_.normalize(raw, out, cfg_.obs_clip);
+    else out = raw;
+  }
+  float denormalize_value(float v) const {
+    if (!cfg_.normalize_value) return v;
+    return static_cast<float>(v * std::sqrt(value_norm_.var()(0) + 1e-8) + value_norm_.mean()(0));
+  }
+
+  // Starts an episode in every environment; \p observe adds the first observations to the statistics
+  // (not after loading a checkpoint, whose statistics are restored as saved).
+  void reset_all(bool observe = true) {
+    for (Index e = 0; e < E_; ++e) start_episode(e);
+    if (cfg_.normalize_obs && observe) obs_norm_.update(raw_);
+    normalize_obs(raw_, cur_);
+  }
+  void start_episode(Index e) {
+    const Eigen::VectorXf o = envs_[e].reset(derive_seed(cfg_.seed, (static_cast<std::uint64_t>(e) << 32) ^ ep_count_[e]++));
+    check_obs(o, e, "reset");
+    raw_.col(e) = o;
+    ep_return_[e] = 0, ep_length_[e] = 0, disc_ret_[e] = 0;
+  }
+  void check_obs(const Eigen::VectorXf& o, Index e, const char* where) const {
+    if (o.size() != model_.obs_dim())
+      throw Error("PPO: environment " + std::to_string(e) + " " + where + "() returned " + std::to_string(o.size()) +
+                  " observations, expected " + std::to_string(model_.obs_dim()));
+    if (!o.allFinite()) throw Error("PPO: environment " + std::to_string(e) + " " + where + "() returned a non-finite observation");
+  }
+
+  // Policy and value of the current observations cur_ (columns 0..E−1), in shards over the pool.
+  template <class F>
+  void infer(const Mat& x, Index n, F&& per_column) {
+    const Index cap = cfg_.shard_size;
+    const Index shards = (n + cap - 1) / cap;
+    pool_.run(shards, [&](std::int64_t s, int w) {
+      const Index b = s * cap, len = std::min(cap, n - b);
+      auto& work = work_[w];
+      model_.forward(work, x.middleCols(b, len));
+      for (Index j = 0; j < len; ++j) per_column(b + j, work, j);
+    });
+  }
+
+  void collect(UpdateStats& st) {
+    const auto& dist = model_.distribution();
+    const Eigen::VectorXf raw_log_std = model_.log_std();
+    double ret_sum = 0, len_sum = 0;
+    std::int64_t episodes = 0;
+    std::vector<Index> truncated;
+    for (Index t = 0; t < cfg_.horizon; ++t) {
+      const Index k0 = t * E_;
+      obs_.middleCols(k0, E_) = cur_;
+      infer(cur_, E_, [&](Index e, typename ActorCritic<float>::Work& w, Index j) {
+        auto mean = model_.mean(w, j + 1).col(j);
+        auto a = step_act_.col(e);
+        dist.sample(mean, raw_log_std, env_rng_[e], a);
+        act_.col(k0 + e) = a;
+        Eigen::Matrix<float, 1, 1> lp;
+        dist.log_prob(mean, raw_log_std, a, lp);
+        logp_(k0 + e) = lp(0);
+        val_(k0 + e) = denormalize_value(model_.value(w, j + 1)(0, j));
+      });
+      pool_.run(E_, [&](std::int64_t e, int) {
+        StepResult r = envs_[e].step(step_act_.col(e));
+        check_obs(r.observation, e, "step");
+        if (!std::isfinite(r.reward)) throw Error("PPO: environment " + std::to_string(e) + " returned a non-finite reward");
+        const Index k = k0 + e;
+        term_[k] = r.terminated, trunc_[k] = r.truncated && !r.terminated;
+        rew_(k) = r.reward;
+        ep_return_[e] += r.reward, ep_length_[e] += 1;
+        raw_.col(e) = r.observation;
+        if (r.terminated || r.truncated) final_raw_.col(e) = r.observation;
+      });
+      steps_ += E_;
+      if (cfg_.scale_rewards) {
+        Eigen::Matrix<double, 1, Eigen::Dynamic> rets(1, E_);
+        for (Index e = 0; e < E_; ++e) rets(e) = disc_ret_[e] = disc_ret_[e] * cfg_.gamma + rew_(k0 + e);
+        ret_norm_.update(rets);
+        const float scale = static_cast<float>(1.0 / std::sqrt(ret_norm_.var()(0) + 1e-8));
+        rew_.segment(k0, E_) *= scale;
+      }
+      truncated.clear();
+      for (Index e = 0; e < E_; ++e) {
+        const Index k = k0 + e;
+        if (term_[k] || trunc_[k]) {
+          ret_sum += ep_return_[e], len_sum += ep_length_[e], ++episodes;
+          if (trunc_[k]) truncated.push_back(e);
+          start_episode(e);
+        }
+      }
+      // Bootstrap values of truncated episodes' final observations (normalised with current statistics).
+      if (!truncated.empty()) {
+        Mat fx(model_.obs_dim(), static_cast<Index>(truncated.size()));
+        for (std::size_t i = 0; i < truncated.size(); ++i) {
+          auto col = fx.col(static_cast<Index>(i));
+          auto src = final_raw_.col(truncated[i]);
+          if (cfg_.normalize_obs) obs_norm_.normalize(src, col, cfg_.obs_clip);
+          else col = src;
+        }
+        infer(fx, fx.cols(), [&](Index i, typename ActorCritic<float>::Work& w, Index j) {
+          nval_(k0 + truncated[i]) = denormalize_value(model_.value(w, j + 1)(0, j));
+        });
+      }
+      if (cfg_.normalize_obs) obs_norm_.update(raw_);
+      normalize_obs(raw_, cur_);
+    }
+    // V of the state after every step that did not end its episode: the next step's value, and
+    // for the last step the value of the current observations.
+    const Index T = cfg_.horizon;
+    for (Index t = 0; t + 1 < T; ++t)
+      for (Index e = 0; e < E_; ++e) {
+        const Index k = t * E_ + e;
+        if (!term_[k] && !trunc_[k]) nval_(k) = val_(k + E_);
+      }
+    infer(cur_, E_, [&](Index e, typename ActorCritic<float>::Work& w, Index j) {
+      const Index k = (T - 1) * E_ + e;
+      if (!term_[k] && !trunc_[k]) nval_(k) = denormalize_value(model_.value(w, j + 1)(0, j));
+    });
+    for (Index e = 0; e < E_; ++e)
+      if (term_[(T - 1) * E_ + e]) nval_((T - 1) * E_ + e) = 0;
+    for (Index k = 0; k < E_ * T; ++k)
+      if (term_[k]) nval_(k) = 0;
+    st.episodes = episodes;
+    st.mean_return = episodes ? ret_sum / episodes : std::nan("");
+    st.mean_length = episodes ? len_sum / episodes : std::nan("");
+  }
+
+  void advantages(UpdateStats& st) {
+    const Index N = E_ * cfg_.horizon;
+    gae(rew_.data(), val_.data(), nval_.data(), term_.data(), trunc_.data(), cfg_.horizon, E_,
+        static_cast<float>(cfg_.gamma), static_cast<float>(cfg_.lambda), adv_.data(), ret_.data());
+    st.explained_variance = explained_variance(val_.data(), ret_.data(), N);
+    if (cfg_.normalize_value) {
+      value_norm_.update(ret_.transpose().cast<double>());
+      const double mu = value_norm_.mean()(0), sd = std::sqrt(value_norm_.var()(0) + 1e-8);
+      ret_l_ = ((ret_.cast<double>().array() - mu) / sd).cast<float>();
+      val_l_ = ((val_.cast<double>().array() - mu) / sd).cast<float>();
+    } else {
+      ret_l_ = ret_, val_l_ = val_;
+    }
+  }
+
+  void learn(UpdateStats& st) {
+    const Index N = E_ * cfg_.horizon, A = model_.act_dim();
+    const Index M = std::min(cfg_.minibatch_size, N), cap = cfg_.shard_size;
+    std::iota(perm_.begin(), perm_.end(), Index(0));
+    LossStats total;
+    double grad_norm_sum = 0;
+    int minibatches = 0;
+    const auto& dist = model_.distribution();
+    for (int epoch = 0; epoch < cfg_.epochs; ++epoch) {
+      for (Index i = N - 1; i > 0; --i) std::swap(perm_[i], perm_[rng_.below(static_cast<std::uint64_t>(i) + 1)]);
+      for (Index b0 = 0; b0 < N; b0 += M) {
+        const Index m = std::min(M, N - b0);
+        // Gather the minibatch.
+        for (Index j = 0; j < m; ++j) {
+          const Index k = perm_[b0 + j];
+          mb_obs_.col(j) = obs_.col(k);
+          mb_act_.col(j) = act_.col(k);
+          mb_(0, j) = adv_(k), mb_(1, j) = ret_l_(k), mb_(2, j) = val_l_(k), mb_(3, j) = logp_(k);
+        }
+        if (cfg_.normalize_advantage && m > 1) {
+          const double mu = mb_.row(0).head(m).cast<double>().mean();
+          const double sd = std::sqrt((mb_.row(0).head(m).cast<double>().array() - mu).square().sum() / (m - 1));
+          mb_.row(0).head(m) = ((mb_.row(0).head(m).cast<double>().array() - mu) / (sd + 1e-8)).cast<float>();
+        }
+        const Eigen::VectorXf raw_log_std = model_.log_std();
+        const Index shards = (m + cap - 1) / cap;
+        pool_.run(shards, [&](std::int64_t s, int w) {
+          const Index b = s * cap, len = std::min(cap, m - b);
+          auto& work = work_[w];
+          auto x = mb_obs_.middleCols(b, len);
+          model_.forward(work, x);
+          shard_grad_[s].setZero();
+          shard_dlog_[s].setZero();
+          const float* adv = mb_.row(0).data() + b;
+          const float* ret = mb_.row(1).data() + b;
+          const float* old_v = mb_.row(2).data() + b;
+          const float* old_lp = mb_.row(3).data() + b;
+          shard_stats_[s] = ppo_loss(dist, cfg_.loss, model_.mean(work, len), raw_log_std, model_.value(work, len),
+                                     mb_act_.middleCols(b, len), old_lp, adv, ret, old_v, m, model_.dmean(work, len),
+                                     model_.dvalue(work, len), shard_dlog_[s], shard_work_[s].leftCols(len));
+          model_.backward(work, x, shard_grad_[s].data());
+        });
+        grad_.setZero();
+        LossStats mbst;
+        for (Index s = 0; s < shards; ++s) {
+          grad_ += shard_grad_[s];
+          grad_.tail(A) += shard_dlog_[s];
+          mbst += shard_stats_[s];
+        }
+        for (Index i = 0; i < A; ++i)
+          if (dist.passes(raw_log_std(i))) grad_(model_.log_std_offset() + i) -= static_cast<float>(cfg_.loss.entropy_coef);
+        grad_norm_sum += clip_grad_norm(grad_, cfg_.max_grad_norm);
+        adam_.step(model_.params(), grad_, sched_.lr);
+        sched_.on_minibatch(mbst.approx_kl);
+        total += mbst;
+        ++minibatches;
+      }
+    }
+    const double inv = minibatches ? 1.0 / minibatches : 0.0;
+    st.policy_loss = total.policy_loss * inv, st.value_loss = total.value_loss * inv;
+    st.bounds_loss = total.bounds_loss * inv, st.approx_kl = total.approx_kl * inv;
+    st.clip_fraction = total.clip_fraction * inv, st.grad_norm = grad_norm_sum * inv;
+    st.entropy = dist.entropy(model_.log_std());
+  }
+
+  std::vector<Env> envs_;
+  ActorCritic<float> model_;
+  PPOConfig cfg_;
+  ThreadPool pool_;
+  Rng rng_;
+  Index E_ = 0;
+  Adam<float> adam_;
+  LrScheduler sched_;
+  RunningMeanStd obs_norm_, value_norm_, ret_norm_;
+  std::vector<typename ActorCritic<float>::Work> work_;
+  std::vector<Rng> env_rng_;
+  Mat obs_, act_, raw_, cur_, final_raw_, step_act_, mb_obs_, mb_act_;
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> mb_;  // rows: adv, ret, old value, old log π
+  Vec logp_, val_, rew_, nval_, adv_, ret_, val_l_, ret_l_, grad_;
+  std::vector<std::uint8_t> term_, trunc_;
+  std::vector<double> ep_return_, disc_ret_;
+  std::vector<std::int64_t> ep_length_, ep_count_;
+  std::vector<Index> perm_;
+  std::vector<Vec> shard_grad_, shard_dlog_;
+  std::vector<LossStats> shard_stats_;
+  std::vector<Eigen::Matrix<float, 1, Eigen::Dynamic>> shard_work_;
+  std::int64_t steps_ = 0, updates_ = 0;
+};
+
+}  // namespace ppo

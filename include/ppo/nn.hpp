@@ -1,0 +1,850 @@
+/// \file
+/// Small neural networks with hand-written backward passes (Eigen only).
+///
+/// Data layout: a batch is a matrix with one sample per column (features × batch, column-major).
+/// Layers hold no parameters themselves: a Network describes the structure and every parameter lives
+/// in one flat vector owned by the caller (ActorCritic, Policy), so the optimizer, gradient clipping,
+/// gradient reduction across threads and checkpoints all work on flat spans. Tensors are laid out as
+/// PyTorch lays them out, so a checkpoint reads directly into torch modules:
+///   - Linear: weight [out, in] (row-major), bias [out]; y = W x + b.
+///   - Conv3d: input and output per sample in (C, D, H, W) order with W fastest (PyTorch's NCDHW for
+///     one sample); weight [C_out, C_in, k_d, k_h, k_w], bias [C_out]; no padding, no dilation.
+///   - Flatten keeps the (C, D, H, W) order, as torch.flatten does.
+///
+/// Every forward/backward runs in a caller-owned Workspace reserved for a largest batch; after
+/// reserve() no pass allocates. Backward *accumulates* parameter gradients and *assigns* the input
+/// gradient. Nothing here is thread-safe on one Workspace; give every thread its own.
+#pragma once
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <ppo/error.hpp>
+#include <ppo/rng.hpp>
+
+namespace ppo {
+
+/// Index type of every dimension.
+using Index = Eigen::Index;
+
+/// Name, shape and place (offset into the flat parameter vector) of one parameter tensor.
+struct TensorInfo {
+  std::string name;          ///< Hierarchical name, e.g. "actor.trunk.0.weight".
+  std::vector<Index> shape;  ///< PyTorch shape of the tensor.
+  Index offset = 0;          ///< First element in the flat parameter vector.
+  Index size() const {       ///< Number of elements.
+    Index n = 1;
+    for (Index d : shape) n *= d;
+    return n;
+  }
+};
+
+namespace internal {
+/// Preallocated packing buffers for Eigen's GEMM kernel (so large products do not allocate).
+template <class S>
+struct GemmBuffers {
+  S* a = nullptr;    ///< Packed left-hand blocks.
+  S* b = nullptr;    ///< Packed right-hand blocks.
+  Index size_a = 0;  ///< Capacity of a.
+  Index size_b = 0;  ///< Capacity of b.
+};
+
+/// Eigen's cache blocking for an m×n×k product, with caller-provided block buffers.
+template <class S>
+class FixedBlocking : public Eigen::internal::level3_blocking<S, S> {
+ public:
+  FixedBlocking(Index m, Index n, Index k) {
+    this->m_mc = m, this->m_nc = n, this->m_kc = k;
+    Eigen::internal::computeProductBlockingSizes<S, S, 1>(this->m_kc, this->m_mc, this->m_nc, Index(1));
+  }
+  Index size_a() const { return this->m_mc * this->m_kc; }
+  Index size_b() const { return this->m_kc * this->m_nc; }
+  void use(S* a, S* b) { this->m_blockA = a, this->m_blockB = b; }
+};
+
+/// Packing-buffer sizes an m×n×k product needs (updates the running maxima).
+template <class S>
+void gemm_need(Index m, Index n, Index k, Index& need_a, Index& need_b) {
+  if (m <= 0 || n <= 0 || k <= 0) return;
+  FixedBlocking<S> blk(m, n, k);
+  need_a = std::max(need_a, blk.size_a());
+  need_b = std::max(need_b, blk.size_b());
+}
+
+/// C (m×n, column-major, leading dimension ldc) = or += A·B, where A is m×k stored column-major
+/// (lda) or, if \p a_rm, row-major (lda), and likewise B (k×n). Uses Eigen's GEMM kernel with the
+/// buffers in \p buf; if they are too small it falls back to an ordinary (allocating) Eigen product.
+template <class S>
+void gemm(Index m, Index n, Index k, const S* A, Index lda, bool a_rm, const S* B, Index ldb, bool b_rm, S* C,
+          Index ldc, bool accumulate, const GemmBuffers<S>& buf) {
+  using Eigen::ColMajor;
+  using Eigen::RowMajor;
+  using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+  Eigen::Map<Mat, 0, Eigen::OuterStride<>> c(C, m, n, Eigen::OuterStride<>(ldc));
+  if (!accumulate) c.setZero();
+  if (m == 0 || n == 0 || k == 0) return;
+  FixedBlocking<S> blk(m, n, k);
+  if (blk.size_a() > buf.size_a || blk.size_b() > buf.size_b) {
+    using RM = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+    using CS = Eigen::OuterStride<>;
+    if (!a_rm && !b_rm) c.noalias() += Eigen::Map<const Mat, 0, CS>(A, m, k, CS(lda)) * Eigen::Map<const Mat, 0, CS>(B, k, n, CS(ldb));
+    else if (a_rm && !b_rm) c.noalias() += Eigen::Map<const RM, 0, CS>(A, m, k, CS(lda)) * Eigen::Map<const Mat, 0, CS>(B, k, n, CS(ldb));
+    else if (!a_rm && b_rm) c.noalias() += Eigen::Map<const Mat, 0, CS>(A, m, k, CS(lda)) * Eigen::Map<const RM, 0, CS>(B, k, n, CS(ldb));
+    else c.noalias() += Eigen::Map<const RM, 0, CS>(A, m, k, CS(lda)) * Eigen::Map<const RM, 0, CS>(B, k, n, CS(ldb));
+    return;
+  }
+  blk.use(buf.a, buf.b);
+  using Eigen::internal::general_matrix_matrix_product;
+  if (!a_rm && !b_rm)
+    general_matrix_matrix_product<Index, S, ColMajor, false, S, ColMajor, false, ColMajor, 1>::run(m, n, k, A, lda, B, ldb, C, 1, ldc, S(1), blk);
+  else if (a_rm && !b_rm)
+    general_matrix_matrix_product<Index, S, RowMajor, false, S, ColMajor, false, ColMajor, 1>::run(m, n, k, A, lda, B, ldb, C, 1, ldc, S(1), blk);
+  else if (!a_rm && b_rm)
+    general_matrix_matrix_product<Index, S, ColMajor, false, S, RowMajor, false, ColMajor, 1>::run(m, n, k, A, lda, B, ldb, C, 1, ldc, S(1), blk);
+  else
+    general_matrix_matrix_product<Index, S, RowMajor, false, S, RowMajor, false, ColMajor, 1>::run(m, n, k, A, lda, B, ldb, C, 1, ldc, S(1), blk);
+}
+}  // namespace internal
+
+/// Base of every layer, for scalar \p S (float for training and acting, double for gradient checks).
+template <class S>
+class Layer {
+ public:
+  using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;       ///< Batch matrix.
+  using CRef = Eigen::Ref<const Mat, 0, Eigen::OuterStride<>>;        ///< Read-only batch view.
+  using MRef = Eigen::Ref<Mat, 0, Eigen::OuterStride<>>;              ///< Writable batch view.
+
+  virtual ~Layer() = default;
+  /// Input features per sample.
+  virtual Index in_dim() const = 0;
+  /// Output features per sample.
+  virtual Index out_dim() const = 0;
+  /// Number of parameters (elements) of the layer and its children.
+  virtual Index num_params() const { return 0; }
+  /// Appends the layer's tensors, named under \p prefix, placed from \p offset on.
+  virtual void describe(const std::string& prefix, Index offset, std::vector<TensorInfo>& out) const {
+    (void)prefix, (void)offset, (void)out;
+  }
+  /// Initialises the layer's parameters at \p p (orthogonal weights, zero biases).
+  virtual void init(S* p, Rng& rng) const { (void)p, (void)rng; }
+  /// Scratch elements one forward+backward of \p batch samples needs (must grow monotonically).
+  virtual Index scratch_size(Index batch) const {
+    (void)batch;
+    return 0;
+  }
+  /// A one-line description of the structure (stored in checkpoints to detect mismatches).
+  virtual std::string spec() const = 0;
+  /// y = f(x; p). \p scratch holds scratch_size(x.cols()) elements, kept until backward.
+  virtual void forward(const S* p, const CRef& x, MRef y, S* scratch, const internal::GemmBuffers<S>& gemm) const = 0;
+  /// Accumulates ∂L/∂p into \p g and, if \p dx is not null, assigns ∂L/∂x; \p x, \p y and \p scratch
+  /// must be those of the matching forward.
+  virtual void backward(const S* p, const CRef& x, const CRef& y, const CRef& dy, MRef* dx, S* g, S* scratch,
+                        const internal::GemmBuffers<S>& gemm) const = 0;
+  /// Updates the GEMM packing-buffer sizes passes of \p batch samples need.
+  virtual void gemm_need(Index batch, Index& need_a, Index& need_b) const { (void)batch, (void)need_a, (void)need_b; }
+};
+
+namespace internal {
+/// An orthogonal (rows × cols) matrix scaled by \p gain (Saxe et al. 2014, as torch.nn.init.orthogonal_):
+/// QR of a Gaussian matrix with the signs of R's diagonal folded into Q.
+inline Eigen::MatrixXd orthogonal(Index rows, Index cols, double gain, Rng& rng) {
+  const bool tall = rows >= cols;
+  Eigen::MatrixXd a(tall ? rows : cols, tall ? cols : rows);
+  for (Index j = 0; j < a.cols(); ++j)
+    for (Index i = 0; i < a.rows(); ++i) a(i, j) = rng.normal();
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
+  Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(a.rows(), a.cols());
+  const Eigen::MatrixXd r = qr.matrixQR().topRows(a.cols()).triangularView<Eigen::Upper>();
+  for (Index j = 0; j < q.cols(); ++j)
+    if (r(j, j) < 0) q.col(j) *= -1.0;
+  return gain * (tall ? q : Eigen::MatrixXd(q.transpose()));
+}
+}  // namespace internal
+
+/// Fully connected layer y = W x + b, W ∈ R^{out×in} stored row-major (PyTorch order).
+template <class S>
+class Linear final : public Layer<S> {
+ public:
+  using typename Layer<S>::CRef;
+  using typename Layer<S>::MRef;
+  /// A layer from \p in to \p out features; weights initialised orthogonal with gain \p gain.
+  Linear(Index in, Index out, double gain = std::sqrt(2.0)) : in_(in), out_(out), gain_(gain) {
+    if (in <= 0 || out <= 0) throw Error("Linear: dimensions must be positive (in " + std::to_string(in) +
+                                         ", out " + std::to_string(out) + ")");
+  }
+  Index in_dim() const override { return in_; }
+  Index out_dim() const override { return out_; }
+  Index num_params() const override { return in_ * out_ + out_; }
+  void describe(const std::string& prefix, Index offset, std::vector<TensorInfo>& out) const override {
+    out.push_back({prefix + "weight", {out_, in_}, offset});
+    out.push_back({prefix + "bias", {out_}, offset + in_ * out_});
+  }
+  void init(S* p, Rng& rng) const override {
+    const Eigen::MatrixXd w = internal::orthogonal(out_, in_, gain_, rng);
+    weight_t(p) = w.transpose().template cast<S>();
+    bias(p).setZero();
+  }
+  std::string spec() const override {
+    return "linear(" + std::to_string(in_) + "," + std::to_string(out_) + ")";
+  }
+  void forward(const S* p, const CRef& x, MRef y, S*, const internal::GemmBuffers<S>& gemm) const override {
+    const Index n = x.cols();
+    if (n == 1) {
+      y.col(0).noalias() = weight_t(p).transpose() * x.col(0);  // GEMV: no packing buffers
+    } else {
+      internal::gemm<S>(out_, n, in_, p, in_, true, x.data(), x.outerStride(), false, y.data(), y.outerStride(), false, gemm);
+    }
+    y.colwise() += bias(p);
+  }
+  void backward(const S* p, const CRef& x, const CRef&, const CRef& dy, MRef* dx, S* g, S*, const internal::GemmBuffers<S>& gemm) const override {
+    const Index n = x.cols();
+    // ∂W (stored as Wᵀ, in × out) += x·dyᵀ; ∂b += Σ dy; dx = Wᵀ·dy.
+    internal::gemm<S>(in_, out_, n, x.data(), x.outerStride(), false, dy.data(), dy.outerStride(), true, g, in_, true, gemm);
+    bias(g) += dy.rowwise().sum();
+    if (dx) internal::gemm<S>(in_, n, out_, p, in_, false, dy.data(), dy.outerStride(), false, dx->data(), dx->outerStride(), false, gemm);
+  }
+  void gemm_need(Index batch, Index& a, Index& b) const override {
+    internal::gemm_need<S>(out_, batch, in_, a, b);
+    internal::gemm_need<S>(in_, out_, batch, a, b);
+    internal::gemm_need<S>(in_, batch, out_, a, b);
+  }
+
+ private:
+  using MapW = Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>;
+  using CMapW = Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>>;
+  // Row-major W (out × in) is, read column-major, Wᵀ (in × out).
+  CMapW weight_t(const S* p) const { return CMapW(p, in_, out_); }
+  MapW weight_t(S* p) const { return MapW(p, in_, out_); }
+  Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, 1>> bias(const S* p) const {
+    return Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, 1>>(p + in_ * out_, out_);
+  }
+  Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, 1>> bias(S* p) const {
+    return Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, 1>>(p + in_ * out_, out_);
+  }
+  Index in_, out_;
+  double gain_;
+};
+
+/// Shape of a 3-D volume: channels × depth × height × width.
+struct Volume {
+  Index c = 1, d = 1, h = 1, w = 1;  ///< Channels and extents.
+  Index size() const { return c * d * h * w; }  ///< Elements per sample.
+};
+
+/// 3-D convolution without padding: per-axis kernel and stride, (C, D, H, W) layout per sample.
+///
+/// Implementation: im2col over chunks of samples into a (voxels·samples × C_in·k³) patch matrix, one
+/// GEMM with the weight, then a transpose into (C_out, voxels) order; backward recomputes the patches.
+template <class S>
+class Conv3d final : public Layer<S> {
+ public:
+  using typename Layer<S>::CRef;
+  using typename Layer<S>::MRef;
+  using Mat = typename Layer<S>::Mat;
+  /// \p in input volume, \p out_channels filters, kernel (kd, kh, kw), stride (sd, sh, sw).
+  Conv3d(Volume in, Index out_channels, std::array<Index, 3> kernel, std::array<Index, 3> stride,
+         double gain = std::sqrt(2.0))
+      : in_(in), k_(kernel), s_(stride), gain_(gain) {
+    for (int a = 0; a < 3; ++a)
+      if (kernel[a] <= 0 || stride[a] <= 0) throw Error("Conv3d: kernel and stride must be positive");
+    const Index ext[3] = {in.d, in.h, in.w};
+    for (int a = 0; a < 3; ++a)
+      if (ext[a] < kernel[a])
+        throw Error("Conv3d: input extent " + std::to_string(ext[a]) + " smaller than kernel " +
+                    std::to_string(kernel[a]));
+    if (in.c <= 0 || out_channels <= 0) throw Error("Conv3d: channel counts must be positive");
+    out_ = {out_channels, (in.d - k_[0]) / s_[0] + 1, (in.h - k_[1]) / s_[1] + 1, (in.w - k_[2]) / s_[2] + 1};
+    patch_ = in.c * k_[0] * k_[1] * k_[2];
+    voxels_ = out_.d * out_.h * out_.w;
+    // Chunk so that one patch matrix stays near 256 k elements (1 MiB in float): cache-friendly.
+    chunk_ = std::max<Index>(1, (Index(1) << 18) / std::max<Index>(1, voxels_ * patch_));
+  }
+  /// Convenience: cubic kernel \p k and stride \p s.
+  Conv3d(Volume in, Index out_channels, Index k, Index s, double gain = std::sqrt(2.0))
+      : Conv3d(in, out_channels, {k, k, k}, {s, s, s}, gain) {}
+
+  /// Output volume.
+  Volume output() const { return out_; }
+  Index in_dim() const override { return in_.size(); }
+  Index out_dim() const override { return out_.size(); }
+  Index num_params() const override { return out_.c * patch_ + out_.c; }
+  void describe(const std::string& prefix, Index offset, std::vector<TensorInfo>& out) const override {
+    out.push_back({prefix + "weight", {out_.c, in_.c, k_[0], k_[1], k_[2]}, offset});
+    out.push_back({prefix + "bias", {out_.c}, offset + out_.c * patch_});
+  }
+  void init(S* p, Rng& rng) const override {
+    const Eigen::MatrixXd w = internal::orthogonal(out_.c, patch_, gain_, rng);
+    weight_t(p) = w.transpose().template cast<S>();
+    Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, 1>>(p + out_.c * patch_, out_.c).setZero();
+  }
+  Index scratch_size(Index batch) const override {
+    const Index n = std::min(batch, chunk_);
+    return 2 * voxels_ * n * patch_ + voxels_ * n * out_.c;
+  }
+  std::string spec() const override {
+    auto v = [](Index a, Index b, Index c) {
+      return std::to_string(a) + "x" + std::to_string(b) + "x" + std::to_string(c);
+    };
+    return "conv3d(" + std::to_string(in_.c) + "," + std::to_string(out_.c) + ",in" + v(in_.d, in_.h, in_.w) +
+           ",k" + v(k_[0], k_[1], k_[2]) + ",s" + v(s_[0], s_[1], s_[2]) + ")";
+  }
+
+  void forward(const S* p, const CRef& x, MRef y, S* scratch, const internal::GemmBuffers<S>& gemm) const override {
+    const Index batch = x.cols();
+    const Index cap = std::min(batch, chunk_);
+    for (Index b0 = 0; b0 < batch; b0 += cap) {
+      const Index n = std::min(cap, batch - b0);
+      Eigen::Map<Mat> cols(scratch, voxels_ * n, patch_);
+      Eigen::Map<Mat> out(scratch + 2 * voxels_ * cap * patch_, voxels_ * n, out_.c);
+      im2col(x, b0, n, cols);
+      internal::gemm<S>(voxels_ * n, out_.c, patch_, cols.data(), voxels_ * n, false, p, patch_, false, out.data(),
+                        voxels_ * n, false, gemm);
+      const S* bias = p + out_.c * patch_;
+      for (Index j = 0; j < n; ++j)
+        for (Index c = 0; c < out_.c; ++c)
+          y.col(b0 + j).segment(c * voxels_, voxels_).array() =
+              out.col(c).segment(j * voxels_, voxels_).array() + bias[c];
+    }
+  }
+
+  void backward(const S* p, const CRef& x, const CRef&, const CRef& dy, MRef* dx, S* g, S* scratch,
+                const internal::GemmBuffers<S>& gemm) const override {
+    const Index batch = x.cols();
+    const Index cap = std::min(batch, chunk_);
+    auto gw = Eigen::Map<Mat>(g, patch_, out_.c);
+    S* gb = g + out_.c * patch_;
+    for (Index b0 = 0; b0 < batch; b0 += cap) {
+      const Index n = std::min(cap, batch - b0);
+      Eigen::Map<Mat> cols(scratch, voxels_ * n, patch_);
+      Eigen::Map<Mat> dcols(scratch + voxels_ * cap * patch_, voxels_ * n, patch_);
+      Eigen::Map<Mat> dout(scratch + 2 * voxels_ * cap * patch_, voxels_ * n, out_.c);
+      for (Index j = 0; j < n; ++j)
+        for (Index c = 0; c < out_.c; ++c)
+          dout.col(c).segment(j * voxels_, voxels_) = dy.col(b0 + j).segment(c * voxels_, voxels_);
+      im2col(x, b0, n, cols);
+      internal::gemm<S>(patch_, out_.c, voxels_ * n, cols.data(), voxels_ * n, true, dout.data(), voxels_ * n, false,
+                        gw.data(), patch_, true, gemm);
+      for (Index c = 0; c < out_.c; ++c) gb[c] += dout.col(c).sum();
+      if (dx) {
+        internal::gemm<S>(voxels_ * n, patch_, out_.c, dout.data(), voxels_ * n, false, p, patch_, true, dcols.data(),
+                          voxels_ * n, false, gemm);
+        col2im(dcols, b0, n, *dx);
+      }
+    }
+  }
+
+ void gemm_need(Index batch, Index& a, Index& b) const override {
+    for (Index n : {std::min(batch, chunk_), batch % chunk_}) {
+      internal::gemm_need<S>(voxels_ * n, out_.c, patch_, a, b);
+      internal::gemm_need<S>(patch_, out_.c, voxels_ * n, a, b);
+      internal::gemm_need<S>(voxels_ * n, patch_, out_.c, a, b);
+    }
+  }
+
+ private:
+  Eigen::Map<const Mat> weight_t(const S* p) const { return Eigen::Map<const Mat>(p, patch_, out_.c); }
+  Eigen::Map<Mat> weight_t(S* p) const { return Eigen::Map<Mat>(p, patch_, out_.c); }
+
+  // cols(v + V·j, (c, a, b, e)) = x[b0 + j](c, od·sd + a, oh·sh + b, ow·sw + e).
+  void im2col(const CRef& x, Index b0, Index n, Eigen::Map<Mat>& cols) const {
+    for (Index j = 0; j < n; ++j) {
+      const S* src = x.col(b0 + j).data();
+      Index col = 0;
+      for (Index c = 0; c < in_.c; ++c)
+        for (Index a = 0; a < k_[0]; ++a)
+          for (Index b = 0; b < k_[1]; ++b)
+            for (Index e = 0; e < k_[2]; ++e, ++col) {
+              S* dst = cols.col(col).data() + j * voxels_;
+              for (Index od = 0; od < out_.d; ++od)
+                for (Index oh = 0; oh < out_.h; ++oh) {
+                  const S* row = src + ((c * in_.d + od * s_[0] + a) * in_.h + oh * s_[1] + b) * in_.w + e;
+                  for (Index ow = 0; ow < out_.w; ++ow) *dst++ = row[ow * s_[2]];
+                }
+            }
+    }
+  }
+  void col2im(const Eigen::Map<Mat>& dcols, Index b0, Index n, MRef& dx) const {
+    for (Index j = 0; j < n; ++j) {
+      auto col_x = dx.col(b0 + j);
+      col_x.setZero();
+      S* dst0 = col_x.data();
+      Index col = 0;
+      for (Index c = 0; c < in_.c; ++c)
+        for (Index a = 0; a < k_[0]; ++a)
+          for (Index b = 0; b < k_[1]; ++b)
+            for (Index e = 0; e < k_[2]; ++e, ++col) {
+              const S* src = dcols.col(col).data() + j * voxels_;
+              for (Index od = 0; od < out_.d; ++od)
+                for (Index oh = 0; oh < out_.h; ++oh) {
+                  S* row = dst0 + ((c * in_.d + od * s_[0] + a) * in_.h + oh * s_[1] + b) * in_.w + e;
+                  for (Index ow = 0; ow < out_.w; ++ow) row[ow * s_[2]] += *src++;
+                }
+            }
+    }
+  }
+
+  Volume in_, out_;
+  std::array<Index, 3> k_, s_;
+  double gain_;
+  Index patch_ = 0, voxels_ = 0, chunk_ = 1;
+};
+
+/// Element-wise activations.
+enum class Activation {
+  kReLU,  ///< max(0, x)
+  kELU,   ///< x for x > 0, eˣ − 1 otherwise (α = 1)
+  kTanh,  ///< tanh x
+};
+
+/// Returns "relu", "elu" or "tanh".
+inline const char* to_string(Activation a) {
+  switch (a) {
+    case Activation::kReLU: return "relu";
+    case Activation::kELU: return "elu";
+    default: return "tanh";
+  }
+}
+
+/// Element-wise activation layer of width \p dim.
+template <class S>
+class Elementwise final : public Layer<S> {
+ public:
+  using typename Layer<S>::CRef;
+  using typename Layer<S>::MRef;
+  /// Activation \p a on \p dim features.
+  Elementwise(Activation a, Index dim) : a_(a), dim_(dim) {
+    if (dim <= 0) throw Error("activation: dimension must be positive");
+  }
+  Index in_dim() const override { return dim_; }
+  Index out_dim() const override { return dim_; }
+  std::string spec() const override { return to_string(a_); }
+  /// The activation.
+  Activation activation() const { return a_; }
+  void forward(const S*, const CRef& x, MRef y, S*, const internal::GemmBuffers<S>&) const override {
+    switch (a_) {
+      case Activation::kReLU: y = x.cwiseMax(S(0)); break;
+      case Activation::kELU: y.array() = (x.array() > S(0)).select(x.array(), x.array().exp() - S(1)); break;
+      case Activation::kTanh: y.array() = x.array().tanh(); break;
+    }
+  }
+  void backward(const S*, const CRef& x, const CRef& y, const CRef& dy, MRef* dx, S*, S*,
+                const internal::GemmBuffers<S>&) const override {
+    if (!dx) return;
+    switch (a_) {
+      case Activation::kReLU: dx->array() = (x.array() > S(0)).select(dy.array(), S(0)); break;
+      case Activation::kELU:
+        dx->array() = (x.array() > S(0)).select(dy.array(), dy.array() * (y.array() + S(1)));
+        break;
+      case Activation::kTanh: dx->array() = dy.array() * (S(1) - y.array().square()); break;
+    }
+  }
+
+ private:
+  Activation a_;
+  Index dim_;
+};
+
+/// Flatten: the identity on the flat (C, D, H, W) layout; kept so a network reads like its PyTorch twin.
+template <class S>
+class Flatten final : public Layer<S> {
+ public:
+  using typename Layer<S>::CRef;
+  using typename Layer<S>::MRef;
+  /// Flattens \p dim features (already flat in memory).
+  explicit Flatten(Index dim) : dim_(dim) {}
+  Index in_dim() const override { return dim_; }
+  Index out_dim() const override { return dim_; }
+  std::string spec() const override { return "flatten"; }
+  void forward(const S*, const CRef& x, MRef y, S*, const internal::GemmBuffers<S>&) const override { y = x; }
+  void backward(const S*, const CRef&, const CRef&, const CRef& dy, MRef* dx, S*, S*,
+                const internal::GemmBuffers<S>&) const override {
+    if (dx) *dx = dy;
+  }
+
+ private:
+  Index dim_;
+};
+
+/// Layers applied one after the other. Intermediate activations live in the scratch buffer.
+template <class S>
+class Sequential final : public Layer<S> {
+ public:
+  using typename Layer<S>::CRef;
+  using typename Layer<S>::MRef;
+  using Mat = typename Layer<S>::Mat;
+  Sequential() = default;
+  /// Appends \p layer; its input width must equal the current output width.
+  Sequential& add(std::unique_ptr<Layer<S>> layer) {
+    if (!layers_.empty() && layer->in_dim() != layers_.back()->out_dim())
+      throw Error("Sequential: layer " + std::to_string(layers_.size()) + " (" + layer->spec() + ") expects " +
+                  std::to_string(layer->in_dim()) + " inputs, previous layer gives " +
+                  std::to_string(layers_.back()->out_dim()));
+    layers_.push_back(std::move(layer));
+    return *this;
+  }
+  /// Appends a Linear layer (gain √2 unless given).
+  Sequential& linear(Index out, double gain = std::sqrt(2.0)) {
+    return add(std::make_unique<Linear<S>>(out_dim(), out, gain));
+  }
+  /// Appends an activation of the current width.
+  Sequential& act(Activation a) { return add(std::make_unique<Elementwise<S>>(a, out_dim())); }
+  /// Number of layers.
+  std::size_t size() const { return layers_.size(); }
+  /// Layer \p i.
+  const Layer<S>& layer(std::size_t i) const { return *layers_.at(i); }
+
+  Index in_dim() const override { return layers_.empty() ? 0 : layers_.front()->in_dim(); }
+  Index out_dim() const override { return layers_.empty() ? 0 : layers_.back()->out_dim(); }
+  Index num_params() const override {
+    Index n = 0;
+    for (const auto& l : layers_) n += l->num_params();
+    return n;
+  }
+  void describe(const std::string& prefix, Index offset, std::vector<TensorInfo>& out) const override {
+    for (std::size_t i = 0; i < layers_.size(); ++i) {
+      layers_[i]->describe(prefix + std::to_string(i) + ".", offset, out);
+      offset += layers_[i]->num_params();
+    }
+  }
+  void init(S* p, Rng& rng) const override {
+    for (const auto& l : layers_) {
+      l->init(p, rng);
+      p += l->num_params();
+    }
+  }
+  Index scratch_size(Index batch) const override {
+    Index n = 0, widest = 0;
+    for (std::size_t i = 0; i < layers_.size(); ++i) {
+      if (i + 1 < layers_.size()) n += layers_[i]->out_dim() * batch;
+      widest = std::max(widest, layers_[i]->in_dim());
+      n += layers_[i]->scratch_size(batch);
+    }
+    return n + 2 * widest * batch;
+  }
+  std::string spec() const override {
+    std::string s = "seq[";
+    for (std::size_t i = 0; i < layers_.size(); ++i) s += (i ? ";" : "") + layers_[i]->spec();
+    return s + "]";
+  }
+
+  void forward(const S* p, const CRef& x, MRef y, S* scratch, const internal::GemmBuffers<S>& gemm) const override {
+    if (layers_.empty()) throw Error("Sequential: no layers");
+    const Index batch = x.cols();
+    S* act = scratch;
+    S* child = child_scratch(scratch, batch);
+    const S* in_ptr = nullptr;
+    for (std::size_t i = 0; i < layers_.size(); ++i) {
+      const Layer<S>& l = *layers_[i];
+      const bool last = i + 1 == layers_.size();
+      Eigen::Map<Mat> out_buf(act, l.out_dim(), batch);
+      if (i == 0) {
+        if (last) l.forward(p, x, y, child, gemm);
+        else l.forward(p, x, out_buf, child, gemm);
+      } else {
+        Eigen::Map<const Mat> in(in_ptr, l.in_dim(), batch);
+        if (last) l.forward(p, in, y, child, gemm);
+        else l.forward(p, in, out_buf, child, gemm);
+      }
+      in_ptr = act;
+      if (!last) act += l.out_dim() * batch;
+      p += l.num_params();
+      child += l.scratch_size(batch);
+    }
+  }
+
+  void backward(const S* p, const CRef& x, const CRef& y, const CRef& dy, MRef* dx, S* g, S* scratch,
+                const internal::GemmBuffers<S>& gemm) const override {
+    const Index batch = x.cols();
+    // Locate every layer's input, parameters and scratch as forward laid them out.
+    const std::size_t L = layers_.size();
+    S* grad_a = grad_buffers(scratch, batch);
+    S* grad_b = grad_a + widest() * batch;
+    Index p_off = num_params(), a_off = activations_size(batch), c_off = scratch_size(batch) - 2 * widest() * batch;
+    const S* upstream = nullptr;  // dy of layer i (null: the caller's dy)
+    for (std::size_t k = L; k-- > 0;) {
+      const Layer<S>& l = *layers_[k];
+      p_off -= l.num_params();
+      c_off -= l.scratch_size(batch);
+      const Index in_off = k == 0 ? 0 : a_off - l.in_dim() * batch;
+      S* child = scratch + c_off;
+      Eigen::Map<const Mat> in_map(scratch + in_off, l.in_dim(), batch);
+      Eigen::Map<const Mat> out_map(scratch + a_off, l.out_dim(), batch);
+      Eigen::Map<const Mat> up_map(upstream ? upstream : grad_a, l.out_dim(), batch);
+      Eigen::Map<Mat> down_map(grad_b, l.in_dim(), batch);
+      const bool last = k + 1 == L;
+      const CRef in_ref = k == 0 ? CRef(x) : CRef(in_map);
+      const CRef out_ref = last ? CRef(y) : CRef(out_map);
+      const CRef up_ref = last ? CRef(dy) : CRef(up_map);
+      if (k == 0) {
+        l.backward(p + p_off, in_ref, out_ref, up_ref, dx, g + p_off, child, gemm);
+      } else {
+        MRef down(down_map);
+        l.backward(p + p_off, in_ref, out_ref, up_ref, &down, g + p_off, child, gemm);
+        upstream = grad_b;
+        std::swap(grad_a, grad_b);
+        a_off = in_off;
+      }
+    }
+  }
+
+  void gemm_need(Index batch, Index& a, Index& b) const override {
+    for (const auto& l : layers_) l->gemm_need(batch, a, b);
+  }
+
+ private:
+  Index activations_size(Index batch) const {
+    Index n = 0;
+    for (std::size_t i = 0; i + 1 < layers_.size(); ++i) n += layers_[i]->out_dim() * batch;
+    return n;
+  }
+  Index widest() const {
+    Index w = 0;
+    for (const auto& l : layers_) w = std::max(w, l->in_dim());
+    return w;
+  }
+  S* child_scratch(S* scratch, Index batch) const { return scratch + activations_size(batch); }
+  S* grad_buffers(S* scratch, Index batch) const { return scratch + scratch_size(batch) - 2 * widest() * batch; }
+
+  std::vector<std::unique_ptr<Layer<S>>> layers_;
+};
+
+/// Several input heads, each reading a contiguous slice of the input, their outputs concatenated
+/// (in the order added) into one vector for a trunk. Slices must not overlap; inputs no head reads
+/// get zero gradient.
+template <class S>
+class Heads final : public Layer<S> {
+ public:
+  using typename Layer<S>::CRef;
+  using typename Layer<S>::MRef;
+  /// Heads over an input of \p in_dim features.
+  explicit Heads(Index in_dim) : in_(in_dim) {}
+  /// Adds head \p name reading inputs [offset, offset + net->in_dim()).
+  Heads& add(std::string name, Index offset, std::unique_ptr<Layer<S>> net) {
+    const Index len = net->in_dim();
+    if (offset < 0 || offset + len > in_)
+      throw Error("Heads: head '" + name + "' reads [" + std::to_string(offset) + ", " +
+                  std::to_string(offset + len) + ") outside the " + std::to_string(in_) + " inputs");
+    for (const auto& h : heads_)
+      if (offset < h.offset + h.net->in_dim() && h.offset < offset + len)
+        throw Error("Heads: head '" + name + "' overlaps head '" + h.name + "'");
+    heads_.push_back({std::move(name), offset, out_, std::move(net)});
+    out_ += heads_.back().net->out_dim();
+    return *this;
+  }
+  Index in_dim() const override { return in_; }
+  Index out_dim() const override { return out_; }
+  Index num_params() const override {
+    Index n = 0;
+    for (const auto& h : heads_) n += h.net->num_params();
+    return n;
+  }
+  void describe(const std::string& prefix, Index offset, std::vector<TensorInfo>& out) const override {
+    for (const auto& h : heads_) {
+      h.net->describe(prefix + h.name + ".", offset, out);
+      offset += h.net->num_params();
+    }
+  }
+  void init(S* p, Rng& rng) const override {
+    for (const auto& h : heads_) {
+      h.net->init(p, rng);
+      p += h.net->num_params();
+    }
+  }
+  Index scratch_size(Index batch) const override {
+    Index n = 0;
+    for (const auto& h : heads_) n += h.net->scratch_size(batch);
+    return n;
+  }
+  std::string spec() const override {
+    std::string s = "heads(" + std::to_string(in_) + ")[";
+    for (std::size_t i = 0; i < heads_.size(); ++i)
+      s += (i ? "|" : "") + heads_[i].name + "@" + std::to_string(heads_[i].offset) + ":" + heads_[i].net->spec();
+    return s + "]";
+  }
+  void gemm_need(Index batch, Index& a, Index& b) const override {
+    for (const auto& h : heads_) h.net->gemm_need(batch, a, b);
+  }
+  void forward(const S* p, const CRef& x, MRef y, S* scratch, const internal::GemmBuffers<S>& gemm) const override {
+    for (const auto& h : heads_) {
+      h.net->forward(p, x.middleRows(h.offset, h.net->in_dim()), y.middleRows(h.out_offset, h.net->out_dim()),
+                     scratch, gemm);
+      p += h.net->num_params();
+      scratch += h.net->scratch_size(x.cols());
+    }
+  }
+  void backward(const S* p, const CRef& x, const CRef& y, const CRef& dy, MRef* dx, S* g, S* scratch,
+                const internal::GemmBuffers<S>& gemm) const override {
+    if (dx) dx->setZero();
+    for (const auto& h : heads_) {
+      const Index n_in = h.net->in_dim(), n_out = h.net->out_dim();
+      if (dx) {
+        MRef d = dx->middleRows(h.offset, n_in);
+        h.net->backward(p, x.middleRows(h.offset, n_in), y.middleRows(h.out_offset, n_out),
+                        dy.middleRows(h.out_offset, n_out), &d, g, scratch, gemm);
+      } else {
+        h.net->backward(p, x.middleRows(h.offset, n_in), y.middleRows(h.out_offset, n_out),
+                        dy.middleRows(h.out_offset, n_out), nullptr, g, scratch, gemm);
+      }
+      p += h.net->num_params();
+      g += h.net->num_params();
+      scratch += h.net->scratch_size(x.cols());
+    }
+  }
+
+ private:
+  struct Head {
+    std::string name;
+    Index offset, out_offset;
+    std::unique_ptr<Layer<S>> net;
+  };
+  Index in_, out_ = 0;
+  std::vector<Head> heads_;
+};
+
+/// Preallocated buffers for passes of up to capacity() samples through one Network.
+template <class S>
+struct Workspace {
+  using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;  ///< Batch matrix.
+  Eigen::Matrix<S, Eigen::Dynamic, 1> scratch;  ///< Layer scratch (activations, im2col, gradients).
+  Mat output;                                    ///< out_dim × capacity.
+  Eigen::Matrix<S, Eigen::Dynamic, 1> gemm_a, gemm_b;  ///< GEMM packing buffers.
+  Index capacity = 0;                            ///< Largest batch.
+  /// The packing buffers as layers take them.
+  internal::GemmBuffers<S> gemm() { return {gemm_a.data(), gemm_b.data(), gemm_a.size(), gemm_b.size()}; }
+};
+
+/// A network structure (a root layer) with named parameter tensors over a flat parameter vector.
+template <class S>
+class Network {
+ public:
+  using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;  ///< Batch matrix.
+  using CRef = typename Layer<S>::CRef;                           ///< Read-only batch view.
+  using Vector = Eigen::Matrix<S, Eigen::Dynamic, 1>;             ///< Flat parameters.
+
+  /// Wraps \p root; tensors are named "<name>.<path>".
+  Network(std::string name, std::unique_ptr<Layer<S>> root) : name_(std::move(name)), root_(std::move(root)) {
+    root_->describe(name_ + ".", 0, tensors_);
+  }
+  /// Input features.
+  Index in_dim() const { return root_->in_dim(); }
+  /// Output features.
+  Index out_dim() const { return root_->out_dim(); }
+  /// Parameter count.
+  Index num_params() const { return root_->num_params(); }
+  /// Named tensors (offsets relative to this network's first parameter).
+  const std::vector<TensorInfo>& tensors() const { return tensors_; }
+  /// Structure description.
+  std::string spec() const { return root_->spec(); }
+  /// The root layer.
+  const Layer<S>& root() const { return *root_; }
+  /// Orthogonal initialisation of the parameters at \p p.
+  void init(S* p, Rng& rng) const { root_->init(p, rng); }
+  /// Sizes \p ws for batches of up to \p capacity samples (allocates; call outside hot loops).
+  void reserve(Workspace<S>& ws, Index capacity) const {
+    ws.capacity = capacity;
+    ws.scratch.setZero(root_->scratch_size(capacity));
+    ws.output.setZero(out_dim(), capacity);
+    // Blocking sizes depend on the product shape; take the largest over every batch size.
+    Index a = 0, b = 0;
+    for (Index n = 1; n <= capacity; ++n) root_->gemm_need(n, a, b);
+    ws.gemm_a.setZero(a);
+    ws.gemm_b.setZero(b);
+  }
+  /// Forward pass of the columns of \p x; returns a view of the out_dim × x.cols() output in \p ws.
+  auto forward(const S* p, Workspace<S>& ws, const CRef& x) const {
+    check(ws, x);
+    auto y = ws.output.leftCols(x.cols());
+    root_->forward(p, x, y, ws.scratch.data(), ws.gemm());
+    return y;
+  }
+  /// Backward pass after forward(p, ws, x): accumulates ∂L/∂p into \p g for output gradient \p dy.
+  void backward(const S* p, Workspace<S>& ws, const CRef& x, const CRef& dy, S* g) const {
+    check(ws, x);
+    if (dy.rows() != out_dim() || dy.cols() != x.cols())
+      throw Error("network '" + name_ + "': output gradient is " + std::to_string(dy.rows()) + "×" +
+                  std::to_string(dy.cols()) + ", expected " + std::to_string(out_dim()) + "×" +
+                  std::to_string(x.cols()));
+    root_->backward(p, x, ws.output.leftCols(x.cols()), dy, nullptr, g, ws.scratch.data(), ws.gemm());
+  }
+
+ private:
+  void check(const Workspace<S>& ws, const CRef& x) const {
+    if (x.rows() != in_dim())
+      throw Error("network '" + name_ + "': input has " + std::to_string(x.rows()) + " features, expected " +
+                  std::to_string(in_dim()));
+    if (x.cols() > ws.capacity)
+      throw Error("network '" + name_ + "': batch of " + std::to_string(x.cols()) +
+                  " exceeds the workspace capacity " + std::to_string(ws.capacity));
+  }
+  std::string name_;
+  std::unique_ptr<Layer<S>> root_;
+  std::vector<TensorInfo> tensors_;
+};
+
+/// A multilayer perceptron: in → hidden... (activation after each) → out (no activation), output
+/// layer gain \p out_gain (0.01 for a policy mean, 1 for a value: CleanRL/rl-games practice).
+template <class S>
+std::unique_ptr<Sequential<S>> mlp(Index in, const std::vector<Index>& hidden, Index out, Activation act,
+                                   double out_gain) {
+  auto net = std::make_unique<Sequential<S>>();
+  Index width = in;
+  for (Index h : hidden) {
+    net->add(std::make_unique<Linear<S>>(width, h));
+    net->act(act);
+    width = h;
+  }
+  net->add(std::make_unique<Linear<S>>(width, out, out_gain));
+  return net;
+}
+
+/// Sizes of the thesis's observation (Table 3.2 / 3.4): a basis-point-set volume, an exploration
+/// map volume, then `proprio` flat features, concatenated in that order.
+struct ThesisInputs {
+  Volume bps{3, 16, 16, 16};      ///< Static basis point set: vectors to the nearest obstacle point.
+  Volume explore{1, 20, 20, 20};  ///< Exploration map of visited cells.
+  Index proprio = 0;              ///< Remaining features (goal and EE keypoints, joint states, ...).
+  Index size() const { return bps.size() + explore.size() + proprio; }  ///< Observation width.
+};
+
+/// The thesis's network (Table 3.4): BPS head Conv3d 3→8 k4 s2, 8→16 k3 s2, 16→32 k2 s1 (+ReLU);
+/// exploration head Conv3d 1→4 k4 s2, 4→8 k3 s2, 8→16 k3 s1 (+ReLU); proprioception FC 256 ELU;
+/// concatenation; trunk 512-256-128 ELU; linear output of \p out features with gain \p out_gain.
+template <class S>
+std::unique_ptr<Sequential<S>> thesis_network(const ThesisInputs& in, Index out, double out_gain) {
+  if (in.proprio <= 0) throw Error("thesis_network: proprioception width must be positive");
+  auto conv_head = [](Volume v, std::array<Index, 3> ch, std::array<Index, 3> k, std::array<Index, 3> s) {
+    auto head = std::make_unique<Sequential<S>>();
+    for (int i = 0; i < 3; ++i) {
+      auto conv = std::make_unique<Conv3d<S>>(v, ch[i], k[i], s[i]);
+      v = conv->output();
+      head->add(std::move(conv));
+      head->act(Activation::kReLU);
+    }
+    head->add(std::make_unique<Flatten<S>>(v.size()));
+    return head;
+  };
+  auto heads = std::make_unique<Heads<S>>(in.size());
+  heads->add("bps", 0, conv_head(in.bps, {8, 16, 32}, {4, 3, 2}, {2, 2, 1}));
+  heads->add("explore", in.bps.size(), conv_head(in.explore, {4, 8, 16}, {4, 3, 3}, {2, 2, 1}));
+  auto proprio = std::make_unique<Sequential<S>>();
+  proprio->add(std::make_unique<Linear<S>>(in.proprio, 256));
+  proprio->act(Activation::kELU);
+  heads->add("proprio", in.bps.size() + in.explore.size(), std::move(proprio));
+  auto net = std::make_unique<Sequential<S>>();
+  net->add(std::move(heads));
+  for (Index h : {512, 256, 128}) {
+    net->linear(h);
+    net->act(Activation::kELU);
+  }
+  net->linear(out, out_gain);
+  return net;
+}
+
+}  // namespace ppo
