@@ -224,6 +224,7 @@ class PPO {
     add_norm(w, "value_norm", value_norm_);
     add_norm(w, "reward_scale", ret_norm_);
     w.add("rng.state", {4}, rng_.state().data(), 4);
+    w.add("rng.seed", {1}, &cfg_.seed, 1);
     std::vector<std::uint64_t> env_states;
     for (const auto& r : env_rng_) env_states.insert(env_states.end(), r.state().begin(), r.state().end());
     w.add("rng.envs", {E_, 4}, env_states.data(), env_states.size());
@@ -232,7 +233,8 @@ class PPO {
     w.write(path);
   }
 
-  /// Restores a checkpoint of save_checkpoint(); everything is validated before anything changes.
+  /// Restores a checkpoint of save_checkpoint() (including the run's seed, so episode seeds continue
+  /// its sequence); everything is validated before anything changes.
   void load_checkpoint(const std::string& path) {
     const SafetensorsFile f = SafetensorsFile::load(path);
     if (f.metadata("format") != "ppo-checkpoint")
@@ -255,6 +257,8 @@ class PPO {
                    rn = read_norm(f, "reward_scale", 1);
     std::array<std::uint64_t, 4> rs;
     f.read("rng.state", {4}, rs.data(), 4);
+    std::uint64_t seed = 0;
+    f.read("rng.seed", {1}, &seed, 1);
     std::vector<std::uint64_t> es(4 * E_);
     f.read("rng.envs", {E_, 4}, es.data(), es.size());
     std::vector<std::int64_t> counts(E_);
@@ -266,6 +270,7 @@ class PPO {
     sched_.lr = lr;
     obs_norm_ = on, value_norm_ = vn, ret_norm_ = rn;
     rng_.set_state(rs);
+    cfg_.seed = seed;  // episode seeds continue the saved run's sequence
     for (Index e = 0; e < E_; ++e) env_rng_[e].set_state({es[4 * e], es[4 * e + 1], es[4 * e + 2], es[4 * e + 3]});
     for (Index e = 0; e < E_; ++e) ep_count_[e] = counts[e];
     reset_all(false);
