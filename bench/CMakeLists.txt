@@ -13,3 +13,11 @@ if(FABRICS_BENCH_NATIVE)
 endif()
 add_executable(bench_controller bench_controller.cpp)
 target_link_libraries(bench_controller PRIVATE fabrics::fabrics benchmark::benchmark)
+
+# ppo: Pendulum training time and thesis-network throughput, portable and for this host's ISA
+# (bench_ppo_native always uses -march=native: its FMA peak is the reference of the fraction reported).
+add_executable(bench_ppo bench_ppo.cpp)
+target_link_libraries(bench_ppo PRIVATE fabrics::ppo benchmark::benchmark)
+add_executable(bench_ppo_native bench_ppo.cpp)
+target_link_libraries(bench_ppo_native PRIVATE fabrics::ppo benchmark::benchmark)
+target_compile_options(bench_ppo_native PRIVATE -march=native)

@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
 # The README's main job: installs what is missing, builds in Release, runs the reach example (the
 # Panda reaching behind a box; trajectory in build/release/reach_trajectory.csv) and the benchmarks
-# (medians of 5 repetitions).
+# (medians of 5 repetitions), the ppo example and the ppo benchmarks.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install_deps.sh
 cmake --workflow --preset release
 ./build/release/examples/reach build/release/reach_trajectory.csv
 ./build/release/examples/fabric_2link
+(cd build/release && ./examples/ppo_point_mass)
 for b in bench_controller bench_robot bench_core; do
   "./build/release/bench/$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 done
+# ppo: Pendulum training (300k steps) and thesis-network throughput, portable and -march=native.
+./build/release/bench/bench_ppo --benchmark_filter='Pendulum|Single|/4096/'
+./build/release/bench/bench_ppo_native

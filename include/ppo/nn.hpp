@@ -139,6 +139,8 @@ class Layer {
     (void)batch;
     return 0;
   }
+  /// Floating-point operations of one forward pass per sample (2 per multiply-add).
+  virtual double flops() const { return 0.0; }
   /// A one-line description of the structure (stored in checkpoints to detect mismatches).
   virtual std::string spec() const = 0;
   /// y = f(x; p). \p scratch holds scratch_size(x.cols()) elements, kept until backward.
@@ -182,6 +184,7 @@ class Linear final : public Layer<S> {
   Index in_dim() const override { return in_; }
   Index out_dim() const override { return out_; }
   Index num_params() const override { return in_ * out_ + out_; }
+  double flops() const override { return 2.0 * static_cast<double>(in_ * out_); }
   void describe(const std::string& prefix, Index offset, std::vector<TensorInfo>& out) const override {
     out.push_back({prefix + "weight", {out_, in_}, offset});
     out.push_back({prefix + "bias", {out_}, offset + in_ * out_});
@@ -275,6 +278,7 @@ class Conv3d final : public Layer<S> {
   Index in_dim() const override { return in_.size(); }
   Index out_dim() const override { return out_.size(); }
   Index num_params() const override { return out_.c * patch_ + out_.c; }
+  double flops() const override { return 2.0 * static_cast<double>(voxels_ * out_.c * patch_); }
   void describe(const std::string& prefix, Index offset, std::vector<TensorInfo>& out) const override {
     out.push_back({prefix + "weight", {out_.c, in_.c, k_[0], k_[1], k_[2]}, offset});
     out.push_back({prefix + "bias", {out_.c}, offset + out_.c * patch_});
@@ -597,6 +601,11 @@ class Sequential final : public Layer<S> {
   void gemm_need(Index batch, Index& a, Index& b) const override {
     for (const auto& l : layers_) l->gemm_need(batch, a, b);
   }
+  double flops() const override {
+    double f = 0;
+    for (const auto& l : layers_) f += l->flops();
+    return f;
+  }
 
  private:
   Index activations_size(Index batch) const {
@@ -670,6 +679,11 @@ class Heads final : public Layer<S> {
   }
   void gemm_need(Index batch, Index& a, Index& b) const override {
     for (const auto& h : heads_) h.net->gemm_need(batch, a, b);
+  }
+  double flops() const override {
+    double f = 0;
+    for (const auto& h : heads_) f += h.net->flops();
+    return f;
   }
   void forward(const S* p, const CRef& x, MRef y, S* scratch, const internal::GemmBuffers<S>& gemm) const override {
     for (const auto& h : heads_) {
