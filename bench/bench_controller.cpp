@@ -1,8 +1,9 @@
-// Fabric step benchmark (Release): kinematics + every component + energize + limit + integrate, for
+// Fabric step and simulator benchmarks (Release): kinematics + every component + energize + limit + integrate, for
 // the Panda with 0, 10 and 40 box obstacles around it and for the UR5e. The state follows a fixed
 // rollout so the active barrier counts are realistic; the benchmark replays its states.
 #include <fabrics/controller.hpp>
 #include <fabrics/robots/robots.hpp>
+#include <fabrics/sim/simulator.hpp>
 
 #include <benchmark/benchmark.h>
 
@@ -69,6 +70,36 @@ void BM_UR5eStep(benchmark::State& st) {
   run<6>(st, ur5e, w);
 }
 BENCHMARK(BM_UR5eStep)->Arg(0)->Arg(10)->ArgName("obstacles");
+
+// Simulator step of the Panda at 1 kHz: computed-torque tracking (RNEA) + ABA + integration, without
+// the collision monitor.
+void BM_PandaSimStep(benchmark::State& st) {
+  static const RobotModel<7> panda = robots::panda();
+  SimParams<7> p;
+  p.collisions = false;
+  Simulator<7> sim(panda, p);
+  FabricState<7> d{panda.q_neutral, Vec<7>::Zero(), Vec<7>::Zero()};
+  for (auto _ : st) benchmark::DoNotOptimize(sim.track(d));
+}
+BENCHMARK(BM_PandaSimStep);
+
+// Collision monitor per step (kinematics of all spheres + FCL world and self checks) with n boxes.
+void BM_PandaCollisionMonitor(benchmark::State& st) {
+  static const RobotModel<7> panda = robots::panda();
+  World w = boxes(static_cast<int>(st.range(0)), 11);
+  Simulator<7> sim(panda);
+  sim.set_world(&w);
+  FabricState<7> d{panda.q_neutral, Vec<7>::Zero(), Vec<7>::Zero()};
+  KinematicsData<7> kin(panda);
+  CollisionChecker<7> cc(panda);
+  forward_kinematics(panda, kin, Vec<7>(panda.q_neutral));
+  for (auto _ : st) {
+    forward_kinematics(panda, kin, sim.q());
+    sphere_kinematics(panda, kin);
+    benchmark::DoNotOptimize(cc.check(kin, w));
+  }
+}
+BENCHMARK(BM_PandaCollisionMonitor)->Arg(10)->Arg(40)->ArgName("obstacles");
 
 }  // namespace
 

@@ -48,8 +48,8 @@ foreach(robot ${regenerated})
                    -DEXPECTED=${PROJECT_SOURCE_DIR}/include/fabrics/robots/${robot}.hpp -P ${CMAKE_CURRENT_SOURCE_DIR}/regenerate.cmake)
 endforeach()
 
-# World, components and the controller.
-add_executable(fabrics_controller_tests main.cpp test_world.cpp test_controller.cpp)
+# World, components, the controller and the simulator.
+add_executable(fabrics_controller_tests main.cpp test_world.cpp test_controller.cpp test_sim.cpp)
 target_link_libraries(fabrics_controller_tests PRIVATE fabrics::fabrics Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
 catch_discover_tests(fabrics_controller_tests)

@@ -9,4 +9,5 @@
 #include <fabrics/world/world.hpp>
 #include <fabrics/components/components.hpp>
 #include <fabrics/controller.hpp>
+#include <fabrics/sim/simulator.hpp>
 #include <fabrics/version.hpp>

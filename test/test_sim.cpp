@@ -1,0 +1,171 @@
+// The simulator: passive energy conservation, agreement with direct ABA integration, bounded
+// tracking of fabric trajectories, torque limits, moving obstacles, the collision monitor, no
+// allocation in a step, clear errors.
+#include "robot_common.hpp"
+
+#include <fabrics/controller.hpp>
+#include <fabrics/robots/robots.hpp>
+#include <fabrics/sim/simulator.hpp>
+
+#include <catch2/catch.hpp>
+
+using namespace fabrics;
+using namespace fabrics::test;
+
+namespace {
+const RobotModel<7>& sim_panda() {
+  static const RobotModel<7> m = robots::panda();
+  return m;
+}
+SimParams<7> passive_params(double rate) {
+  SimParams<7> p;
+  p.rate = rate;
+  p.gravity = false;
+  p.joint_damping = p.joint_friction = p.torque_limits = p.collisions = false;
+  return p;
+}
+// Largest relative deviation of ½q̇ᵀMq̇ over 1 s of free motion without gravity.
+double energy_drift(double rate) {
+  Simulator<7> sim(sim_panda(), passive_params(rate));
+  Vec<7> q = sim_panda().q_neutral, qd;
+  qd << 0.6, -0.4, 0.5, 0.3, -0.7, 0.4, 0.8;
+  sim.reset(q, qd);
+  const double e0 = sim.kinetic_energy();
+  double worst = 0;
+  const int steps = static_cast<int>(rate);
+  for (int i = 0; i < steps; ++i) {
+    (void)sim.step(Vec<7>::Zero());
+    worst = std::max(worst, std::abs(sim.kinetic_energy() - e0) / e0);
+  }
+  return worst;
+}
+}  // namespace
+
+TEST_CASE("simulator: passive energy is conserved without gravity (first-order in dt)", "[sim][theorem]") {
+  const double d1k = energy_drift(1000.0), d10k = energy_drift(10000.0);
+  WARN("relative kinetic-energy drift over 1 s: " << d1k << " at 1 kHz, " << d10k << " at 10 kHz");
+  REQUIRE(d1k < 1e-2);
+  REQUIRE(d10k < d1k / 5.0);  // converges with the step: the dynamics conserve energy exactly
+}
+
+TEST_CASE("simulator: a free-falling unactuated arm matches direct ABA integration", "[sim]") {
+  const RobotModel<7>& m = sim_panda();
+  SimParams<7> p;
+  p.joint_damping = p.joint_friction = p.collisions = false;
+  Simulator<7> sim(m, p);
+  Vec<7> q = m.q_neutral, qd = Vec<7>::Zero();
+  sim.reset(q, qd);
+  DynamicsData<7> d(m);
+  const double h = sim.dt();
+  for (int i = 0; i < 300; ++i) {
+    (void)sim.step(Vec<7>::Zero());
+    const Vec<7> qdd = aba(m, d, q, qd, Vec<7>::Zero());
+    qd += h * qdd;
+    q += h * qd;
+  }
+  REQUIRE((sim.q() - q).norm() < 1e-12);
+  REQUIRE((sim.qd() - qd).norm() < 1e-12);
+  REQUIRE((sim.q() - m.q_neutral).norm() > 0.05);  // it really fell
+  // Against an accurate RK4 solution (h = 0.1 ms): semi-implicit Euler is first order, so the error
+  // shrinks with the simulator's step.
+  Vec<7> x = m.q_neutral, v = Vec<7>::Zero();
+  const double hr = 1e-4;
+  auto acc = [&](const Vec<7>& qq, const Vec<7>& vv) { return Vec<7>(aba(m, d, qq, vv, Vec<7>::Zero())); };
+  for (int i = 0; i < 3000; ++i) {
+    const Vec<7> k1v = acc(x, v), k1x = v;
+    const Vec<7> k2v = acc(x + 0.5 * hr * k1x, v + 0.5 * hr * k1v), k2x = v + 0.5 * hr * k1v;
+    const Vec<7> k3v = acc(x + 0.5 * hr * k2x, v + 0.5 * hr * k2v), k3x = v + 0.5 * hr * k2v;
+    const Vec<7> k4v = acc(x + hr * k3x, v + hr * k3v), k4x = v + hr * k3v;
+    x += hr / 6 * (k1x + 2 * k2x + 2 * k3x + k4x);
+    v += hr / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
+  }
+  const double e1k = (sim.q() - x).cwiseAbs().maxCoeff();
+  p.rate = 10000.0;
+  Simulator<7> fine(m, p);
+  fine.reset(m.q_neutral, Vec<7>::Zero());
+  for (int i = 0; i < 3000; ++i) (void)fine.step(Vec<7>::Zero());
+  const double e10k = (fine.q() - x).cwiseAbs().maxCoeff();
+  WARN("free fall for 0.3 s, largest joint error against RK4: " << e1k << " rad at 1 kHz, " << e10k << " at 10 kHz");
+  REQUIRE(e1k < 2e-2);
+  REQUIRE(e10k < e1k / 5.0);
+}
+
+TEST_CASE("simulator: computed-torque tracking of a fabric trajectory stays within 10 mrad", "[sim][tracking]") {
+  const RobotModel<7>& m = sim_panda();
+  FabricController<7> fabric(m);
+  Eigen::Isometry3d goal = ee_pose(m, Vec<7>(m.q_neutral));
+  goal.translation() += Eigen::Vector3d(0.1, 0.25, -0.2);
+  fabric.set_goal(goal);
+  Simulator<7> sim(m);
+  FabricState<7> s;
+  s.q = m.q_neutral;
+  sim.reset(s.q, s.qd);
+  const double dt = 1.0 / 60.0;
+  const int sub = static_cast<int>(std::lround(dt * sim.params().rate));  // ≈ 17 physics steps per tick
+  double worst = 0;
+  for (int tick = 0; tick < 300; ++tick) {
+    const FabricState<7> next = fabric.step(s, dt);
+    for (int k = 1; k <= sub; ++k) {
+      const double a = static_cast<double>(k) / sub;
+      FabricState<7> d;  // linear interpolation between fabric ticks
+      d.q = (1 - a) * s.q + a * next.q;
+      d.qd = (1 - a) * s.qd + a * next.qd;
+      d.qdd = (next.qd - s.qd) / dt;
+      const SimReport& r = sim.track(d);
+      REQUIRE_FALSE(r.contacts.any());
+      REQUIRE((sim.tau().cwiseAbs().array() <= m.tau_max.array() + 1e-12).all());
+      worst = std::max(worst, (sim.q() - d.q).cwiseAbs().maxCoeff());
+    }
+    s = next;
+  }
+  WARN("largest joint tracking error over 5 s: " << worst << " rad");
+  REQUIRE(worst < 1e-2);  // 4.4 mrad measured: the interpolated reference jumps in q̈ at every tick
+  REQUIRE((ee_pose(m, sim.q()).translation() - goal.translation()).norm() < 0.02);
+}
+
+TEST_CASE("simulator: torque limits, moving obstacles, the collision monitor, errors", "[sim]") {
+  const RobotModel<7>& m = sim_panda();
+  Simulator<7> sim(m);
+  const SimReport& r = sim.step(Vec<7>::Constant(1e4));
+  REQUIRE(r.torque_saturated);
+  REQUIRE(sim.tau() == m.tau_max);
+  // A box around the hand is reported as a world contact; it moves with its velocity.
+  sim.reset(m.q_neutral, Vec<7>::Zero());
+  World world;
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = ee_pose(m, Vec<7>(m.q_neutral)).translation();
+  Obstacle box = Obstacle::box(Eigen::Vector3d(0.1, 0.1, 0.1), X);
+  box.v_WO = Eigen::Vector3d(0.5, 0, 0);
+  world.add(box);
+  sim.set_world(&world);
+  const SimReport& hit = sim.track({m.q_neutral, Vec<7>::Zero(), Vec<7>::Zero()});
+  REQUIRE(hit.contacts.world_contacts > 0);
+  for (int i = 0; i < 999; ++i) (void)sim.track({m.q_neutral, Vec<7>::Zero(), Vec<7>::Zero()});
+  REQUIRE(world.obstacles()[0].X_WO.translation().x() == Approx(X.translation().x() + 0.5).epsilon(1e-9));
+  REQUIRE_FALSE(sim.track({m.q_neutral, Vec<7>::Zero(), Vec<7>::Zero()}).contacts.any());  // it has left
+  Vec<7> bad = Vec<7>::Zero();
+  bad[3] = std::nan("");
+  REQUIRE_THROWS_AS(sim.step(bad), Error);
+  REQUIRE_THROWS_AS(sim.track({bad, Vec<7>::Zero(), Vec<7>::Zero()}), Error);
+  SimParams<7> p;
+  p.rate = 0;
+  REQUIRE_THROWS_AS(Simulator<7>(m, p), Error);
+}
+
+TEST_CASE("simulator: a tracked physics step does not allocate", "[sim][malloc]") {
+  const RobotModel<7>& m = sim_panda();
+  SimParams<7> p;
+  p.collisions = false;  // FCL allocates with its own allocator; the physics must not
+  Simulator<7> sim(m, p);
+  FabricState<7> d{m.q_neutral, Vec<7>::Zero(), Vec<7>::Zero()};
+  Eigen::internal::set_is_malloc_allowed(false);
+  bool ok = true;
+  try {
+    for (int i = 0; i < 10; ++i) ok &= !sim.track(d).torque_saturated;
+  } catch (...) {
+    Eigen::internal::set_is_malloc_allowed(true);
+    throw;
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  REQUIRE(ok);
+}
