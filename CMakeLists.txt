@@ -23,6 +23,7 @@ find_package(ccd REQUIRED)
 find_package(fcl 0.7 REQUIRED)
 find_package(urdfdom REQUIRED)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
 
 # fabrics::core — spec algebra, energies, geometries, potentials (Eigen only).
 add_library(fabrics_core INTERFACE)
@@ -34,11 +35,12 @@ target_include_directories(fabrics_core INTERFACE
 target_link_libraries(fabrics_core INTERFACE Eigen3::Eigen)
 target_compile_features(fabrics_core INTERFACE cxx_std_17)
 
-# fabrics::fabrics — everything: core + robots, world (FCL/libccd), URDF loading (urdfdom).
+# fabrics::fabrics — everything: core + robots, world (FCL/libccd), URDF loading (urdfdom),
+# simulator and problem sets (nlohmann_json).
 add_library(fabrics_fabrics INTERFACE)
 add_library(fabrics::fabrics ALIAS fabrics_fabrics)
 set_target_properties(fabrics_fabrics PROPERTIES EXPORT_NAME fabrics)
-target_link_libraries(fabrics_fabrics INTERFACE fabrics_core fcl ccd urdfdom::urdfdom_model)
+target_link_libraries(fabrics_fabrics INTERFACE fabrics_core fcl ccd urdfdom::urdfdom_model nlohmann_json::nlohmann_json)
 target_compile_features(fabrics_fabrics INTERFACE cxx_std_17)
 
 # fabrics::ppo — header-only PPO (Eigen and std::thread only; knows nothing of fabrics).
@@ -65,6 +67,7 @@ find_dependency(ccd)
 find_dependency(fcl 0.7)
 find_dependency(urdfdom)
 find_dependency(Threads)
+find_dependency(nlohmann_json 3.10)
 include("${CMAKE_CURRENT_LIST_DIR}/fabricsTargets.cmake")
 check_required_components(fabrics)
 ]=])

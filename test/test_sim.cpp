@@ -5,7 +5,11 @@
 
 #include <fabrics/controller.hpp>
 #include <fabrics/robots/robots.hpp>
+#include <fabrics/sim/problem_set.hpp>
 #include <fabrics/sim/simulator.hpp>
+
+#include <fstream>
+#include <sstream>
 
 #include <catch2/catch.hpp>
 
@@ -168,4 +172,75 @@ TEST_CASE("simulator: a tracked physics step does not allocate", "[sim][malloc]"
   }
   Eigen::internal::set_is_malloc_allowed(true);
   REQUIRE(ok);
+}
+
+TEST_CASE("problem sets: JSON round trip, validation against the model, clear errors", "[sim][problems]") {
+  const RobotModel<7>& m = sim_panda();
+  ProblemSet set;
+  set.robot = "panda";
+  Problem p;
+  p.name = "shelf-0001";
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  X.translation() = Eigen::Vector3d(0.5, -0.1, 0.4);
+  p.world.add(Obstacle::box(Eigen::Vector3d(0.4, 0.6, 0.02), X));
+  p.world.add(Obstacle::cylinder(0.05, 0.3, X));
+  Obstacle s = Obstacle::sphere(0.1, Eigen::Vector3d(0.2, 0.3, 0.9));
+  s.v_WO = Eigen::Vector3d(0.1, 0, -0.2);
+  p.world.add(s);
+  p.world.add(Obstacle::capsule(0.04, 0.2, X));
+  p.start.assign(m.q_neutral.data(), m.q_neutral.data() + 7);
+  p.goal.frame = "panda_hand";
+  p.goal.X_BG = X;
+  set.problems.push_back(p);
+  const std::string path = "problems_test.json";
+  save_problem_set(set, path);
+  const ProblemSet back = load_problem_set(path);
+  REQUIRE(back.robot == "panda");
+  REQUIRE(back.problems.size() == 1);
+  const Problem& q = back.problems[0];
+  REQUIRE(q.name == p.name);
+  REQUIRE(q.world.size() == 4);
+  for (int k = 0; k < 4; ++k) {
+    const Obstacle &a = p.world.obstacles()[k], &b = q.world.obstacles()[k];
+    REQUIRE(a.type == b.type);
+    REQUIRE((a.X_WO.matrix() - b.X_WO.matrix()).norm() < 1e-12);
+    REQUIRE((a.size - b.size).norm() == 0.0);
+    REQUIRE(a.radius == b.radius);
+    REQUIRE(a.length == b.length);
+    REQUIRE((a.v_WO - b.v_WO).norm() == 0.0);
+  }
+  REQUIRE(q.start == p.start);
+  REQUIRE((q.goal.X_BG.matrix() - X.matrix()).norm() < 1e-12);
+  back.validate(m);
+
+  auto refused = [&](const std::string& text, const std::string& expect) {
+    INFO(text);
+    REQUIRE_THROWS_WITH(parse_problem_set(text, "bad.json"), Catch::Contains("bad.json") && Catch::Contains(expect));
+  };
+  const std::string goal = R"("goal": {"frame": "panda_hand", "position": [0.5, 0, 0.4], "quaternion_wxyz": [1, 0, 0, 0]})";
+  refused("{", "malformed JSON");
+  refused(R"({"problems": []})", "'robot'");
+  refused(R"({"robot": "panda", "problems": [{"name": "a", "start": [0, 0], )" + goal + "}, {\"name\": \"a\", \"start\": [0], " + goal + "}]}", "duplicate");
+  refused(R"({"robot": "panda", "problems": [{"name": "p7", "start": [0, "x"], )" + goal + "}]}", "problem 0 ('p7'): field 'start'[1]");
+  refused(R"({"robot": "panda", "problems": [{"name": "p", "start": [0], "obstacles": [{"type": "box", "size": [1, 1], "position": [0, 0, 0]}], )" + goal + "}]}", "obstacles[0]: field 'size'");
+  refused(R"({"robot": "panda", "problems": [{"name": "p", "start": [0], "obstacles": [{"type": "cone", "position": [0, 0, 0]}], )" + goal + "}]}", "unknown obstacle type 'cone'");
+  refused(R"({"robot": "panda", "problems": [{"name": "p", "start": [0], "obstacles": [{"type": "sphere", "radius": -1, "position": [0, 0, 0]}], )" + goal + "}]}", "'radius' must be a positive");
+  refused(R"({"robot": "panda", "problems": [{"name": "p", "start": [0], "goal": {"frame": "panda_hand", "position": [0, 0, 0], "quaternion_wxyz": [2, 0, 0, 0]}}]})", "unit quaternion");
+  refused(R"({"robot": "panda", "problems": [{"name": "p", "start": [0]}]})", "missing field 'goal'");
+  // Model validation names the problem and the field.
+  ProblemSet wrong = back;
+  wrong.problems[0].start.pop_back();
+  REQUIRE_THROWS_WITH(wrong.validate(m), Catch::Contains("'shelf-0001'") && Catch::Contains("'start'"));
+  wrong = back;
+  wrong.problems[0].start[3] = 1.0;  // joint 4 of the Panda is limited to [−3.07, −0.07]
+  REQUIRE_THROWS_WITH(wrong.validate(m), Catch::Contains("panda_joint4"));
+  wrong = back;
+  wrong.problems[0].goal.frame = "nowhere";
+  REQUIRE_THROWS_WITH(wrong.validate(m), Catch::Contains("'goal.frame'"));
+  // A failed save leaves the previous file intact.
+  const std::string before = [&] { std::ifstream in(path); std::stringstream ss; ss << in.rdbuf(); return ss.str(); }();
+  REQUIRE_THROWS_AS(save_problem_set(set, "/nonexistent-dir/x.json"), Error);
+  REQUIRE(before == [&] { std::ifstream in(path); std::stringstream ss; ss << in.rdbuf(); return ss.str(); }());
+  std::remove(path.c_str());
 }

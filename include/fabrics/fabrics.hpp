@@ -10,4 +10,5 @@
 #include <fabrics/components/components.hpp>
 #include <fabrics/controller.hpp>
 #include <fabrics/sim/simulator.hpp>
+#include <fabrics/sim/problem_set.hpp>
 #include <fabrics/version.hpp>

@@ -1,0 +1,266 @@
+/// \file
+/// Problem sets: the JSON exchange format of tools/ and the evaluation (DESIGN.md). Robot base
+/// frame, metres, radians, quaternions written [w, x, y, z]:
+/// \code{.json}
+/// { "robot": "panda",
+///   "problems": [ { "name": "shelf-0001",
+///       "obstacles": [ {"type": "box", "size": [0.4, 0.6, 0.02], "position": [0.5, 0, 0.4], "quaternion_wxyz": [1, 0, 0, 0]},
+///                      {"type": "cylinder", "radius": 0.05, "length": 0.3, "position": [..], "quaternion_wxyz": [..]},
+///                      {"type": "sphere", "radius": 0.1, "position": [..]} ],
+///       "start": [0, -0.78, 0, -2.36, 0, 1.57, 0.78],
+///       "goal": {"frame": "panda_hand", "position": [..], "quaternion_wxyz": [..]} } ] }
+/// \endcode
+/// Extensions: obstacle type "capsule" (radius, length along z); optional "velocity" and
+/// "angular_velocity" (world frame, m/s and rad/s) for moving obstacles; optional goal
+/// "configuration" (joint values the goal was made from). Loading validates every field and refuses
+/// a malformed file with its path, the problem (index and name) and the field; nothing half-loaded
+/// is returned. Saving is atomic (temporary file + rename). Only this header includes nlohmann/json.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <optional>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include <fabrics/core/types.hpp>
+#include <fabrics/robot/model.hpp>
+#include <fabrics/world/world.hpp>
+
+namespace fabrics {
+
+/// The goal of a problem: a pose of a named robot frame in the base frame.
+struct ProblemGoal {
+  std::string frame;                                     ///< Frame the pose is for (e.g. "panda_hand").
+  Eigen::Isometry3d X_BG = Eigen::Isometry3d::Identity();  ///< Goal pose in the base frame.
+  std::vector<double> configuration;                     ///< Joint values that reach it (optional, may be empty).
+};
+
+/// One motion problem: obstacles, start configuration, goal.
+struct Problem {
+  std::string name;               ///< Unique name within its set.
+  World world;                    ///< Obstacles (static or moving).
+  std::vector<double> start;      ///< Start configuration (rad or m), one value per joint.
+  ProblemGoal goal;               ///< Goal pose.
+};
+
+/// A named robot and its problems.
+struct ProblemSet {
+  std::string robot;              ///< Robot name ("panda", "ur5e", ...).
+  std::vector<Problem> problems;  ///< The problems, in file order.
+
+  /// Checks every problem against \p model: start length and limits, goal frame, goal
+  /// configuration length. Throws fabrics::Error naming the problem and the field.
+  template <int N>
+  void validate(const RobotModel<N>& model) const {
+    for (std::size_t i = 0; i < problems.size(); ++i) {
+      const Problem& p = problems[i];
+      const std::string at = "problem " + std::to_string(i) + " ('" + p.name + "')";
+      if (static_cast<int>(p.start.size()) != N)
+        throw Error(at + ": 'start' has " + std::to_string(p.start.size()) + " values, the robot has " + std::to_string(N) + " joints");
+      for (int j = 0; j < N; ++j)
+        if (p.start[j] < model.q_min[j] - 1e-9 || p.start[j] > model.q_max[j] + 1e-9)
+          throw Error(at + ": 'start'[" + std::to_string(j) + "] = " + std::to_string(p.start[j]) + " outside the limits of joint '" +
+                      model.joint_names[j] + "'");
+      try {
+        (void)model.frame_index(p.goal.frame);
+      } catch (const Error& e) {
+        throw Error(at + ": 'goal.frame': " + e.what());
+      }
+      if (!p.goal.configuration.empty() && static_cast<int>(p.goal.configuration.size()) != N)
+        throw Error(at + ": 'goal.configuration' has " + std::to_string(p.goal.configuration.size()) + " values, expected " + std::to_string(N));
+    }
+  }
+};
+
+namespace internal {
+
+inline std::vector<double> json_numbers(const nlohmann::json& j, const std::string& field, std::size_t n, const std::string& at) {
+  if (!j.is_array() || (n && j.size() != n))
+    throw Error(at + ": field '" + field + "' must be an array of " + (n ? std::to_string(n) + " " : "") + "numbers");
+  std::vector<double> v;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    if (!j[i].is_number()) throw Error(at + ": field '" + field + "'[" + std::to_string(i) + "] is not a number");
+    const double x = j[i].get<double>();
+    if (!std::isfinite(x)) throw Error(at + ": field '" + field + "'[" + std::to_string(i) + "] is not finite");
+    v.push_back(x);
+  }
+  return v;
+}
+inline const nlohmann::json& json_field(const nlohmann::json& obj, const std::string& key, const std::string& at) {
+  if (!obj.is_object()) throw Error(at + ": expected an object");
+  auto it = obj.find(key);
+  if (it == obj.end()) throw Error(at + ": missing field '" + key + "'");
+  return *it;
+}
+inline double json_positive(const nlohmann::json& obj, const std::string& key, const std::string& at) {
+  const nlohmann::json& j = json_field(obj, key, at);
+  if (!j.is_number() || !(j.get<double>() > 0) || !std::isfinite(j.get<double>()))
+    throw Error(at + ": field '" + key + "' must be a positive number");
+  return j.get<double>();
+}
+inline Eigen::Isometry3d json_pose(const nlohmann::json& obj, const std::string& at, bool rotation_optional) {
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  const std::vector<double> p = json_numbers(json_field(obj, "position", at), "position", 3, at);
+  X.translation() = Eigen::Vector3d(p[0], p[1], p[2]);
+  if (obj.contains("quaternion_wxyz") || !rotation_optional) {
+    const std::vector<double> q = json_numbers(json_field(obj, "quaternion_wxyz", at), "quaternion_wxyz", 4, at);
+    Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
+    const double n = quat.norm();
+    if (std::abs(n - 1.0) > 1e-3)
+      throw Error(at + ": field 'quaternion_wxyz' has norm " + std::to_string(n) + ", expected a unit quaternion");
+    X.linear() = quat.normalized().toRotationMatrix();
+  }
+  return X;
+}
+inline nlohmann::json json_vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+inline nlohmann::json json_quat(const Eigen::Matrix3d& R) {
+  Eigen::Quaterniond q(R);
+  if (q.w() < 0) q.coeffs() *= -1.0;
+  return {q.w(), q.x(), q.y(), q.z()};
+}
+
+inline Obstacle parse_obstacle(const nlohmann::json& j, const std::string& at) {
+  const nlohmann::json& type = json_field(j, "type", at);
+  if (!type.is_string()) throw Error(at + ": field 'type' must be a string");
+  const std::string t = type.get<std::string>();
+  Obstacle o;
+  if (t == "box") {
+    const std::vector<double> s = json_numbers(json_field(j, "size", at), "size", 3, at);
+    if (s[0] <= 0 || s[1] <= 0 || s[2] <= 0) throw Error(at + ": field 'size' must be positive");
+    o = Obstacle::box(Eigen::Vector3d(s[0], s[1], s[2]), json_pose(j, at, true));
+  } else if (t == "sphere") {
+    o = Obstacle::sphere(json_positive(j, "radius", at), json_pose(j, at, true).translation());
+  } else if (t == "cylinder") {
+    o = Obstacle::cylinder(json_positive(j, "radius", at), json_positive(j, "length", at), json_pose(j, at, true));
+  } else if (t == "capsule") {
+    o = Obstacle::capsule(json_positive(j, "radius", at), json_positive(j, "length", at), json_pose(j, at, true));
+  } else {
+    throw Error(at + ": unknown obstacle type '" + t + "' (box, sphere, cylinder, capsule)");
+  }
+  if (j.contains("velocity")) {
+    const auto v = json_numbers(j["velocity"], "velocity", 3, at);
+    o.v_WO = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
+  if (j.contains("angular_velocity")) {
+    const auto w = json_numbers(j["angular_velocity"], "angular_velocity", 3, at);
+    o.w_WO = Eigen::Vector3d(w[0], w[1], w[2]);
+  }
+  return o;
+}
+}  // namespace internal
+
+/// Parses problem-set JSON \p text; \p what (a file name) prefixes every error.
+inline ProblemSet parse_problem_set(const std::string& text, const std::string& what) {
+  nlohmann::json root;
+  try {
+    root = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(what + ": malformed JSON: " + e.what());
+  }
+  ProblemSet set;
+  const nlohmann::json& robot = internal::json_field(root, "robot", what);
+  if (!robot.is_string() || robot.get<std::string>().empty()) throw Error(what + ": field 'robot' must be a non-empty string");
+  set.robot = robot.get<std::string>();
+  const nlohmann::json& problems = internal::json_field(root, "problems", what);
+  if (!problems.is_array()) throw Error(what + ": field 'problems' must be an array");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < problems.size(); ++i) {
+    const nlohmann::json& pj = problems[i];
+    std::string at = what + ": problem " + std::to_string(i);
+    Problem p;
+    const nlohmann::json& name = internal::json_field(pj, "name", at);
+    if (!name.is_string() || name.get<std::string>().empty()) throw Error(at + ": field 'name' must be a non-empty string");
+    p.name = name.get<std::string>();
+    at += " ('" + p.name + "')";
+    if (!names.insert(p.name).second) throw Error(at + ": duplicate problem name");
+    if (pj.contains("obstacles")) {
+      const nlohmann::json& obs = pj["obstacles"];
+      if (!obs.is_array()) throw Error(at + ": field 'obstacles' must be an array");
+      for (std::size_t k = 0; k < obs.size(); ++k)
+        p.world.add(internal::parse_obstacle(obs[k], at + ": obstacles[" + std::to_string(k) + "]"));
+    }
+    p.start = internal::json_numbers(internal::json_field(pj, "start", at), "start", 0, at);
+    if (p.start.empty()) throw Error(at + ": field 'start' is empty");
+    const nlohmann::json& goal = internal::json_field(pj, "goal", at);
+    const std::string gat = at + ": goal";
+    const nlohmann::json& frame = internal::json_field(goal, "frame", gat);
+    if (!frame.is_string() || frame.get<std::string>().empty()) throw Error(gat + ": field 'frame' must be a non-empty string");
+    p.goal.frame = frame.get<std::string>();
+    p.goal.X_BG = internal::json_pose(goal, gat, false);
+    if (goal.contains("configuration")) p.goal.configuration = internal::json_numbers(goal["configuration"], "configuration", 0, gat);
+    set.problems.push_back(std::move(p));
+  }
+  return set;
+}
+
+/// Loads and validates the problem set at \p path (throws fabrics::Error naming the file, problem, field).
+inline ProblemSet load_problem_set(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path + ": cannot open");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse_problem_set(ss.str(), path);
+}
+
+/// The JSON text of \p set (round-trips through parse_problem_set).
+inline std::string to_json(const ProblemSet& set) {
+  nlohmann::json root;
+  root["robot"] = set.robot;
+  root["problems"] = nlohmann::json::array();
+  for (const Problem& p : set.problems) {
+    nlohmann::json pj;
+    pj["name"] = p.name;
+    pj["obstacles"] = nlohmann::json::array();
+    for (const Obstacle& o : p.world.obstacles()) {
+      nlohmann::json oj;
+      switch (o.type) {
+        case ShapeType::Box: oj["type"] = "box", oj["size"] = internal::json_vec(o.size); break;
+        case ShapeType::Sphere: oj["type"] = "sphere", oj["radius"] = o.radius; break;
+        case ShapeType::Cylinder: oj["type"] = "cylinder", oj["radius"] = o.radius, oj["length"] = o.length; break;
+        default: oj["type"] = "capsule", oj["radius"] = o.radius, oj["length"] = o.length; break;
+      }
+      oj["position"] = internal::json_vec(o.X_WO.translation());
+      if (o.type != ShapeType::Sphere) oj["quaternion_wxyz"] = internal::json_quat(o.X_WO.linear());
+      if (!o.v_WO.isZero()) oj["velocity"] = internal::json_vec(o.v_WO);
+      if (!o.w_WO.isZero()) oj["angular_velocity"] = internal::json_vec(o.w_WO);
+      pj["obstacles"].push_back(oj);
+    }
+    pj["start"] = p.start;
+    pj["goal"] = {{"frame", p.goal.frame}, {"position", internal::json_vec(p.goal.X_BG.translation())},
+                  {"quaternion_wxyz", internal::json_quat(p.goal.X_BG.linear())}};
+    if (!p.goal.configuration.empty()) pj["goal"]["configuration"] = p.goal.configuration;
+    root["problems"].push_back(pj);
+  }
+  return root.dump(1);
+}
+
+/// Writes \p set to \p path atomically (temporary file beside it, then rename): a failed write
+/// leaves the previous file as it was.
+inline void save_problem_set(const ProblemSet& set, const std::string& path) {
+  const std::string text = to_json(set);
+  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw Error(path + ": cannot write (cannot create '" + tmp + "': " + std::strerror(errno) + ")");
+  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+  if (std::fclose(f) != 0 || !ok) {
+    std::remove(tmp.c_str());
+    throw Error(path + ": writing '" + tmp + "' failed");
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string why = std::strerror(errno);
+    std::remove(tmp.c_str());
+    throw Error(path + ": rename failed: " + why);
+  }
+}
+
+}  // namespace fabrics
