@@ -4,6 +4,7 @@
 #include <fabrics/robot/dynamics.hpp>
 #include <fabrics/robot/kinematics.hpp>
 #include <fabrics/robot/model.hpp>
+#include <fabrics/robots/robots.hpp>
 
 #include "common.hpp"
 
@@ -50,6 +51,12 @@ RobotModel<N> random_chain(Rng& rng, bool with_prismatic = true) {
   m.tau_max.setConstant(100.0);
   m.make_default_self_pairs();
   m.validate();
+  return m;
+}
+
+/// The bundled Panda, built once per test binary.
+inline const RobotModel<7>& bundled_panda() {
+  static const RobotModel<7> m = robots::panda();
   return m;
 }
 

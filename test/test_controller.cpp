@@ -15,16 +15,11 @@ using namespace fabrics::test;
 
 namespace {
 
-const RobotModel<7>& panda() {
-  static const RobotModel<7> m = robots::panda();
-  return m;
-}
-
 constexpr double kDt = 1.0 / 60.0;
 
 /// A random collision-free configuration (self) with the hand above the floor.
 Vec<7> random_free_configuration(Rng& rng, const CollisionChecker<7>& cc, KinematicsData<7>& kin) {
-  const RobotModel<7>& m = panda();
+  const RobotModel<7>& m = bundled_panda();
   for (;;) {
     Vec<7> q;
     for (int i = 0; i < 7; ++i) q[i] = uniform(rng, m.q_min[i], m.q_max[i]);
@@ -73,7 +68,7 @@ Eigen::Isometry3d down(const Eigen::Vector3d& p) {
 }  // namespace
 
 TEST_CASE("free space: seeded random reachable goals reached to 1 cm / 15 deg within 10 s", "[controller][reach]") {
-  const RobotModel<7>& m = panda();
+  const RobotModel<7>& m = bundled_panda();
   CollisionChecker<7> cc(m);
   KinematicsData<7> kin(m);
   Rng rng(501);
@@ -101,7 +96,7 @@ TEST_CASE("free space: seeded random reachable goals reached to 1 cm / 15 deg wi
 }
 
 TEST_CASE("limits: position, velocity, acceleration and jerk are never exceeded", "[controller][limits]") {
-  const RobotModel<7>& m = panda();
+  const RobotModel<7>& m = bundled_panda();
   Rng rng(502);
   CollisionChecker<7> cc(m);
   KinematicsData<7> kin(m);
@@ -143,7 +138,7 @@ TEST_CASE("limits: position, velocity, acceleration and jerk are never exceeded"
 }
 
 TEST_CASE("hand-made scenes: every visited state is collision-free", "[controller][collision]") {
-  const RobotModel<7>& m = panda();
+  const RobotModel<7>& m = bundled_panda();
   CollisionChecker<7> cc(m);
   KinematicsData<7> kin(m);
   const std::vector<std::pair<std::string, Eigen::Isometry3d>> cases = {
@@ -176,7 +171,7 @@ TEST_CASE("hand-made scenes: every visited state is collision-free", "[controlle
 }
 
 TEST_CASE("stability: with the limiter off, H_e + psi never increases", "[controller][theorem]") {
-  const RobotModel<7>& m = panda();
+  const RobotModel<7>& m = bundled_panda();
   FabricParams p;
   p.limit_acceleration = false;   // the theorem is about the fabric itself: no (Mₑ + αI) rule
   p.enforce_state_limits = false;  // and no velocity clamp (which would hold the arm at speed)
@@ -202,7 +197,7 @@ TEST_CASE("stability: with the limiter off, H_e + psi never increases", "[contro
 }
 
 TEST_CASE("a moving obstacle approaching the arm: clearance stays positive", "[controller][moving]") {
-  const RobotModel<7>& m = panda();
+  const RobotModel<7>& m = bundled_panda();
   const Eigen::Vector3d hand = ee_pose(m, m.q_neutral).translation();
   World w;
   const int id = w.add(Obstacle::sphere(0.06, hand + Eigen::Vector3d(0.5, 0.0, 0.0)));
@@ -223,7 +218,7 @@ TEST_CASE("a moving obstacle approaching the arm: clearance stays positive", "[c
 }
 
 TEST_CASE("bad input gives fabrics::Error, an unreachable goal settles without fault", "[controller][errors]") {
-  const RobotModel<7>& m = panda();
+  const RobotModel<7>& m = bundled_panda();
   FabricController<7> fabric(m);
   Eigen::Isometry3d bad = Eigen::Isometry3d::Identity();
   bad.translation().x() = std::nan("");
@@ -252,7 +247,7 @@ TEST_CASE("bad input gives fabrics::Error, an unreachable goal settles without f
 }
 
 TEST_CASE("a controller step does not allocate", "[controller][alloc]") {
-  const RobotModel<7>& m = panda();
+  const RobotModel<7>& m = bundled_panda();
   World w = scene("shelf");
   FabricController<7> fabric(m);
   fabric.set_world(w);

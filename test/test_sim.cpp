@@ -17,10 +17,6 @@ using namespace fabrics;
 using namespace fabrics::test;
 
 namespace {
-const RobotModel<7>& sim_panda() {
-  static const RobotModel<7> m = robots::panda();
-  return m;
-}
 SimParams<7> passive_params(double rate) {
   SimParams<7> p;
   p.rate = rate;
@@ -30,8 +26,8 @@ SimParams<7> passive_params(double rate) {
 }
 // Largest relative deviation of ½q̇ᵀMq̇ over 1 s of free motion without gravity.
 double energy_drift(double rate) {
-  Simulator<7> sim(sim_panda(), passive_params(rate));
-  Vec<7> q = sim_panda().q_neutral, qd;
+  Simulator<7> sim(bundled_panda(), passive_params(rate));
+  Vec<7> q = bundled_panda().q_neutral, qd;
   qd << 0.6, -0.4, 0.5, 0.3, -0.7, 0.4, 0.8;
   sim.reset(q, qd);
   const double e0 = sim.kinetic_energy();
@@ -53,7 +49,7 @@ TEST_CASE("simulator: passive energy is conserved without gravity (first-order i
 }
 
 TEST_CASE("simulator: a free-falling unactuated arm matches direct ABA integration", "[sim]") {
-  const RobotModel<7>& m = sim_panda();
+  const RobotModel<7>& m = bundled_panda();
   SimParams<7> p;
   p.joint_damping = p.joint_friction = p.collisions = false;
   Simulator<7> sim(m, p);
@@ -95,7 +91,7 @@ TEST_CASE("simulator: a free-falling unactuated arm matches direct ABA integrati
 }
 
 TEST_CASE("simulator: computed-torque tracking of a fabric trajectory stays within 10 mrad", "[sim][tracking]") {
-  const RobotModel<7>& m = sim_panda();
+  const RobotModel<7>& m = bundled_panda();
   FabricController<7> fabric(m);
   Eigen::Isometry3d goal = ee_pose(m, Vec<7>(m.q_neutral));
   goal.translation() += Eigen::Vector3d(0.1, 0.25, -0.2);
@@ -128,7 +124,7 @@ TEST_CASE("simulator: computed-torque tracking of a fabric trajectory stays with
 }
 
 TEST_CASE("simulator: torque limits, moving obstacles, the collision monitor, errors", "[sim]") {
-  const RobotModel<7>& m = sim_panda();
+  const RobotModel<7>& m = bundled_panda();
   Simulator<7> sim(m);
   const SimReport& r = sim.step(Vec<7>::Constant(1e4));
   REQUIRE(r.torque_saturated);
@@ -157,7 +153,7 @@ TEST_CASE("simulator: torque limits, moving obstacles, the collision monitor, er
 }
 
 TEST_CASE("simulator: a tracked physics step does not allocate", "[sim][malloc]") {
-  const RobotModel<7>& m = sim_panda();
+  const RobotModel<7>& m = bundled_panda();
   SimParams<7> p;
   p.collisions = false;  // FCL allocates with its own allocator; the physics must not
   Simulator<7> sim(m, p);
@@ -175,7 +171,7 @@ TEST_CASE("simulator: a tracked physics step does not allocate", "[sim][malloc]"
 }
 
 TEST_CASE("problem sets: JSON round trip, validation against the model, clear errors", "[sim][problems]") {
-  const RobotModel<7>& m = sim_panda();
+  const RobotModel<7>& m = bundled_panda();
   ProblemSet set;
   set.robot = "panda";
   Problem p;
