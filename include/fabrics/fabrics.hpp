@@ -11,4 +11,6 @@
 #include <fabrics/controller.hpp>
 #include <fabrics/sim/simulator.hpp>
 #include <fabrics/sim/problem_set.hpp>
+#include <fabrics/sim/scenes.hpp>
+#include <fabrics/sim/evaluation.hpp>
 #include <fabrics/version.hpp>

@@ -1,0 +1,208 @@
+/// \file
+/// Evaluation of a controller on problems (DESIGN.md "Evaluation metrics"): roll out until the goal
+/// is reached or the time limit passes, with the simulator in the loop (computed-torque tracking at
+/// 1 kHz of the fabric's 60 Hz trajectory) or with ideal tracking (the robot is the fabric state).
+/// Metrics per problem: success at the thesis's keypoint threshold (mean distance of the 8 corners of
+/// the end-effector's oriented bounding box < 0.08 m) and at 1 cm / 15°, world and self collisions,
+/// reaction time (wall time of one fabric step), time to goal, end-effector path length, peak joint
+/// jerk of the commanded trajectory. SI units.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <fabrics/controller.hpp>
+#include <fabrics/robot/kinematics.hpp>
+#include <fabrics/sim/problem_set.hpp>
+#include <fabrics/sim/simulator.hpp>
+#include <fabrics/world/collision.hpp>
+
+namespace fabrics {
+
+/// The oriented box whose 8 corners are the end-effector keypoints (thesis 3.4.2), in the goal frame.
+struct KeypointBox {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();                 ///< Box centre in the frame (m).
+  Eigen::Vector3d half_extents = Eigen::Vector3d::Constant(0.05);   ///< Half side lengths (m).
+  /// Box around the Panda hand and fingers in `panda_hand`: the hand collision mesh spans
+  /// x ±0.032, y −0.104…0.100, z −0.026…0.066 (franka_ros hand.stl); the fingers reach z ≈ 0.112.
+  static KeypointBox panda_hand() { return {Eigen::Vector3d(0, 0, 0.043), Eigen::Vector3d(0.032, 0.104, 0.069)}; }
+  /// The 8 corners of the box placed at pose \p X (m).
+  std::array<Eigen::Vector3d, 8> corners(const Eigen::Isometry3d& X) const {
+    std::array<Eigen::Vector3d, 8> c;
+    for (int i = 0; i < 8; ++i) {
+      const Eigen::Vector3d s((i & 1) ? 1 : -1, (i & 2) ? 1 : -1, (i & 4) ? 1 : -1);
+      c[i] = X * (center + s.cwiseProduct(half_extents));
+    }
+    return c;
+  }
+  /// Mean distance (m) between corresponding corners at poses \p A and \p B.
+  double error(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) const {
+    const auto a = corners(A), b = corners(B);
+    double e = 0;
+    for (int i = 0; i < 8; ++i) e += (a[i] - b[i]).norm();
+    return e / 8;
+  }
+};
+
+/// How problems are rolled out.
+struct EvalOptions {
+  bool dynamics = true;          ///< Simulator in the loop (else ideal tracking).
+  double time_limit = 20.0;      ///< Robot time per problem (s) (DESIGN.md).
+  double control_rate = 60.0;    ///< Fabric rate (Hz) (thesis).
+  double keypoint_threshold = 0.08;  ///< Thesis success threshold on the mean keypoint error (m).
+  double position_tolerance = 0.01;  ///< Strict success: position error (m).
+  double angle_tolerance = 15.0 * M_PI / 180.0;  ///< Strict success: orientation error (rad).
+  KeypointBox keypoints;         ///< Keypoint box in the goal frame.
+};
+
+/// What one rollout gave.
+struct ProblemResult {
+  std::string name;                 ///< Problem name.
+  bool success_keypoint = false;    ///< Keypoint error < threshold reached before any collision (the
+                                    ///< thesis's episode would have ended there, successful).
+  bool success_strict = false;      ///< 1 cm / 15° reached before any collision.
+  bool collision_world = false;     ///< A world contact occurred (the rollout stops there).
+  bool collision_self = false;      ///< A self contact occurred.
+  double time_to_goal = NAN;        ///< First time (s) of strict success (NaN if none).
+  double time_to_keypoint = NAN;    ///< First time (s) of keypoint success (NaN if none).
+  double duration = 0;              ///< Robot time rolled out (s).
+  double path_length = 0;           ///< Path length of the goal frame (m).
+  double peak_jerk = 0;             ///< Largest |Δq̈|/dt of the commanded trajectory (rad/s³).
+  double reaction_time = 0;         ///< Median wall time of one fabric step (s).
+  double final_position_error = 0;  ///< At the end (m).
+  double final_angle_error = 0;     ///< At the end (rad).
+  double final_keypoint_error = 0;  ///< At the end (m).
+};
+
+/// Rolls out \p problem with a FabricController of \p params on \p model.
+template <int N>
+ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& params, const Problem& problem,
+                               const EvalOptions& opt) {
+  if (static_cast<int>(problem.start.size()) != N)
+    throw Error("evaluate_problem '" + problem.name + "': start has " + std::to_string(problem.start.size()) + " values, expected " + std::to_string(N));
+  ProblemResult r;
+  r.name = problem.name;
+  World world = problem.world;  // advanced in time: each rollout owns its copy
+  FabricController<N> fabric(model, params);
+  fabric.set_world(&world);
+  const int frame = model.frame_index(problem.goal.frame);
+  fabric.set_goal(problem.goal.X_BG, frame);
+  FabricState<N> s;
+  s.q = Eigen::Map<const Vec<N>>(problem.start.data());
+  Simulator<N> sim(model);
+  sim.set_world(opt.dynamics ? &world : nullptr);
+  sim.reset(s.q, s.qd);
+  KinematicsData<N> kin(model);
+  CollisionChecker<N> cc(model);
+  const double dt = 1.0 / opt.control_rate;
+  const int sub = std::max(1, static_cast<int>(std::lround(dt * sim.params().rate)));
+  const int ticks = static_cast<int>(std::ceil(opt.time_limit / dt - 1e-9));
+  std::vector<double> step_times;
+  step_times.reserve(ticks);
+  Vec<N> q_robot = s.q, qdd_prev = Vec<N>::Zero();
+  forward_kinematics(model, kin, q_robot);
+  Eigen::Vector3d p_prev = frame_pose(model, kin, frame).translation();
+  auto measure = [&](const Vec<N>& q, double t) {
+    forward_kinematics(model, kin, q);
+    const Eigen::Isometry3d X = frame_pose(model, kin, frame);
+    r.path_length += (X.translation() - p_prev).norm();
+    p_prev = X.translation();
+    r.final_position_error = (X.translation() - problem.goal.X_BG.translation()).norm();
+    r.final_angle_error = Eigen::AngleAxisd(X.linear().transpose() * problem.goal.X_BG.linear()).angle();
+    r.final_keypoint_error = opt.keypoints.error(X, problem.goal.X_BG);
+    if (r.final_keypoint_error < opt.keypoint_threshold && !r.success_keypoint) r.success_keypoint = true, r.time_to_keypoint = t;
+    if (r.final_position_error <= opt.position_tolerance && r.final_angle_error <= opt.angle_tolerance && !r.success_strict)
+      r.success_strict = true, r.time_to_goal = t;
+  };
+  for (int tick = 0; tick < ticks; ++tick) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const FabricState<N> next = fabric.step(s, dt);
+    step_times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (tick > 0) r.peak_jerk = std::max(r.peak_jerk, ((next.qdd - qdd_prev) / dt).cwiseAbs().maxCoeff());
+    qdd_prev = next.qdd;
+    bool hit = false;
+    if (opt.dynamics) {
+      for (int k = 1; k <= sub && !hit; ++k) {
+        const double a = static_cast<double>(k) / sub;
+        FabricState<N> d;
+        d.q = (1 - a) * s.q + a * next.q;
+        d.qd = (1 - a) * s.qd + a * next.qd;
+        d.qdd = (next.qd - s.qd) / dt;
+        const SimReport& rep = sim.track(d);
+        r.collision_world |= rep.contacts.world_contacts > 0;
+        r.collision_self |= rep.contacts.self_contacts > 0;
+        hit = rep.contacts.any();
+      }
+      q_robot = sim.q();
+    } else {
+      world.advance(dt);
+      q_robot = next.q;
+      forward_kinematics(model, kin, q_robot);
+      sphere_kinematics(model, kin);
+      const CollisionReport rep = cc.check(kin, world);
+      r.collision_world |= rep.world_contacts > 0;
+      r.collision_self |= rep.self_contacts > 0;
+      hit = rep.any();
+    }
+    s = next;
+    r.duration = (tick + 1) * dt;
+    if (hit) break;  // a collision ends the rollout: nothing after it counts
+    measure(q_robot, r.duration);
+    if (r.success_strict) break;
+  }
+  std::sort(step_times.begin(), step_times.end());
+  r.reaction_time = step_times.empty() ? 0 : step_times[step_times.size() / 2];
+  return r;
+}
+
+/// Aggregate metrics of a problem set.
+struct EvalSummary {
+  int problems = 0;                 ///< Problems rolled out.
+  double success_keypoint = 0;      ///< Fraction successful at the keypoint threshold.
+  double success_strict = 0;        ///< Fraction successful at 1 cm / 15°.
+  double collision = 0;             ///< Fraction with any collision.
+  double collision_world = 0;       ///< Fraction with a world collision.
+  double collision_self = 0;        ///< Fraction with a self collision.
+  double reaction_time = 0;         ///< Median over problems of the median step time (s).
+  double time_to_goal = NAN;        ///< Median time to strict goal over successful problems (s).
+  double path_length = NAN;         ///< Median goal-frame path length over strict successes (m).
+  double peak_jerk = 0;             ///< Median over problems of the peak jerk (rad/s³).
+};
+
+/// Aggregates \p results.
+inline EvalSummary summarize(const std::vector<ProblemResult>& results) {
+  EvalSummary s;
+  s.problems = static_cast<int>(results.size());
+  if (results.empty()) return s;
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return static_cast<double>(NAN);
+    std::sort(v.begin(), v.end());
+    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  };
+  std::vector<double> rt, ttg, pl, jerk;
+  for (const ProblemResult& r : results) {
+    s.success_keypoint += r.success_keypoint;
+    s.success_strict += r.success_strict;
+    s.collision += (r.collision_world || r.collision_self);
+    s.collision_world += r.collision_world;
+    s.collision_self += r.collision_self;
+    rt.push_back(r.reaction_time);
+    jerk.push_back(r.peak_jerk);
+    if (r.success_strict) ttg.push_back(r.time_to_goal), pl.push_back(r.path_length);
+  }
+  const double n = static_cast<double>(results.size());
+  s.success_keypoint /= n, s.success_strict /= n, s.collision /= n, s.collision_world /= n, s.collision_self /= n;
+  s.reaction_time = median(rt);
+  s.time_to_goal = median(ttg);
+  s.path_length = median(pl);
+  s.peak_jerk = median(jerk);
+  return s;
+}
+
+}  // namespace fabrics

@@ -1,0 +1,227 @@
+/// \file
+/// Procedural scenes of the thesis (section 3.4.1.2) and the rejection sampling of start and goal
+/// (section 3.4.1.1), deterministic per seed on every platform (splitmix64, no std distributions).
+/// Robot base frame, z up, the base at the origin; SI units.
+///
+/// Numbers the thesis gives are used as given (shelf level spacing 0.2–0.4 m; 10–12 flying cuboids in
+/// a shell of radius 0.3–1.2 m with uniform orientations). Where it is silent the choice and its
+/// reason are documented on the parameter.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <utility>
+
+#include <fabrics/robot/kinematics.hpp>
+#include <fabrics/robot/model.hpp>
+#include <fabrics/sim/problem_set.hpp>
+#include <fabrics/world/collision.hpp>
+#include <fabrics/world/world.hpp>
+
+namespace fabrics {
+
+/// A portable seeded generator for scenes (splitmix64).
+class SceneRng {
+ public:
+  /// Stream for \p seed.
+  explicit SceneRng(std::uint64_t seed) : s_(seed) {}
+  /// Next 64 random bits.
+  std::uint64_t next() {
+    std::uint64_t z = (s_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  /// Uniform in [0, 1).
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+  /// Uniform in [lo, hi).
+  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+  /// Uniform integer in [lo, hi].
+  int integer(int lo, int hi) { return lo + static_cast<int>(uniform() * (hi - lo + 1)); }
+  /// A uniformly distributed rotation (Shoemake's method).
+  Eigen::Matrix3d rotation() {
+    const double u1 = uniform(), u2 = 2 * M_PI * uniform(), u3 = 2 * M_PI * uniform();
+    const Eigen::Quaterniond q(std::sqrt(u1) * std::cos(u3), std::sqrt(1 - u1) * std::sin(u2),
+                               std::sqrt(1 - u1) * std::cos(u2), std::sqrt(u1) * std::sin(u3));
+    return q.normalized().toRotationMatrix();
+  }
+  /// A uniformly distributed unit vector.
+  Eigen::Vector3d direction() {
+    const double z = uniform(-1, 1), a = 2 * M_PI * uniform(), r = std::sqrt(std::max(0.0, 1 - z * z));
+    return {r * std::cos(a), r * std::sin(a), z};
+  }
+
+ private:
+  std::uint64_t s_;
+};
+
+/// Cuboid forest: vertically stretched cuboids on a perturbed grid, random yaw, none near the base.
+struct ForestParams {
+  double spacing = 0.35;       ///< Grid pitch (m): leaves gaps of 0.2–0.3 m the arm can pass.
+  double extent = 1.05;        ///< Grid covers |x|, |y| ≤ extent (m): the Panda's reach is 0.855 m.
+  double jitter = 0.06;        ///< Perturbation of each base position, uniform ±jitter (m).
+  double keep = 0.6;           ///< Probability that a grid cell holds a cuboid.
+  double side_min = 0.04, side_max = 0.1;    ///< Footprint side lengths (m).
+  double height_min = 0.4, height_max = 1.2; ///< Heights (m): "vertically stretched".
+  double base_clearance = 0.3; ///< No cuboid within this horizontal distance of the base (m).
+};
+/// Shelves: four tall shelves around the robot, level spacing 0.2–0.4 m (thesis).
+struct ShelvesParams {
+  double distance_min = 0.5, distance_max = 0.7;  ///< Base-to-shelf-front distance (m), within reach.
+  double width = 0.8, depth = 0.3;  ///< Shelf width and depth (m).
+  double height = 1.4;              ///< Shelf height (m): "tall".
+  double level_min = 0.2, level_max = 0.4;  ///< Spacing between levels (m) (thesis).
+  double board = 0.02;              ///< Board thickness (m).
+};
+/// Flying cuboids: 10–12 cuboids, positions in a shell 0.3–1.2 m, uniform orientations (thesis).
+struct FlyingParams {
+  int count_min = 10, count_max = 12;     ///< Number of cuboids (thesis).
+  double radius_min = 0.3, radius_max = 1.2;  ///< Shell radii (m) (thesis).
+  double side_min = 0.05, side_max = 0.25;    ///< Side lengths (m): "various dimensions".
+  double min_height = 0.0;  ///< Centres below this z are redrawn: nothing to avoid under the base plane.
+  double speed_max = 0.0;   ///< > 0: each cuboid moves at a random speed up to this (m/s), random direction.
+};
+
+/// A cuboid-forest world from \p rng.
+inline World cuboid_forest(SceneRng& rng, const ForestParams& p = {}) {
+  World w;
+  const int n = static_cast<int>(std::floor(p.extent / p.spacing));
+  for (int i = -n; i <= n; ++i)
+    for (int j = -n; j <= n; ++j) {
+      const double keep = rng.uniform();
+      Eigen::Vector3d c(i * p.spacing + rng.uniform(-p.jitter, p.jitter), j * p.spacing + rng.uniform(-p.jitter, p.jitter), 0);
+      const Eigen::Vector3d size(rng.uniform(p.side_min, p.side_max), rng.uniform(p.side_min, p.side_max),
+                                 rng.uniform(p.height_min, p.height_max));
+      const double yaw = rng.uniform(-M_PI, M_PI);
+      if (keep > p.keep) continue;
+      if (c.head<2>().norm() < p.base_clearance + 0.5 * size.head<2>().norm()) continue;
+      Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+      X.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      c.z() = 0.5 * size.z();
+      X.translation() = c;
+      w.add(Obstacle::box(size, X));
+    }
+  return w;
+}
+
+/// A four-shelves world from \p rng: one shelf facing the robot on each side (±x, ±y).
+inline World shelves(SceneRng& rng, const ShelvesParams& p = {}) {
+  World w;
+  for (int side = 0; side < 4; ++side) {
+    const double yaw = side * M_PI / 2;
+    const double d = rng.uniform(p.distance_min, p.distance_max);
+    const Eigen::Matrix3d R = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    // Shelf frame: x away from the robot, front face at x = d.
+    auto add = [&](const Eigen::Vector3d& size, const Eigen::Vector3d& centre) {
+      Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+      X.linear() = R;
+      X.translation() = R * centre;
+      w.add(Obstacle::box(size, X));
+    };
+    const double cx = d + 0.5 * p.depth;
+    add({p.board, p.width, p.height}, {d + p.depth, 0, 0.5 * p.height});                      // back
+    add({p.depth, p.board, p.height}, {cx, 0.5 * p.width, 0.5 * p.height});                     // sides
+    add({p.depth, p.board, p.height}, {cx, -0.5 * p.width, 0.5 * p.height});
+    for (double z = rng.uniform(p.level_min, p.level_max); z < p.height; z += rng.uniform(p.level_min, p.level_max))
+      add({p.depth, p.width, p.board}, {cx, 0, z});                                             // levels
+    add({p.depth, p.width, p.board}, {cx, 0, p.height});                                        // top
+  }
+  return w;
+}
+
+/// A flying-cuboids world from \p rng (moving when p.speed_max > 0).
+inline World flying_cuboids(SceneRng& rng, const FlyingParams& p = {}) {
+  World w;
+  const int count = rng.integer(p.count_min, p.count_max);
+  while (w.size() < count) {
+    const Eigen::Vector3d c = rng.direction() * rng.uniform(p.radius_min, p.radius_max);
+    const Eigen::Vector3d size(rng.uniform(p.side_min, p.side_max), rng.uniform(p.side_min, p.side_max),
+                               rng.uniform(p.side_min, p.side_max));
+    Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+    X.linear() = rng.rotation();
+    X.translation() = c;
+    const Eigen::Vector3d v = rng.direction() * rng.uniform(0, p.speed_max);
+    if (c.z() < p.min_height) continue;
+    Obstacle o = Obstacle::box(size, X);
+    o.v_WO = v;
+    w.add(o);
+  }
+  return w;
+}
+
+/// Smallest distance (m) between the robot's collision spheres placed by \p kin and the obstacles.
+template <int N>
+double sphere_clearance(const RobotModel<N>& model, const KinematicsData<N>& kin, const World& world) {
+  double best = 1e300;
+  for (const Obstacle& o : world.obstacles())
+    for (int s = 0; s < kin.sphere_centers.rows(); ++s)
+      best = std::min(best, o.distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())).distance - model.spheres[s].radius);
+  return best;
+}
+
+/// Settings of start/goal rejection sampling.
+struct SamplingParams {
+  double clearance = 0.03;     ///< Minimum sphere–obstacle clearance of start and goal (m).
+  double min_ee_height = 0.05; ///< Goal frame at least this high above the base plane (m).
+  double min_goal_distance = 0.2;  ///< Start and goal frames at least this far apart (m): a real motion.
+  int max_tries = 20000;       ///< Draws before giving up (then fabrics::Error).
+};
+
+/// Draws a configuration uniformly within limits that is free of self contacts and at least
+/// p.clearance from every obstacle (continuous joints: ±π).
+template <int N>
+Vec<N> sample_free_configuration(const RobotModel<N>& model, const World& world, SceneRng& rng,
+                                 const SamplingParams& p = {}) {
+  KinematicsData<N> kin(model);
+  CollisionChecker<N> cc(model);
+  for (int t = 0; t < p.max_tries; ++t) {
+    Vec<N> q;
+    for (int i = 0; i < N; ++i) {
+      const double lo = std::isfinite(model.q_min[i]) ? model.q_min[i] : -M_PI;
+      const double hi = std::isfinite(model.q_max[i]) ? model.q_max[i] : M_PI;
+      q[i] = rng.uniform(lo, hi);
+    }
+    forward_kinematics(model, kin, q);
+    sphere_kinematics(model, kin);
+    bool low = false;
+    for (int s = 0; s < kin.sphere_centers.rows(); ++s)
+      low |= model.spheres[s].link >= 1 && kin.sphere_centers(s, 2) < model.spheres[s].radius;  // below the floor
+    if (low || cc.check_self(kin).any()) continue;
+    if (world.size() && sphere_clearance(model, kin, world) < p.clearance) continue;
+    return q;
+  }
+  throw Error("sample_free_configuration: no free configuration in " + std::to_string(p.max_tries) + " draws");
+}
+
+/// Rejection sampling of the thesis (3.4.1.1): two free configurations within limits; the second's
+/// pose of \p frame is the goal. Returns a Problem named \p name.
+template <int N>
+Problem sample_problem(const RobotModel<N>& model, World world, const std::string& frame, SceneRng& rng,
+                       const std::string& name, const SamplingParams& p = {}) {
+  const int f = model.frame_index(frame);
+  for (int t = 0; t < 1000; ++t) {
+    const Vec<N> q0 = sample_free_configuration(model, world, rng, p);
+    const Vec<N> q1 = sample_free_configuration(model, world, rng, p);
+    KinematicsData<N> kin(model);
+    forward_kinematics(model, kin, q1);
+    const Eigen::Isometry3d goal = frame_pose(model, kin, f);
+    forward_kinematics(model, kin, q0);
+    const Eigen::Isometry3d start = frame_pose(model, kin, f);
+    if (goal.translation().z() < p.min_ee_height || (goal.translation() - start.translation()).norm() < p.min_goal_distance)
+      continue;
+    Problem pr;
+    pr.name = name;
+    pr.world = std::move(world);
+    pr.start.assign(q0.data(), q0.data() + N);
+    pr.goal.frame = frame;
+    pr.goal.X_BG = goal;
+    pr.goal.configuration.assign(q1.data(), q1.data() + N);
+    return pr;
+  }
+  throw Error("sample_problem '" + name + "': no start/goal pair met the distance and height conditions");
+}
+
+}  // namespace fabrics

@@ -1,0 +1,181 @@
+// fabrics-eval: runs the fabric controller over a problem set with the simulator in the loop
+// (--sim dynamics, default) or ideal tracking (--sim ideal) and reports DESIGN.md's metrics as a
+// table and JSON. Deterministic: results do not depend on --jobs.
+//
+//   fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]
+//                [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]
+//                [--json FILE] [--limit N] [--quiet]
+#include <fabrics/fabrics.hpp>
+#include <fabrics/sim/evaluation.hpp>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+struct Args {
+  std::string problems, robot, urdf, base, tip, records, json, sim = "dynamics";
+  int jobs = 1, limit = -1;
+  double time_limit = 20.0;
+  bool quiet = false;
+};
+
+[[noreturn]] void usage(const std::string& why) {
+  std::fprintf(stderr,
+               "fabrics-eval: %s\n"
+               "usage: fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]\n"
+               "                    [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]\n"
+               "                    [--json FILE] [--limit N] [--quiet]\n",
+               why.c_str());
+  std::exit(2);
+}
+
+Args parse(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) usage(k + " needs a value");
+      return argv[++i];
+    };
+    if (k == "--problems") a.problems = value();
+    else if (k == "--robot") a.robot = value();
+    else if (k == "--urdf") a.urdf = value();
+    else if (k == "--base") a.base = value();
+    else if (k == "--tip") a.tip = value();
+    else if (k == "--sim") a.sim = value();
+    else if (k == "--jobs") a.jobs = std::atoi(value().c_str());
+    else if (k == "--limit") a.limit = std::atoi(value().c_str());
+    else if (k == "--time-limit") a.time_limit = std::atof(value().c_str());
+    else if (k == "--records") a.records = value();
+    else if (k == "--json") a.json = value();
+    else if (k == "--quiet") a.quiet = true;
+    else if (k == "--help" || k == "-h") usage("help");
+    else usage("unknown option '" + k + "'");
+  }
+  if (a.problems.empty()) usage("--problems is required");
+  if (a.sim != "dynamics" && a.sim != "ideal") usage("--sim must be dynamics or ideal");
+  if (a.jobs < 1) usage("--jobs must be at least 1");
+  if (!(a.time_limit > 0)) usage("--time-limit must be positive");
+  return a;
+}
+
+std::string num(double x, int prec = 4) {
+  if (!std::isfinite(x)) return "null";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*g", prec + 2, x);
+  return b;
+}
+
+template <int N>
+int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, const Args& a) {
+  using namespace fabrics;
+  set.validate(model);
+  EvalOptions opt;
+  opt.dynamics = a.sim == "dynamics";
+  opt.time_limit = a.time_limit;
+  if (model.name == "panda") opt.keypoints = KeypointBox::panda_hand();
+  const int n = a.limit >= 0 ? std::min<int>(a.limit, static_cast<int>(set.problems.size())) : static_cast<int>(set.problems.size());
+  std::vector<ProblemResult> results(n);
+  std::vector<std::string> errors(n);
+  std::atomic<int> next{0}, done{0};
+  std::mutex print;
+  auto worker = [&] {
+    for (int i; (i = next++) < n;) {
+      try {
+        results[i] = evaluate_problem(model, FabricParams{}, set.problems[i], opt);
+      } catch (const std::exception& e) {
+        errors[i] = e.what();
+      }
+      const int d = ++done;
+      if (!a.quiet) {
+        std::lock_guard<std::mutex> lock(print);
+        const int w = 40, f = w * d / n;
+        std::fprintf(stderr, "\r[%s%s] %d/%d", std::string(f, '#').c_str(), std::string(w - f, '.').c_str(), d, n);
+        if (d == n) std::fprintf(stderr, "\n");
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int j = 1; j < a.jobs; ++j) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  for (int i = 0; i < n; ++i)
+    if (!errors[i].empty()) throw Error("problem " + std::to_string(i) + " ('" + set.problems[i].name + "'): " + errors[i]);
+
+  const EvalSummary s = summarize(results);
+  std::printf("problem set   %s (%s, %d problems, --sim %s)\n", a.problems.c_str(), model.name.c_str(), s.problems, a.sim.c_str());
+  std::printf("| metric | value |\n|---|---|\n");
+  std::printf("| success (keypoint error < %.2f m) | %.1f %% |\n", opt.keypoint_threshold, 100 * s.success_keypoint);
+  std::printf("| success (1 cm / 15 deg) | %.1f %% |\n", 100 * s.success_strict);
+  std::printf("| collision (world / self) | %.1f %% (%.1f / %.1f) |\n", 100 * s.collision, 100 * s.collision_world, 100 * s.collision_self);
+  std::printf("| reaction time (median fabric step) | %.1f us |\n", 1e6 * s.reaction_time);
+  std::printf("| time to goal (median, successes) | %s s |\n", num(s.time_to_goal, 3).c_str());
+  std::printf("| path length (median, successes) | %s m |\n", num(s.path_length, 3).c_str());
+  std::printf("| peak joint jerk (median) | %s rad/s^3 |\n", num(s.peak_jerk, 3).c_str());
+
+  auto record = [&](const ProblemResult& r) {
+    return "{\"name\":" + nlohmann::json(r.name).dump() + ",\"success_keypoint\":" + (r.success_keypoint ? "true" : "false") +
+           ",\"success_strict\":" + (r.success_strict ? "true" : "false") + ",\"collision_world\":" + (r.collision_world ? "true" : "false") +
+           ",\"collision_self\":" + (r.collision_self ? "true" : "false") + ",\"time_to_goal\":" + num(r.time_to_goal) +
+           ",\"time_to_keypoint\":" + num(r.time_to_keypoint) + ",\"duration\":" + num(r.duration) + ",\"path_length\":" + num(r.path_length) +
+           ",\"peak_jerk\":" + num(r.peak_jerk) + ",\"reaction_time\":" + num(r.reaction_time) +
+           ",\"final_position_error\":" + num(r.final_position_error) + ",\"final_angle_error\":" + num(r.final_angle_error) +
+           ",\"final_keypoint_error\":" + num(r.final_keypoint_error) + "}";
+  };
+  auto write = [](const std::string& path, const std::string& text) {
+    const std::string tmp = path + ".tmp";
+    std::FILE* f = std::fopen(tmp.c_str(), "wb");
+    if (!f || std::fwrite(text.data(), 1, text.size(), f) != text.size() || std::fclose(f) != 0 ||
+        std::rename(tmp.c_str(), path.c_str()) != 0)
+      throw Error("cannot write '" + path + "'");
+  };
+  if (!a.records.empty()) {
+    std::string text;
+    for (const ProblemResult& r : results) text += record(r) + "\n";
+    write(a.records, text);
+  }
+  if (!a.json.empty()) {
+    std::string text = "{\"problems_file\":" + nlohmann::json(a.problems).dump() + ",\"robot\":" + nlohmann::json(model.name).dump() +
+                       ",\"sim\":\"" + a.sim + "\",\"problems\":" + std::to_string(s.problems) +
+                       ",\"success_keypoint\":" + num(s.success_keypoint) + ",\"success_strict\":" + num(s.success_strict) +
+                       ",\"collision\":" + num(s.collision) + ",\"collision_world\":" + num(s.collision_world) +
+                       ",\"collision_self\":" + num(s.collision_self) + ",\"reaction_time\":" + num(s.reaction_time) +
+                       ",\"time_to_goal\":" + num(s.time_to_goal) + ",\"path_length\":" + num(s.path_length) +
+                       ",\"peak_jerk\":" + num(s.peak_jerk) + "}\n";
+    write(a.json, text);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args a = parse(argc, argv);
+  try {
+    const fabrics::ProblemSet set = fabrics::load_problem_set(a.problems);
+    const std::string robot = a.robot.empty() ? set.robot : a.robot;
+    if (!a.urdf.empty()) {
+      if (a.base.empty() || a.tip.empty()) usage("--urdf needs --base and --tip");
+      try {
+        const auto m = fabrics::load_urdf<6>(a.urdf, a.base, a.tip);
+        return run<6>(m, set, a);
+      } catch (const fabrics::Error& e6) {
+        if (std::string(e6.what()).find("joints") == std::string::npos) throw;
+        const auto m = fabrics::load_urdf<7>(a.urdf, a.base, a.tip);
+        return run<7>(m, set, a);
+      }
+    }
+    if (robot == "panda") return run<7>(fabrics::robots::panda(), set, a);
+    if (robot == "ur5e") return run<6>(fabrics::robots::ur5e(), set, a);
+    throw fabrics::Error("unknown robot '" + robot + "': use --robot panda|ur5e or --urdf FILE --base LINK --tip LINK");
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fabrics-eval: %s\n", e.what());
+    return 1;
+  }
+}

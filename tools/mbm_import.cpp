@@ -1,0 +1,170 @@
+// fabrics-mbm-import: MotionBenchMaker problems (a folder of MoveIt sceneNNNN.yaml +
+// requestNNNN.yaml) → a fabrics problem set (DESIGN.md JSON). Goal joint configurations become goal
+// poses of --frame by forward kinematics (and are kept as goal.configuration).
+//
+//   fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot panda]
+//   fabrics-mbm-import --scene-dir DIR --out FILE.json --urdf ur5.urdf --base offset_link --tip tool0
+//                      [--frame NAME] [--name ROBOT]
+//
+// Format (../shared/data/README.md): world.collision_objects[] with primitives and primitive_poses
+// (box dimensions are full side lengths, cylinder dimensions [height, radius], sphere [radius]),
+// quaternions [x, y, z, w]; an object-level `pose`, where present, is composed with its
+// primitive_poses (MoveIt's convention). Start: start_state.joint_state by joint name; goal:
+// goal_constraints[0].joint_constraints by joint name.
+#include <fabrics/fabrics.hpp>
+
+#include <yaml-cpp/yaml.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <dirent.h>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace {
+
+[[noreturn]] void usage(const std::string& why) {
+  std::fprintf(stderr,
+               "fabrics-mbm-import: %s\n"
+               "usage: fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot panda]\n"
+               "       fabrics-mbm-import --scene-dir DIR --out FILE.json --urdf FILE --base LINK --tip LINK [--frame NAME] [--name ROBOT]\n",
+               why.c_str());
+  std::exit(2);
+}
+
+Eigen::Isometry3d pose_of(const YAML::Node& p, const std::string& at) {
+  const YAML::Node pos = p["position"], ori = p["orientation"];
+  if (!pos || !pos.IsSequence() || pos.size() != 3) throw fabrics::Error(at + ": 'position' must be 3 numbers");
+  if (!ori || !ori.IsSequence() || ori.size() != 4) throw fabrics::Error(at + ": 'orientation' must be 4 numbers [x, y, z, w]");
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = Eigen::Vector3d(pos[0].as<double>(), pos[1].as<double>(), pos[2].as<double>());
+  Eigen::Quaterniond q(ori[3].as<double>(), ori[0].as<double>(), ori[1].as<double>(), ori[2].as<double>());
+  if (!(q.norm() > 0.5)) throw fabrics::Error(at + ": degenerate quaternion");
+  X.linear() = q.normalized().toRotationMatrix();
+  return X;
+}
+
+fabrics::World read_scene(const std::string& path) {
+  const YAML::Node root = YAML::LoadFile(path);
+  fabrics::World w;
+  const YAML::Node objects = root["world"]["collision_objects"];
+  if (!objects) return w;
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    const YAML::Node o = objects[i];
+    const std::string at = path + ": collision_objects[" + std::to_string(i) + "] ('" + o["id"].as<std::string>("") + "')";
+    const Eigen::Isometry3d X_obj = o["pose"] ? pose_of(o["pose"], at + ": pose") : Eigen::Isometry3d::Identity();
+    const YAML::Node prims = o["primitives"], poses = o["primitive_poses"];
+    if (!prims) continue;
+    if (!poses || poses.size() != prims.size()) throw fabrics::Error(at + ": primitives and primitive_poses differ in number");
+    for (std::size_t k = 0; k < prims.size(); ++k) {
+      const std::string pat = at + ": primitives[" + std::to_string(k) + "]";
+      const std::string type = prims[k]["type"].as<std::string>("");
+      const YAML::Node d = prims[k]["dimensions"];
+      const Eigen::Isometry3d X = X_obj * pose_of(poses[k], pat);
+      if (type == "box") {
+        if (!d || d.size() != 3) throw fabrics::Error(pat + ": box dimensions must be [x, y, z]");
+        w.add(fabrics::Obstacle::box(Eigen::Vector3d(d[0].as<double>(), d[1].as<double>(), d[2].as<double>()), X));
+      } else if (type == "cylinder") {
+        if (!d || d.size() != 2) throw fabrics::Error(pat + ": cylinder dimensions must be [height, radius]");
+        w.add(fabrics::Obstacle::cylinder(d[1].as<double>(), d[0].as<double>(), X));
+      } else if (type == "sphere") {
+        if (!d || d.size() != 1) throw fabrics::Error(pat + ": sphere dimensions must be [radius]");
+        w.add(fabrics::Obstacle::sphere(d[0].as<double>(), X.translation()));
+      } else {
+        throw fabrics::Error(pat + ": unsupported primitive type '" + type + "'");
+      }
+    }
+  }
+  return w;
+}
+
+template <int N>
+fabrics::ProblemSet import(const fabrics::RobotModel<N>& model, const std::string& robot_name, const std::string& dir,
+                           const std::string& frame) {
+  using namespace fabrics;
+  std::vector<std::string> scenes;
+  DIR* d = opendir(dir.c_str());
+  if (!d) throw Error("cannot open folder '" + dir + "'");
+  while (dirent* e = readdir(d)) {
+    const std::string n = e->d_name;
+    if (n.rfind("scene", 0) == 0 && n.size() > 10 && n.substr(n.size() - 5) == ".yaml") scenes.push_back(n.substr(5, n.size() - 10));
+  }
+  closedir(d);
+  std::sort(scenes.begin(), scenes.end());
+  if (scenes.empty()) throw Error("'" + dir + "': no sceneNNNN.yaml files");
+  std::string base = dir;
+  while (!base.empty() && base.back() == '/') base.pop_back();
+  base = base.substr(base.find_last_of('/') + 1);
+  const int f = model.frame_index(frame);
+  KinematicsData<N> kin(model);
+  ProblemSet set;
+  set.robot = robot_name;
+  for (const std::string& id : scenes) {
+    const std::string req_path = dir + "/request" + id + ".yaml";
+    Problem p;
+    p.name = base + "-" + id;
+    p.world = read_scene(dir + "/scene" + id + ".yaml");
+    const YAML::Node req = YAML::LoadFile(req_path);
+    std::map<std::string, double> start, goal;
+    const YAML::Node js = req["start_state"]["joint_state"];
+    for (std::size_t i = 0; i < js["name"].size(); ++i) start[js["name"][i].as<std::string>()] = js["position"][i].as<double>();
+    for (const YAML::Node& c : req["goal_constraints"][0]["joint_constraints"])
+      goal[c["joint_name"].as<std::string>()] = c["position"].as<double>();
+    Vec<N> q0, q1;
+    for (int j = 0; j < N; ++j) {
+      const std::string& jn = model.joint_names[j];
+      if (!start.count(jn)) throw Error(req_path + ": start_state has no joint '" + jn + "'");
+      if (!goal.count(jn)) throw Error(req_path + ": goal_constraints have no joint '" + jn + "'");
+      q0[j] = start[jn], q1[j] = goal[jn];
+    }
+    forward_kinematics(model, kin, q1);
+    p.start.assign(q0.data(), q0.data() + N);
+    p.goal.frame = frame;
+    p.goal.X_BG = frame_pose(model, kin, f);
+    p.goal.configuration.assign(q1.data(), q1.data() + N);
+    set.problems.push_back(std::move(p));
+  }
+  return set;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string dir, out, robot = "panda", urdf, base, tip, frame, name;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) usage(k + " needs a value");
+      return argv[++i];
+    };
+    if (k == "--scene-dir") dir = value();
+    else if (k == "--out") out = value();
+    else if (k == "--robot") robot = value();
+    else if (k == "--urdf") urdf = value();
+    else if (k == "--base") base = value();
+    else if (k == "--tip") tip = value();
+    else if (k == "--frame") frame = value();
+    else if (k == "--name") name = value();
+    else usage("unknown option '" + k + "'");
+  }
+  if (dir.empty() || out.empty()) usage("--scene-dir and --out are required");
+  try {
+    fabrics::ProblemSet set;
+    if (!urdf.empty()) {
+      if (base.empty() || tip.empty()) usage("--urdf needs --base and --tip");
+      const auto m = fabrics::load_urdf<6>(urdf, base, tip);
+      set = import<6>(m, name.empty() ? m.name : name, dir, frame.empty() ? tip : frame);
+    } else if (robot == "panda") {
+      const auto m = fabrics::robots::panda();
+      set = import<7>(m, "panda", dir, frame.empty() ? "panda_hand" : frame);
+    } else {
+      usage("--robot panda, or --urdf FILE --base LINK --tip LINK for a 6-DOF robot");
+    }
+    fabrics::save_problem_set(set, out);
+    std::printf("fabrics-mbm-import: %zu problems from %s → %s\n", set.problems.size(), dir.c_str(), out.c_str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fabrics-mbm-import: %s\n", e.what());
+    return 1;
+  }
+}
