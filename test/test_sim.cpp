@@ -6,6 +6,8 @@
 #include <fabrics/controller.hpp>
 #include <fabrics/robots/robots.hpp>
 #include <fabrics/sim/problem_set.hpp>
+#include <fabrics/sim/evaluation.hpp>
+#include <fabrics/sim/scenes.hpp>
 #include <fabrics/sim/simulator.hpp>
 
 #include <fstream>
@@ -239,4 +241,127 @@ TEST_CASE("problem sets: JSON round trip, validation against the model, clear er
   REQUIRE_THROWS_AS(save_problem_set(set, "/nonexistent-dir/x.json"), Error);
   REQUIRE(before == [&] { std::ifstream in(path); std::stringstream ss; ss << in.rdbuf(); return ss.str(); }());
   std::remove(path.c_str());
+}
+
+TEST_CASE("scenes: deterministic per seed, with the thesis's numbers", "[sim][scenes]") {
+  auto same = [](const World& a, const World& b) {
+    if (a.size() != b.size()) return false;
+    for (int k = 0; k < a.size(); ++k)
+      if ((a.obstacles()[k].X_WO.matrix() - b.obstacles()[k].X_WO.matrix()).norm() != 0.0 ||
+          (a.obstacles()[k].size - b.obstacles()[k].size).norm() != 0.0)
+        return false;
+    return true;
+  };
+  for (std::uint64_t seed : {1ull, 2ull, 3ull}) {
+    SceneRng r1(seed), r2(seed), r3(seed + 100);
+    const World f1 = cuboid_forest(r1), f2 = cuboid_forest(r2), f3 = cuboid_forest(r3);
+    REQUIRE(same(f1, f2));
+    REQUIRE_FALSE(same(f1, f3));
+    const ForestParams fp;
+    for (const Obstacle& o : f1.obstacles()) {
+      REQUIRE(o.size.z() >= fp.height_min);  // vertically stretched
+      REQUIRE(o.size.z() > o.size.x());
+      REQUIRE(o.X_WO.translation().head<2>().norm() >= fp.base_clearance);  // none near the base
+      REQUIRE(std::abs(o.X_WO.linear()(2, 2) - 1.0) < 1e-12);  // rotated about z only
+    }
+    SceneRng r4(seed);
+    const World fl = flying_cuboids(r4);
+    REQUIRE(fl.size() >= 10);
+    REQUIRE(fl.size() <= 12);
+    for (const Obstacle& o : fl.obstacles()) {
+      const double r = o.X_WO.translation().norm();
+      REQUIRE(r >= 0.3 - 1e-12);
+      REQUIRE(r <= 1.2 + 1e-12);
+    }
+    SceneRng r5(seed);
+    const World sh = shelves(r5);
+    // Four shelves: levels are the boards of full width; their spacing within each shelf is 0.2–0.4 m
+    // (the top board closes the shelf and may sit closer).
+    std::vector<std::vector<double>> levels(4);
+    for (const Obstacle& o : sh.obstacles()) {
+      if (std::abs(o.size.z() - 0.02) > 1e-12 || std::abs(o.size.y() - 0.8) > 1e-12) continue;
+      const Eigen::Vector3d c = o.X_WO.translation();
+      const int side = std::abs(c.x()) > std::abs(c.y()) ? (c.x() > 0 ? 0 : 1) : (c.y() > 0 ? 2 : 3);
+      levels[side].push_back(c.z());
+    }
+    for (auto& l : levels) {
+      REQUIRE(l.size() >= 3);
+      std::sort(l.begin(), l.end());
+      REQUIRE(l.front() >= 0.2 - 1e-12);
+      REQUIRE(l.front() <= 0.4 + 1e-12);
+      for (std::size_t k = 1; k + 1 < l.size(); ++k) {
+        REQUIRE(l[k] - l[k - 1] >= 0.2 - 1e-12);
+        REQUIRE(l[k] - l[k - 1] <= 0.4 + 1e-12);
+      }
+    }
+  }
+}
+
+TEST_CASE("scenes: rejection-sampled start and goal are free and within limits", "[sim][scenes]") {
+  const RobotModel<7>& m = bundled_panda();
+  KinematicsData<7> kin(m);
+  CollisionChecker<7> cc(m);
+  for (std::uint64_t seed = 0; seed < 5; ++seed) {
+    SceneRng rng(seed);
+    Problem p = sample_problem(m, cuboid_forest(rng), "panda_hand", rng, "forest");
+    ProblemSet set{"panda", {p}};
+    set.validate(m);  // start within limits, frame exists
+    for (const std::vector<double>* q : {&p.start, &p.goal.configuration}) {
+      forward_kinematics(m, kin, Vec<7>(Eigen::Map<const Vec<7>>(q->data())));
+      sphere_kinematics(m, kin);
+      REQUIRE_FALSE(cc.check(kin, p.world).any());
+      REQUIRE(sphere_clearance(m, kin, p.world) >= SamplingParams{}.clearance);
+    }
+    // The goal pose is the FK of the goal configuration.
+    forward_kinematics(m, kin, Vec<7>(Eigen::Map<const Vec<7>>(p.goal.configuration.data())));
+    REQUIRE((frame_pose(m, kin, m.frame_index("panda_hand")).matrix() - p.goal.X_BG.matrix()).norm() < 1e-12);
+  }
+}
+
+TEST_CASE("evaluation: keypoint error, a free-space rollout in both modes, a forced collision", "[sim][eval]") {
+  const RobotModel<7>& m = bundled_panda();
+  const KeypointBox box = KeypointBox::panda_hand();
+  Eigen::Isometry3d A = Eigen::Isometry3d::Identity(), B = A;
+  REQUIRE(box.error(A, B) == 0.0);
+  B.translation() = Eigen::Vector3d(0.03, -0.04, 0);
+  REQUIRE(box.error(A, B) == Approx(0.05));  // a pure translation moves every corner by its length
+  B = A;
+  B.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitZ()).toRotationMatrix();  // half turn about the box axis
+  REQUIRE(box.error(A, B) == Approx(2.0 * std::hypot(0.032, 0.104)));
+  // A reachable goal in free space: both modes succeed without collision; dynamics tracks closely.
+  Problem p;
+  p.name = "free";
+  p.start.assign(m.q_neutral.data(), m.q_neutral.data() + 7);
+  p.goal.frame = "panda_hand";
+  p.goal.X_BG = ee_pose(m, Vec<7>(m.q_neutral));
+  p.goal.X_BG.translation() += Eigen::Vector3d(0.1, -0.2, -0.15);
+  EvalOptions opt;
+  opt.keypoints = box;
+  for (bool dynamics : {false, true}) {
+    opt.dynamics = dynamics;
+    const ProblemResult r = evaluate_problem(m, FabricParams{}, p, opt);
+    INFO("dynamics " << dynamics);
+    REQUIRE(r.success_strict);
+    REQUIRE(r.success_keypoint);
+    REQUIRE(r.time_to_keypoint <= r.time_to_goal);
+    REQUIRE_FALSE(r.collision_world);
+    REQUIRE(r.path_length >= 0.25 - 0.01);  // at least the straight-line distance
+    REQUIRE(r.path_length < 1.0);
+    REQUIRE(r.reaction_time > 0);
+    REQUIRE(r.duration == Approx(r.time_to_goal));  // the rollout stops at the goal
+  }
+  // A box through the arm at the start: a world collision ends the rollout at once, no success.
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = ee_pose(m, Vec<7>(m.q_neutral)).translation();
+  p.world.add(Obstacle::box(Eigen::Vector3d(0.3, 0.3, 0.3), X));
+  for (bool dynamics : {false, true}) {
+    opt.dynamics = dynamics;
+    const ProblemResult r = evaluate_problem(m, FabricParams{}, p, opt);
+    REQUIRE(r.collision_world);
+    REQUIRE_FALSE(r.success_strict);
+    REQUIRE(r.duration <= 1.0 / 60.0 + 1e-12);
+  }
+  const EvalSummary s = summarize({evaluate_problem(m, FabricParams{}, p, opt)});
+  REQUIRE(s.collision == 1.0);
+  REQUIRE(s.success_strict == 0.0);
 }

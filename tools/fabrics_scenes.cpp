@@ -26,19 +26,30 @@ fabrics::ProblemSet make(const fabrics::RobotModel<N>& model, const std::string&
   ProblemSet set;
   set.robot = model.name;
   for (int i = 0; i < count; ++i) {
-    SceneRng rng(seed * 1000003ull + static_cast<unsigned long long>(i));
-    World w;
-    if (family == "forest") w = cuboid_forest(rng);
-    else if (family == "shelves") w = shelves(rng);
-    else if (family == "flying") w = flying_cuboids(rng);
-    else {
-      FlyingParams p;
-      p.speed_max = 0.1;  // slow drift (m/s): the arm moves about ten times faster
-      w = flying_cuboids(rng, p);
-    }
     char name[64];
     std::snprintf(name, sizeof name, "%s-%04d", family.c_str(), i);
-    set.problems.push_back(sample_problem(model, std::move(w), frame, rng, name));
+    // A drawn scene may admit no free start (a cuboid through the fixed base links): draw the next
+    // scene of this problem's stream, up to 100 times.
+    for (int attempt = 0;; ++attempt) {
+      SceneRng rng((seed * 1000003ull + static_cast<unsigned long long>(i)) * 1009ull + static_cast<unsigned long long>(attempt));
+      World w;
+      if (family == "forest") w = cuboid_forest(rng);
+      else if (family == "shelves") w = shelves(rng);
+      else if (family == "flying") w = flying_cuboids(rng);
+      else {
+        FlyingParams p;
+        p.speed_max = 0.1;  // slow drift (m/s): the arm moves about ten times faster
+        w = flying_cuboids(rng, p);
+      }
+      SamplingParams sp;
+      sp.max_tries = 2000;
+      try {
+        set.problems.push_back(sample_problem(model, std::move(w), frame, rng, name, sp));
+        break;
+      } catch (const Error&) {
+        if (attempt == 99) throw;
+      }
+    }
   }
   return set;
 }
