@@ -59,3 +59,9 @@ add_executable(fabrics_ppo_tests main.cpp test_ppo_nn.cpp test_ppo_algo.cpp)
 target_link_libraries(fabrics_ppo_tests PRIVATE fabrics::ppo Catch2::Catch2)
 target_compile_options(fabrics_ppo_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
 catch_discover_tests(fabrics_ppo_tests)
+
+# The evaluation tools end to end (MotionBenchMaker box scene when ../shared/data is there).
+add_test(NAME tools.eval_cli
+         COMMAND ${CMAKE_COMMAND} -DIMPORT=$<TARGET_FILE:fabrics-mbm-import> -DSCENES=$<TARGET_FILE:fabrics-scenes>
+                 -DEVAL=$<TARGET_FILE:fabrics-eval> -DMBM_DIR=${FABRICS_DATA_DIR}/problems/mbm/panda/box_panda
+                 -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli.cmake)

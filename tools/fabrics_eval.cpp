@@ -4,7 +4,7 @@
 //
 //   fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]
 //                [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]
-//                [--json FILE] [--limit N] [--quiet]
+//                [--json FILE] [--limit N] [--quiet] [--row LABEL]
 #include <fabrics/fabrics.hpp>
 #include <fabrics/sim/evaluation.hpp>
 
@@ -19,7 +19,7 @@
 namespace {
 
 struct Args {
-  std::string problems, robot, urdf, base, tip, records, json, sim = "dynamics";
+  std::string problems, robot, urdf, base, tip, records, json, row, sim = "dynamics";
   int jobs = 1, limit = -1;
   double time_limit = 20.0;
   bool quiet = false;
@@ -30,7 +30,8 @@ struct Args {
                "fabrics-eval: %s\n"
                "usage: fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]\n"
                "                    [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]\n"
-               "                    [--json FILE] [--limit N] [--quiet]\n",
+               "                    [--json FILE] [--limit N] [--quiet] [--row LABEL]\n"
+               "  --row LABEL: print one markdown table row (label, problems, successes, collisions, times) instead of the table\n",
                why.c_str());
   std::exit(2);
 }
@@ -55,6 +56,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--records") a.records = value();
     else if (k == "--json") a.json = value();
     else if (k == "--quiet") a.quiet = true;
+    else if (k == "--row") a.row = value();
     else if (k == "--help" || k == "-h") usage("help");
     else usage("unknown option '" + k + "'");
   }
@@ -109,6 +111,18 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
     if (!errors[i].empty()) throw Error("problem " + std::to_string(i) + " ('" + set.problems[i].name + "'): " + errors[i]);
 
   const EvalSummary s = summarize(results);
+  auto opt_num = [](double x, const char* fmt) {
+    if (!std::isfinite(x)) return std::string("—");
+    char b[64];
+    std::snprintf(b, sizeof b, fmt, x);
+    return std::string(b);
+  };
+  if (!a.row.empty()) {
+    std::printf("| %s | %d | %.0f %% | %.0f %% | %.0f %% (%.0f / %.0f) | %.0f µs | %s | %s | %s |\n", a.row.c_str(), s.problems,
+                100 * s.success_keypoint, 100 * s.success_strict, 100 * s.collision, 100 * s.collision_world,
+                100 * s.collision_self, 1e6 * s.reaction_time, opt_num(s.time_to_goal, "%.1f s").c_str(),
+                opt_num(s.path_length, "%.2f m").c_str(), opt_num(s.peak_jerk, "%.0f rad/s³").c_str());
+  } else {
   std::printf("problem set   %s (%s, %d problems, --sim %s)\n", a.problems.c_str(), model.name.c_str(), s.problems, a.sim.c_str());
   std::printf("| metric | value |\n|---|---|\n");
   std::printf("| success (keypoint error < %.2f m) | %.1f %% |\n", opt.keypoint_threshold, 100 * s.success_keypoint);
@@ -118,6 +132,7 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   std::printf("| time to goal (median, successes) | %s s |\n", num(s.time_to_goal, 3).c_str());
   std::printf("| path length (median, successes) | %s m |\n", num(s.path_length, 3).c_str());
   std::printf("| peak joint jerk (median) | %s rad/s^3 |\n", num(s.peak_jerk, 3).c_str());
+  }
 
   auto record = [&](const ProblemResult& r) {
     return "{\"name\":" + nlohmann::json(r.name).dump() + ",\"success_keypoint\":" + (r.success_keypoint ? "true" : "false") +

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The README's main job: installs what is missing, builds in Release, runs the reach example (the
 # Panda reaching behind a box; trajectory in build/release/reach_trajectory.csv) and the benchmarks
-# (medians of 5 repetitions), the ppo example and the ppo benchmarks.
+# (medians of 5 repetitions), the ppo example and the ppo benchmarks, then the pure-fabrics
+# evaluation baseline (tools/baseline.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install_deps.sh
@@ -15,3 +16,5 @@ done
 # ppo: Pendulum training (300k steps) and thesis-network throughput, portable and -march=native.
 ./build/release/bench/bench_ppo --benchmark_filter='Pendulum|Single|/4096/'
 ./build/release/bench/bench_ppo_native
+# Pure-fabrics baseline on the MotionBenchMaker Panda scenes and the procedural families (README).
+tools/baseline.sh 2

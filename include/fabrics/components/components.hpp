@@ -57,10 +57,12 @@ struct ActivationParams {
   /// Obstacle barriers act on sphere–obstacle pairs closer than this (m). 0.5 m follows NVIDIA's
   /// FABRICS; beyond it the barrier's force is small next to the attractors.
   double obstacle = 0.5;
-  /// Self-collision barriers act on sphere pairs closer than this (m): the arm's own links move
-  /// slowly relative to each other, so a shorter range keeps the pair count low (and the compact
-  /// Panda wrist, whose spheres sit a few cm apart by design, is not pushed apart needlessly).
-  double self = 0.1;
+  /// Self-collision barriers act on approaching sphere pairs closer than this (m). The hand can
+  /// sweep past the shoulder at 1–2 m/s when the elbow folds (goals low and close to the base): a
+  /// 0.1 m range left only 3–4 ticks at 60 Hz to brake, and the MotionBenchMaker Panda baseline
+  /// showed 28–34 % self collisions in the box and thin-bookshelf scenes; 0.3 m removes them
+  /// (README baseline) at the price of more active pairs per step.
+  double self = 0.3;
   /// Joint-limit barriers act within this distance of a limit (rad or m).
   double joint_limit = 0.5;
   /// The forcing copies of the barriers are evaluated only within this distance (m or rad); the
