@@ -5,6 +5,7 @@
 #include <ppo/ppo.hpp>
 
 #include <cmath>
+#include <limits>
 #include <memory>
 
 using namespace ppo;
@@ -79,9 +80,30 @@ TEST_CASE("Linear, activations and Flatten: gradients match finite differences",
 }
 
 TEST_CASE("Conv3d: gradients match finite differences for several kernels and strides", "[ppo][nn]") {
-  check_gradients(Conv3d<double>(Volume{2, 5, 5, 5}, 3, 3, 2), 3, 11);
-  check_gradients(Conv3d<double>(Volume{3, 6, 5, 4}, 2, {2, 3, 1}, {1, 2, 3}), 2, 12);
-  check_gradients(Conv3d<double>(Volume{1, 4, 4, 4}, 4, 4, 1), 2, 13);  // kernel = input: a dense layer
+  // Both paths: im2col + GEMM, and the direct lane-vectorised one (one padded chunk, several chunks).
+  auto conv = [](Conv3d<double> c, bool direct) {
+    c.set_direct_min_batch(direct ? 1 : std::numeric_limits<Index>::max());
+    return c;
+  };
+  for (bool direct : {false, true})
+    for (Index batch : {Index(2), Index(5), Index(17)}) {
+      check_gradients(conv(Conv3d<double>(Volume{2, 5, 5, 5}, 3, 3, 2), direct), batch, 11);
+      check_gradients(conv(Conv3d<double>(Volume{3, 6, 5, 4}, 2, {2, 3, 1}, {1, 2, 3}), direct), batch, 12);
+      check_gradients(conv(Conv3d<double>(Volume{1, 4, 4, 4}, 4, 4, 1), direct), batch, 13);   // kernel = input
+      check_gradients(conv(Conv3d<double>(Volume{2, 4, 4, 3}, 11, 2, 1), direct), batch, 14);  // > one register block
+    }
+  // Both paths give the same outputs.
+  Conv3d<double> direct(Volume{3, 7, 6, 5}, 9, 3, 2), im2col = direct;
+  direct.set_direct_min_batch(1);
+  im2col.set_direct_min_batch(std::numeric_limits<Index>::max());
+  Eigen::VectorXd p(direct.num_params());
+  Rng rng(4);
+  direct.init(p.data(), rng);
+  MatD x = MatD::Random(direct.in_dim(), 6), y1(direct.out_dim(), 6), y2(direct.out_dim(), 6);
+  Eigen::VectorXd s(direct.scratch_size(6));
+  direct.forward(p.data(), x, y1, s.data(), internal::GemmBuffers<double>{});
+  im2col.forward(p.data(), x, y2, s.data(), internal::GemmBuffers<double>{});
+  REQUIRE((y1 - y2).norm() < 1e-12 * (1 + y1.norm()));
 }
 
 TEST_CASE("Conv3d: PyTorch layout and a hand-computed output", "[ppo][nn]") {

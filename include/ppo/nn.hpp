@@ -21,6 +21,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <memory>
 #include <string>
 #include <utility>
@@ -243,14 +245,20 @@ struct Volume {
 
 /// 3-D convolution without padding: per-axis kernel and stride, (C, D, H, W) layout per sample.
 ///
-/// Implementation: im2col over chunks of samples into a (voxels·samples × C_in·k³) patch matrix, one
-/// GEMM with the weight, then a transpose into (C_out, voxels) order; backward recomputes the patches.
+/// Two implementations (see set_direct_min_batch): (1) direct convolution vectorised across
+/// samples: chunks of kLanes samples are transposed so that the samples are the fastest index;
+/// every multiply-add then works on kLanes samples at once (one AVX-512 instruction for float),
+/// with a block of output channels × voxels held in registers and no patch matrix; backward runs
+/// the same loops for ∂W, ∂b and ∂x. (2) per sample, im2col into a voxels × patch matrix and one
+/// GEMM with the weights (Eigen's kernel, preallocated packing buffers).
 template <class S>
 class Conv3d final : public Layer<S> {
  public:
   using typename Layer<S>::CRef;
   using typename Layer<S>::MRef;
   using Mat = typename Layer<S>::Mat;
+  /// Samples per vector (the chunk size of the direct convolution).
+  static constexpr Index kLanes = 16;
   /// \p in input volume, \p out_channels filters, kernel (kd, kh, kw), stride (sd, sh, sw).
   Conv3d(Volume in, Index out_channels, std::array<Index, 3> kernel, std::array<Index, 3> stride,
          double gain = std::sqrt(2.0))
@@ -266,8 +274,15 @@ class Conv3d final : public Layer<S> {
     out_ = {out_channels, (in.d - k_[0]) / s_[0] + 1, (in.h - k_[1]) / s_[1] + 1, (in.w - k_[2]) / s_[2] + 1};
     patch_ = in.c * k_[0] * k_[1] * k_[2];
     voxels_ = out_.d * out_.h * out_.w;
-    // Chunk so that one patch matrix stays near 256 k elements (1 MiB in float): cache-friendly.
-    chunk_ = std::max<Index>(1, (Index(1) << 18) / std::max<Index>(1, voxels_ * patch_));
+    // Input offsets of every patch element (relative to a voxel's corner) and of every voxel's corner.
+    for (Index c = 0; c < in.c; ++c)
+      for (Index a = 0; a < k_[0]; ++a)
+        for (Index b = 0; b < k_[1]; ++b)
+          for (Index e = 0; e < k_[2]; ++e) patch_offset_.push_back(((c * in.d + a) * in.h + b) * in.w + e);
+    for (Index od = 0; od < out_.d; ++od)
+      for (Index oh = 0; oh < out_.h; ++oh)
+        for (Index ow = 0; ow < out_.w; ++ow)
+          voxel_offset_.push_back((od * s_[0] * in.h + oh * s_[1]) * in.w + ow * s_[2]);
   }
   /// Convenience: cubic kernel \p k and stride \p s.
   Conv3d(Volume in, Index out_channels, Index k, Index s, double gain = std::sqrt(2.0))
@@ -275,6 +290,11 @@ class Conv3d final : public Layer<S> {
 
   /// Output volume.
   Volume output() const { return out_; }
+  /// Batches of at least \p n samples take the direct lane-vectorised path, smaller ones im2col +
+  /// GEMM per sample. The default, 4 on AVX-512 builds, is where the direct path wins; without
+  /// AVX-512 its 16-sample vectors spill registers and im2col + GEMM is faster at every batch size,
+  /// so the default there is "never". Both paths compute the same convolution (tests check both).
+  void set_direct_min_batch(Index n) { direct_min_batch_ = std::max<Index>(1, n); }
   Index in_dim() const override { return in_.size(); }
   Index out_dim() const override { return out_.size(); }
   Index num_params() const override { return out_.c * patch_ + out_.c; }
@@ -285,12 +305,17 @@ class Conv3d final : public Layer<S> {
   }
   void init(S* p, Rng& rng) const override {
     const Eigen::MatrixXd w = internal::orthogonal(out_.c, patch_, gain_, rng);
-    weight_t(p) = w.transpose().template cast<S>();
+    Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(p, out_.c, patch_) = w.template cast<S>();
     Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, 1>>(p + out_.c * patch_, out_.c).setZero();
   }
-  Index scratch_size(Index batch) const override {
-    const Index n = std::min(batch, chunk_);
-    return 2 * voxels_ * n * patch_ + voxels_ * n * out_.c;
+  Index scratch_size(Index) const override {
+    return std::max((2 * in_dim() + out_dim()) * kLanes, 2 * voxels_ * patch_ + voxels_ * out_.c);
+  }
+  void gemm_need(Index batch, Index& a, Index& b) const override {
+    if (batch >= direct_min_batch_) return;
+    internal::gemm_need<S>(voxels_, out_.c, patch_, a, b);
+    internal::gemm_need<S>(patch_, out_.c, voxels_, a, b);
+    internal::gemm_need<S>(voxels_, patch_, out_.c, a, b);
   }
   std::string spec() const override {
     auto v = [](Index a, Index b, Index c) {
@@ -300,104 +325,217 @@ class Conv3d final : public Layer<S> {
            ",k" + v(k_[0], k_[1], k_[2]) + ",s" + v(s_[0], s_[1], s_[2]) + ")";
   }
 
+  // yt(c0..c0+cb, all voxels) = bias + W·x, CB channels × VB voxels of accumulators at a time.
+  template <Index CB, Index VB>
+  void forward_block(const S* p, const S* xt, S* yt, Index c0, Index cb) const {
+    const S* bias = p + out_.c * patch_;
+    Index v = 0;
+    for (; v + VB <= voxels_; v += VB) {
+      Vec acc[VB][CB];
+      for (Index c = 0; c < CB; ++c)
+        for (Index j = 0; j < VB; ++j) acc[j][c] = splat(c < cb ? bias[c0 + c] : S(0));
+      const S* xv[VB];
+      for (Index j = 0; j < VB; ++j) xv[j] = xt + voxel_offset_[v + j] * kLanes;
+      for (Index q = 0; q < patch_; ++q) {
+        const Index o = patch_offset_[q] * kLanes;
+        Vec in[VB];
+        for (Index j = 0; j < VB; ++j) in[j] = load(xv[j] + o);
+        const S* w = p + c0 * patch_ + q;
+        for (Index c = 0; c < CB; ++c)
+          if (c < cb) {
+            const S wc = w[c * patch_];
+            for (Index j = 0; j < VB; ++j) acc[j][c] += wc * in[j];
+          }
+      }
+      for (Index c = 0; c < cb; ++c)
+        for (Index j = 0; j < VB; ++j) store(yt + ((c0 + c) * voxels_ + v + j) * kLanes, acc[j][c]);
+    }
+    for (; v < voxels_; ++v) {
+      Vec acc[CB];
+      for (Index c = 0; c < CB; ++c) acc[c] = splat(c < cb ? bias[c0 + c] : S(0));
+      const S* xv0 = xt + voxel_offset_[v] * kLanes;
+      for (Index q = 0; q < patch_; ++q) {
+        const Vec in = load(xv0 + patch_offset_[q] * kLanes);
+        const S* w = p + c0 * patch_ + q;
+        for (Index c = 0; c < CB; ++c)
+          if (c < cb) acc[c] += w[c * patch_] * in;
+      }
+      for (Index c = 0; c < cb; ++c) store(yt + ((c0 + c) * voxels_ + v) * kLanes, acc[c]);
+    }
+  }
+
   void forward(const S* p, const CRef& x, MRef y, S* scratch, const internal::GemmBuffers<S>& gemm) const override {
-    const Index batch = x.cols();
-    const Index cap = std::min(batch, chunk_);
-    for (Index b0 = 0; b0 < batch; b0 += cap) {
-      const Index n = std::min(cap, batch - b0);
-      Eigen::Map<Mat> cols(scratch, voxels_ * n, patch_);
-      Eigen::Map<Mat> out(scratch + 2 * voxels_ * cap * patch_, voxels_ * n, out_.c);
-      im2col(x, b0, n, cols);
-      internal::gemm<S>(voxels_ * n, out_.c, patch_, cols.data(), voxels_ * n, false, p, patch_, false, out.data(),
-                        voxels_ * n, false, gemm);
-      const S* bias = p + out_.c * patch_;
-      for (Index j = 0; j < n; ++j)
-        for (Index c = 0; c < out_.c; ++c)
-          y.col(b0 + j).segment(c * voxels_, voxels_).array() =
-              out.col(c).segment(j * voxels_, voxels_).array() + bias[c];
+    if (x.cols() < direct_min_batch_) return forward_small(p, x, y, scratch, gemm);
+    S* xt = aligned(scratch);
+    S* yt = xt + in_dim() * kLanes;
+    for (Index b0 = 0; b0 < x.cols(); b0 += kLanes) {
+      const Index n = std::min(kLanes, x.cols() - b0);
+      to_lanes(x, b0, n, in_dim(), xt);
+      for (Index c0 = 0; c0 < out_.c; c0 += kBlock) {
+        const Index cb = std::min(kBlock, out_.c - c0);
+        // Output-channel × voxel register blocks: every weight broadcast serves VB voxels.
+        if (cb > kBlock / 2) forward_block<kBlock, 2>(p, xt, yt, c0, cb);
+        else forward_block<kBlock / 2, 4>(p, xt, yt, c0, cb);
+      }
+      from_lanes(yt, b0, n, out_dim(), y);
     }
   }
 
   void backward(const S* p, const CRef& x, const CRef&, const CRef& dy, MRef* dx, S* g, S* scratch,
                 const internal::GemmBuffers<S>& gemm) const override {
-    const Index batch = x.cols();
-    const Index cap = std::min(batch, chunk_);
-    auto gw = Eigen::Map<Mat>(g, patch_, out_.c);
+    if (x.cols() < direct_min_batch_) return backward_small(p, x, dy, dx, g, scratch, gemm);
+    S* xt = aligned(scratch);
+    S* dyt = xt + in_dim() * kLanes;
+    S* dxt = dyt + out_dim() * kLanes;
     S* gb = g + out_.c * patch_;
-    for (Index b0 = 0; b0 < batch; b0 += cap) {
-      const Index n = std::min(cap, batch - b0);
-      Eigen::Map<Mat> cols(scratch, voxels_ * n, patch_);
-      Eigen::Map<Mat> dcols(scratch + voxels_ * cap * patch_, voxels_ * n, patch_);
-      Eigen::Map<Mat> dout(scratch + 2 * voxels_ * cap * patch_, voxels_ * n, out_.c);
-      for (Index j = 0; j < n; ++j)
-        for (Index c = 0; c < out_.c; ++c)
-          dout.col(c).segment(j * voxels_, voxels_) = dy.col(b0 + j).segment(c * voxels_, voxels_);
-      im2col(x, b0, n, cols);
-      internal::gemm<S>(patch_, out_.c, voxels_ * n, cols.data(), voxels_ * n, true, dout.data(), voxels_ * n, false,
-                        gw.data(), patch_, true, gemm);
-      for (Index c = 0; c < out_.c; ++c) gb[c] += dout.col(c).sum();
-      if (dx) {
-        internal::gemm<S>(voxels_ * n, patch_, out_.c, dout.data(), voxels_ * n, false, p, patch_, true, dcols.data(),
-                          voxels_ * n, false, gemm);
-        col2im(dcols, b0, n, *dx);
+    for (Index b0 = 0; b0 < x.cols(); b0 += kLanes) {
+      const Index n = std::min(kLanes, x.cols() - b0);
+      to_lanes(x, b0, n, in_dim(), xt);
+      to_lanes(dy, b0, n, out_dim(), dyt);  // padded lanes are zero: they add nothing below
+      for (Index c = 0; c < out_.c; ++c) {
+        Vec acc = splat(S(0));
+        for (Index v = 0; v < voxels_; ++v) acc += load(dyt + (c * voxels_ + v) * kLanes);
+        gb[c] += hsum(acc);
       }
-    }
-  }
-
- void gemm_need(Index batch, Index& a, Index& b) const override {
-    for (Index n : {std::min(batch, chunk_), batch % chunk_}) {
-      internal::gemm_need<S>(voxels_ * n, out_.c, patch_, a, b);
-      internal::gemm_need<S>(patch_, out_.c, voxels_ * n, a, b);
-      internal::gemm_need<S>(voxels_ * n, patch_, out_.c, a, b);
+      for (Index c0 = 0; c0 < out_.c; c0 += kBlock) {
+        const Index cb = std::min(kBlock, out_.c - c0);
+        for (Index q = 0; q < patch_; ++q) {  // ∂W(c, q) = Σ_v Σ_lanes dy(c, v)·x(v + q)
+          Vec acc[kBlock];
+          for (Index c = 0; c < kBlock; ++c) acc[c] = splat(S(0));
+          for (Index v = 0; v < voxels_; ++v) {
+            const Vec xv = load(xt + (voxel_offset_[v] + patch_offset_[q]) * kLanes);
+            for (Index c = 0; c < kBlock; ++c)
+              if (c < cb) acc[c] += load(dyt + ((c0 + c) * voxels_ + v) * kLanes) * xv;
+          }
+          for (Index c = 0; c < cb; ++c) g[(c0 + c) * patch_ + q] += hsum(acc[c]);
+        }
+      }
+      if (!dx) continue;
+      std::fill(dxt, dxt + in_dim() * kLanes, S(0));
+      for (Index c0 = 0; c0 < out_.c; c0 += kBlock) {
+        const Index cb = std::min(kBlock, out_.c - c0);
+        for (Index v = 0; v < voxels_; ++v) {  // ∂x(v + q) += Σ_c W(c, q)·dy(c, v)
+          Vec d[kBlock];
+          for (Index c = 0; c < kBlock; ++c) d[c] = c < cb ? load(dyt + ((c0 + c) * voxels_ + v) * kLanes) : splat(S(0));
+          S* dx0 = dxt + voxel_offset_[v] * kLanes;
+          for (Index q = 0; q < patch_; ++q) {
+            const S* w = p + c0 * patch_ + q;
+            Vec acc = load(dx0 + patch_offset_[q] * kLanes);
+            for (Index c = 0; c < kBlock; ++c)
+              if (c < cb) acc += w[c * patch_] * d[c];
+            store(dx0 + patch_offset_[q] * kLanes, acc);
+          }
+        }
+      }
+      from_lanes(dxt, b0, n, in_dim(), *dx);
     }
   }
 
  private:
-  Eigen::Map<const Mat> weight_t(const S* p) const { return Eigen::Map<const Mat>(p, patch_, out_.c); }
-  Eigen::Map<Mat> weight_t(S* p) const { return Eigen::Map<Mat>(p, patch_, out_.c); }
+  // kLanes samples of S as one vector (GCC/Clang vector extension: lowered to the widest vectors
+  // of the target — one AVX-512 register for float, several SSE/AVX registers otherwise).
+  typedef S Vec __attribute__((vector_size(sizeof(S) * kLanes)));
+  // Output channels held in registers at once: 8 vectors fit AVX-512's 32 registers with room to
+  // spare; narrower targets split each vector, so fewer channels avoid spills.
+#if defined(__AVX512F__)
+  static constexpr Index kBlock = 8;
+#else
+  static constexpr Index kBlock = 4;
+#endif
+  static Vec load(const S* ptr) {
+    Vec v;
+    std::memcpy(&v, ptr, sizeof(Vec));
+    return v;
+  }
+  static void store(S* ptr, const Vec& v) { std::memcpy(ptr, &v, sizeof(Vec)); }
+  static Vec splat(S x) {
+    Vec v;
+    for (Index l = 0; l < kLanes; ++l) v[l] = x;
+    return v;
+  }
+  static S hsum(const Vec& v) {
+    S s = 0;
+    for (Index l = 0; l < kLanes; ++l) s += v[l];
+    return s;
+  }
+  void forward_small(const S* p, const CRef& x, MRef& y, S* scratch, const internal::GemmBuffers<S>& gemm) const {
+    Eigen::Map<Mat> cols(scratch, voxels_, patch_);
+    Eigen::Map<Mat> out(scratch + 2 * voxels_ * patch_, voxels_, out_.c);
+    const S* bias = p + out_.c * patch_;
+    for (Index j = 0; j < x.cols(); ++j) {
+      im2col(x.col(j).data(), cols);
+      // out (voxels × C_out) = cols · Wᵀ, W stored row-major [C_out, patch].
+      internal::gemm<S>(voxels_, out_.c, patch_, cols.data(), voxels_, false, p, patch_, false, out.data(), voxels_, false, gemm);
+      for (Index c = 0; c < out_.c; ++c) y.col(j).segment(c * voxels_, voxels_).array() = out.col(c).array() + bias[c];
+    }
+  }
+  void backward_small(const S* p, const CRef& x, const CRef& dy, MRef* dx, S* g, S* scratch,
+                      const internal::GemmBuffers<S>& gemm) const {
+    Eigen::Map<Mat> cols(scratch, voxels_, patch_);
+    Eigen::Map<Mat> dcols(scratch + voxels_ * patch_, voxels_, patch_);
+    Eigen::Map<Mat> dout(scratch + 2 * voxels_ * patch_, voxels_, out_.c);
+    S* gb = g + out_.c * patch_;
+    for (Index j = 0; j < x.cols(); ++j) {
+      for (Index c = 0; c < out_.c; ++c) dout.col(c) = dy.col(j).segment(c * voxels_, voxels_);
+      im2col(x.col(j).data(), cols);
+      // ∂W stored as (patch × C_out) column-major = [C_out, patch] row-major: += colsᵀ · dout.
+      internal::gemm<S>(patch_, out_.c, voxels_, cols.data(), voxels_, true, dout.data(), voxels_, false, g, patch_, true, gemm);
+      for (Index c = 0; c < out_.c; ++c) gb[c] += dout.col(c).sum();
+      if (dx) {
+        internal::gemm<S>(voxels_, patch_, out_.c, dout.data(), voxels_, false, p, patch_, true, dcols.data(), voxels_, false, gemm);
+        col2im(dcols, dx->col(j).data());
+      }
+    }
+  }
+  // cols(v, (c, a, b, e)) = x(c, od·sd + a, oh·sh + b, ow·sw + e).
+  void im2col(const S* src, Eigen::Map<Mat>& cols) const {
+    for (Index q = 0; q < patch_; ++q) {
+      S* dst = cols.col(q).data();
+      for (Index v = 0; v < voxels_; ++v) dst[v] = src[voxel_offset_[v] + patch_offset_[q]];
+    }
+  }
+  void col2im(const Eigen::Map<Mat>& dcols, S* dst) const {
+    std::fill(dst, dst + in_dim(), S(0));
+    for (Index q = 0; q < patch_; ++q) {
+      const S* src = dcols.col(q).data();
+      for (Index v = 0; v < voxels_; ++v) dst[voxel_offset_[v] + patch_offset_[q]] += src[v];
+    }
+  }
 
-  // cols(v + V·j, (c, a, b, e)) = x[b0 + j](c, od·sd + a, oh·sh + b, ow·sw + e).
-  void im2col(const CRef& x, Index b0, Index n, Eigen::Map<Mat>& cols) const {
-    for (Index j = 0; j < n; ++j) {
-      const S* src = x.col(b0 + j).data();
-      Index col = 0;
-      for (Index c = 0; c < in_.c; ++c)
-        for (Index a = 0; a < k_[0]; ++a)
-          for (Index b = 0; b < k_[1]; ++b)
-            for (Index e = 0; e < k_[2]; ++e, ++col) {
-              S* dst = cols.col(col).data() + j * voxels_;
-              for (Index od = 0; od < out_.d; ++od)
-                for (Index oh = 0; oh < out_.h; ++oh) {
-                  const S* row = src + ((c * in_.d + od * s_[0] + a) * in_.h + oh * s_[1] + b) * in_.w + e;
-                  for (Index ow = 0; ow < out_.w; ++ow) *dst++ = row[ow * s_[2]];
-                }
-            }
+  // The lane buffers start on a multiple of kLanes elements from an aligned scratch start.
+  static S* aligned(S* scratch) { return scratch; }
+  // dst[f·L + l] = src(f, b0 + l) for l < n, 0 for the padded lanes.
+  static void to_lanes(const CRef& src, Index b0, Index n, Index features, S* dst) {
+    if (n < kLanes) std::fill(dst, dst + features * kLanes, S(0));
+    for (Index f0 = 0; f0 < features; f0 += kTile) {  // tiles stay in L1 while they are scattered
+      const Index f1 = std::min(features, f0 + kTile);
+      for (Index l = 0; l < n; ++l) {
+        const S* col = src.col(b0 + l).data();
+        for (Index f = f0; f < f1; ++f) dst[f * kLanes + l] = col[f];
+      }
     }
   }
-  void col2im(const Eigen::Map<Mat>& dcols, Index b0, Index n, MRef& dx) const {
-    for (Index j = 0; j < n; ++j) {
-      auto col_x = dx.col(b0 + j);
-      col_x.setZero();
-      S* dst0 = col_x.data();
-      Index col = 0;
-      for (Index c = 0; c < in_.c; ++c)
-        for (Index a = 0; a < k_[0]; ++a)
-          for (Index b = 0; b < k_[1]; ++b)
-            for (Index e = 0; e < k_[2]; ++e, ++col) {
-              const S* src = dcols.col(col).data() + j * voxels_;
-              for (Index od = 0; od < out_.d; ++od)
-                for (Index oh = 0; oh < out_.h; ++oh) {
-                  S* row = dst0 + ((c * in_.d + od * s_[0] + a) * in_.h + oh * s_[1] + b) * in_.w + e;
-                  for (Index ow = 0; ow < out_.w; ++ow) row[ow * s_[2]] += *src++;
-                }
-            }
+  static void from_lanes(const S* src, Index b0, Index n, Index features, MRef& dst) {
+    for (Index f0 = 0; f0 < features; f0 += kTile) {
+      const Index f1 = std::min(features, f0 + kTile);
+      for (Index l = 0; l < n; ++l) {
+        S* col = dst.col(b0 + l).data();
+        for (Index f = f0; f < f1; ++f) col[f] = src[f * kLanes + l];
+      }
     }
   }
+  static constexpr Index kTile = 64;
 
   Volume in_, out_;
   std::array<Index, 3> k_, s_;
   double gain_;
-  Index patch_ = 0, voxels_ = 0, chunk_ = 1;
+  Index patch_ = 0, voxels_ = 0;
+  std::vector<Index> patch_offset_, voxel_offset_;
+#if defined(__AVX512F__)
+  Index direct_min_batch_ = 4;
+#else
+  Index direct_min_batch_ = std::numeric_limits<Index>::max();
+#endif
 };
 
 /// Element-wise activations.
@@ -434,7 +572,9 @@ class Elementwise final : public Layer<S> {
   void forward(const S*, const CRef& x, MRef y, S*, const internal::GemmBuffers<S>&) const override {
     switch (a_) {
       case Activation::kReLU: y = x.cwiseMax(S(0)); break;
-      case Activation::kELU: y.array() = (x.array() > S(0)).select(x.array(), x.array().exp() - S(1)); break;
+      case Activation::kELU:  // max(x, 0) + e^min(x, 0) − 1: branch-free, vectorises
+        y.array() = x.array().max(S(0)) + x.array().min(S(0)).exp() - S(1);
+        break;
       case Activation::kTanh: y.array() = x.array().tanh(); break;
     }
   }
