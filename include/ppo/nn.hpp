@@ -366,7 +366,7 @@ class Conv3d final : public Layer<S> {
 
   void forward(const S* p, const CRef& x, MRef y, S* scratch, const internal::GemmBuffers<S>& gemm) const override {
     if (x.cols() < direct_min_batch_) return forward_small(p, x, y, scratch, gemm);
-    S* xt = aligned(scratch);
+    S* xt = scratch;
     S* yt = xt + in_dim() * kLanes;
     for (Index b0 = 0; b0 < x.cols(); b0 += kLanes) {
       const Index n = std::min(kLanes, x.cols() - b0);
@@ -384,7 +384,7 @@ class Conv3d final : public Layer<S> {
   void backward(const S* p, const CRef& x, const CRef&, const CRef& dy, MRef* dx, S* g, S* scratch,
                 const internal::GemmBuffers<S>& gemm) const override {
     if (x.cols() < direct_min_batch_) return backward_small(p, x, dy, dx, g, scratch, gemm);
-    S* xt = aligned(scratch);
+    S* xt = scratch;
     S* dyt = xt + in_dim() * kLanes;
     S* dxt = dyt + out_dim() * kLanes;
     S* gb = g + out_.c * patch_;
@@ -502,8 +502,6 @@ class Conv3d final : public Layer<S> {
     }
   }
 
-  // The lane buffers start on a multiple of kLanes elements from an aligned scratch start.
-  static S* aligned(S* scratch) { return scratch; }
   // dst[f·L + l] = src(f, b0 + l) for l < n, 0 for the padded lanes.
   static void to_lanes(const CRef& src, Index b0, Index n, Index features, S* dst) {
     if (n < kLanes) std::fill(dst, dst + features * kLanes, S(0));
