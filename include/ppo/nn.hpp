@@ -243,6 +243,10 @@ struct Volume {
   Index size() const { return c * d * h * w; }  ///< Elements per sample.
 };
 
+// Conv3d's vectors never cross a call (their helpers are always inlined), so GCC's note that
+// their by-value ABI differs between AVX-512 and other builds does not apply.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
 /// 3-D convolution without padding: per-axis kernel and stride, (C, D, H, W) layout per sample.
 ///
 /// Two implementations (see set_direct_min_batch): (1) direct convolution vectorised across
@@ -442,17 +446,19 @@ class Conv3d final : public Layer<S> {
 #else
   static constexpr Index kBlock = 4;
 #endif
-  static Vec load(const S* ptr) {
+  // Always inlined: a vector passed by value would follow a different calling convention in
+  // translation units built with and without AVX-512, so no call to these may remain.
+  __attribute__((always_inline)) static inline Vec load(const S* ptr) {
     Vec v;
     std::memcpy(&v, ptr, sizeof(Vec));
     return v;
   }
-  static void store(S* ptr, const Vec& v) { std::memcpy(ptr, &v, sizeof(Vec)); }
-  static Vec splat(S x) {
+  __attribute__((always_inline)) static inline Vec splat(S x) {
     Vec v;
     for (Index l = 0; l < kLanes; ++l) v[l] = x;
     return v;
   }
+  static void store(S* ptr, const Vec& v) { std::memcpy(ptr, &v, sizeof(Vec)); }
   static S hsum(const Vec& v) {
     S s = 0;
     for (Index l = 0; l < kLanes; ++l) s += v[l];
@@ -535,6 +541,8 @@ class Conv3d final : public Layer<S> {
   Index direct_min_batch_ = std::numeric_limits<Index>::max();
 #endif
 };
+
+#pragma GCC diagnostic pop
 
 /// Element-wise activations.
 enum class Activation {
