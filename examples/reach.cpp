@@ -8,7 +8,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <vector>
 
 int main(int argc, char** argv) {
@@ -67,18 +66,10 @@ int main(int argc, char** argv) {
   std::printf("reach: minimum clearance %.4f m, colliding states %d\n", min_clearance, collisions);
   std::printf("reach: step time median %.1f us, p99 %.1f us, max %.1f us (%zu steps)\n", step_us[step_us.size() / 2],
               step_us[step_us.size() * 99 / 100], step_us.back(), step_us.size());
-  const std::string tmp = csv_path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << rows;
-    out.flush();
-    if (!out) {
-      std::fprintf(stderr, "reach: cannot write %s\n", tmp.c_str());
-      return 1;
-    }
-  }
-  if (std::rename(tmp.c_str(), csv_path.c_str()) != 0) {
-    std::fprintf(stderr, "reach: cannot rename %s\n", tmp.c_str());
+  try {
+    fabrics::write_file_atomic(csv_path, rows);
+  } catch (const fabrics::Error& e) {
+    std::fprintf(stderr, "reach: %s\n", e.what());
     return 1;
   }
   std::printf("reach: trajectory written to %s\n", csv_path.c_str());

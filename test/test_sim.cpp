@@ -364,4 +364,11 @@ TEST_CASE("evaluation: keypoint error, a free-space rollout in both modes, a for
   const EvalSummary s = summarize({evaluate_problem(m, FabricParams{}, p, opt)});
   REQUIRE(s.collision == 1.0);
   REQUIRE(s.success_strict == 0.0);
+  // A goal configuration inside the box has negative clearance; without obstacles the goal is reached.
+  p.goal.configuration = p.start;
+  REQUIRE(evaluate_problem(m, FabricParams{}, p, opt).goal_clearance < 0);
+  opt.without_obstacles = true;
+  const ProblemResult free = evaluate_problem(m, FabricParams{}, p, opt);
+  REQUIRE_FALSE(free.collision_world);
+  REQUIRE(free.success_strict);
 }

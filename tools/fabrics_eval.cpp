@@ -4,7 +4,7 @@
 //
 //   fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]
 //                [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]
-//                [--json FILE] [--limit N] [--quiet] [--row LABEL]
+//                [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]
 #include <fabrics/fabrics.hpp>
 #include <fabrics/sim/evaluation.hpp>
 
@@ -22,7 +22,7 @@ struct Args {
   std::string problems, robot, urdf, base, tip, records, json, row, sim = "dynamics";
   int jobs = 1, limit = -1;
   double time_limit = 20.0;
-  bool quiet = false;
+  bool quiet = false, without_obstacles = false;
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -30,7 +30,8 @@ struct Args {
                "fabrics-eval: %s\n"
                "usage: fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]\n"
                "                    [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]\n"
-               "                    [--json FILE] [--limit N] [--quiet] [--row LABEL]\n"
+               "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]\n"
+               "  --without-obstacles: the same starts and goals with every obstacle removed\n"
                "  --row LABEL: print one markdown table row (label, problems, successes, collisions, times) instead of the table\n",
                why.c_str());
   std::exit(2);
@@ -57,6 +58,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--json") a.json = value();
     else if (k == "--quiet") a.quiet = true;
     else if (k == "--row") a.row = value();
+    else if (k == "--without-obstacles") a.without_obstacles = true;
     else if (k == "--help" || k == "-h") usage("help");
     else usage("unknown option '" + k + "'");
   }
@@ -81,6 +83,7 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   EvalOptions opt;
   opt.dynamics = a.sim == "dynamics";
   opt.time_limit = a.time_limit;
+  opt.without_obstacles = a.without_obstacles;
   if (model.name == "panda") opt.keypoints = KeypointBox::panda_hand();
   const int n = a.limit >= 0 ? std::min<int>(a.limit, static_cast<int>(set.problems.size())) : static_cast<int>(set.problems.size());
   std::vector<ProblemResult> results(n);
@@ -132,6 +135,7 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   std::printf("| time to goal (median, successes) | %s s |\n", num(s.time_to_goal, 3).c_str());
   std::printf("| path length (median, successes) | %s m |\n", num(s.path_length, 3).c_str());
   std::printf("| peak joint jerk (median) | %s rad/s^3 |\n", num(s.peak_jerk, 3).c_str());
+  std::printf("| goal clearance of goal.configuration (median) | %s m |\n", num(s.goal_clearance, 3).c_str());
   }
 
   auto record = [&](const ProblemResult& r) {
@@ -141,19 +145,13 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
            ",\"time_to_keypoint\":" + num(r.time_to_keypoint) + ",\"duration\":" + num(r.duration) + ",\"path_length\":" + num(r.path_length) +
            ",\"peak_jerk\":" + num(r.peak_jerk) + ",\"reaction_time\":" + num(r.reaction_time) +
            ",\"final_position_error\":" + num(r.final_position_error) + ",\"final_angle_error\":" + num(r.final_angle_error) +
-           ",\"final_keypoint_error\":" + num(r.final_keypoint_error) + "}";
-  };
-  auto write = [](const std::string& path, const std::string& text) {
-    const std::string tmp = path + ".tmp";
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (!f || std::fwrite(text.data(), 1, text.size(), f) != text.size() || std::fclose(f) != 0 ||
-        std::rename(tmp.c_str(), path.c_str()) != 0)
-      throw Error("cannot write '" + path + "'");
+           ",\"final_keypoint_error\":" + num(r.final_keypoint_error) +
+           ",\"goal_clearance\":" + num(r.goal_clearance) + "}";
   };
   if (!a.records.empty()) {
     std::string text;
     for (const ProblemResult& r : results) text += record(r) + "\n";
-    write(a.records, text);
+    fabrics::write_file_atomic(a.records, text);
   }
   if (!a.json.empty()) {
     std::string text = "{\"problems_file\":" + nlohmann::json(a.problems).dump() + ",\"robot\":" + nlohmann::json(model.name).dump() +
@@ -162,8 +160,9 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
                        ",\"collision\":" + num(s.collision) + ",\"collision_world\":" + num(s.collision_world) +
                        ",\"collision_self\":" + num(s.collision_self) + ",\"reaction_time\":" + num(s.reaction_time) +
                        ",\"time_to_goal\":" + num(s.time_to_goal) + ",\"path_length\":" + num(s.path_length) +
-                       ",\"peak_jerk\":" + num(s.peak_jerk) + "}\n";
-    write(a.json, text);
+                       ",\"peak_jerk\":" + num(s.peak_jerk) +
+                       ",\"goal_clearance\":" + num(s.goal_clearance) + "}\n";
+    fabrics::write_file_atomic(a.json, text);
   }
   return 0;
 }

@@ -9,6 +9,7 @@
 // --args-file reads further arguments from FILE, one per line ('#' starts a comment); relative
 // --urdf/--spheres paths are taken relative to --data-root. The bundled include/fabrics/robots
 // headers are this tool's output (see tools/models/*.args); a test regenerates and compares them.
+#include <fabrics/io.hpp>
 #include <fabrics/robot/urdf.hpp>
 
 #include <cstdio>
@@ -209,14 +210,7 @@ int main(int argc, char** argv) {
     if (a.dof == 6) text = generate<6>(a);
     else if (a.dof == 7) text = generate<7>(a);
     else throw fabrics::Error("--dof must be 6 or 7 (the DOFs instantiated by this tool), got " + std::to_string(a.dof));
-    const std::string tmp = a.out + ".tmp";
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      out << text;
-      out.flush();
-      if (!out) throw fabrics::Error("cannot write '" + tmp + "'");
-    }
-    if (std::rename(tmp.c_str(), a.out.c_str()) != 0) throw fabrics::Error("cannot rename '" + tmp + "' to '" + a.out + "'");
+    fabrics::write_file_atomic(a.out, text);
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "fabrics-model-gen: " << e.what() << "\n";

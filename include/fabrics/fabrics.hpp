@@ -13,4 +13,5 @@
 #include <fabrics/sim/problem_set.hpp>
 #include <fabrics/sim/scenes.hpp>
 #include <fabrics/sim/evaluation.hpp>
+#include <fabrics/io.hpp>
 #include <fabrics/version.hpp>

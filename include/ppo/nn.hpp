@@ -329,12 +329,19 @@ class Conv3d final : public Layer<S> {
            ",k" + v(k_[0], k_[1], k_[2]) + ",s" + v(s_[0], s_[1], s_[2]) + ")";
   }
 
-  // yt(c0..c0+cb, all voxels) = bias + W·x, CB channels × VB voxels of accumulators at a time.
+  // yt(c0..c0+cb, all voxels) = bias + W·x with CB channels × VB voxels of accumulators: the
+  // voxels that fill whole blocks, then the rest one at a time.
   template <Index CB, Index VB>
   void forward_block(const S* p, const S* xt, S* yt, Index c0, Index cb) const {
+    const Index whole = voxels_ - voxels_ % VB;
+    forward_voxels<CB, VB>(p, xt, yt, c0, cb, 0, whole);
+    forward_voxels<CB, 1>(p, xt, yt, c0, cb, whole, voxels_);
+  }
+  // The same for voxels [v0, v1), (v1 − v0) a multiple of VB.
+  template <Index CB, Index VB>
+  void forward_voxels(const S* p, const S* xt, S* yt, Index c0, Index cb, Index v0, Index v1) const {
     const S* bias = p + out_.c * patch_;
-    Index v = 0;
-    for (; v + VB <= voxels_; v += VB) {
+    for (Index v = v0; v < v1; v += VB) {
       Vec acc[VB][CB];
       for (Index c = 0; c < CB; ++c)
         for (Index j = 0; j < VB; ++j) acc[j][c] = splat(c < cb ? bias[c0 + c] : S(0));
@@ -353,18 +360,6 @@ class Conv3d final : public Layer<S> {
       }
       for (Index c = 0; c < cb; ++c)
         for (Index j = 0; j < VB; ++j) store(yt + ((c0 + c) * voxels_ + v + j) * kLanes, acc[j][c]);
-    }
-    for (; v < voxels_; ++v) {
-      Vec acc[CB];
-      for (Index c = 0; c < CB; ++c) acc[c] = splat(c < cb ? bias[c0 + c] : S(0));
-      const S* xv0 = xt + voxel_offset_[v] * kLanes;
-      for (Index q = 0; q < patch_; ++q) {
-        const Vec in = load(xv0 + patch_offset_[q] * kLanes);
-        const S* w = p + c0 * patch_ + q;
-        for (Index c = 0; c < CB; ++c)
-          if (c < cb) acc[c] += w[c * patch_] * in;
-      }
-      for (Index c = 0; c < cb; ++c) store(yt + ((c0 + c) * voxels_ + v) * kLanes, acc[c]);
     }
   }
 

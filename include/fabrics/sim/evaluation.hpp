@@ -20,6 +20,7 @@
 #include <fabrics/controller.hpp>
 #include <fabrics/robot/kinematics.hpp>
 #include <fabrics/sim/problem_set.hpp>
+#include <fabrics/sim/scenes.hpp>
 #include <fabrics/sim/simulator.hpp>
 #include <fabrics/world/collision.hpp>
 
@@ -59,6 +60,7 @@ struct EvalOptions {
   double position_tolerance = 0.01;  ///< Strict success: position error (m).
   double angle_tolerance = 15.0 * M_PI / 180.0;  ///< Strict success: orientation error (rad).
   KeypointBox keypoints;         ///< Keypoint box in the goal frame.
+  bool without_obstacles = false;  ///< Drop the obstacles: the same starts and goals in free space.
 };
 
 /// What one rollout gave.
@@ -78,6 +80,7 @@ struct ProblemResult {
   double final_position_error = 0;  ///< At the end (m).
   double final_angle_error = 0;     ///< At the end (rad).
   double final_keypoint_error = 0;  ///< At the end (m).
+  double goal_clearance = NAN;      ///< Sphere–obstacle clearance of goal.configuration (m; NaN if none given).
 };
 
 /// Rolls out \p problem with a FabricController of \p params on \p model.
@@ -88,7 +91,7 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
     throw Error("evaluate_problem '" + problem.name + "': start has " + std::to_string(problem.start.size()) + " values, expected " + std::to_string(N));
   ProblemResult r;
   r.name = problem.name;
-  World world = problem.world;  // advanced in time: each rollout owns its copy
+  World world = opt.without_obstacles ? World() : problem.world;  // advanced in time: the rollout's own copy
   FabricController<N> fabric(model, params);
   fabric.set_world(&world);
   const int frame = model.frame_index(problem.goal.frame);
@@ -105,12 +108,17 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
   const int ticks = static_cast<int>(std::ceil(opt.time_limit / dt - 1e-9));
   std::vector<double> step_times;
   step_times.reserve(ticks);
-  Vec<N> q_robot = s.q, qdd_prev = Vec<N>::Zero();
+  Vec<N> qdd_prev = Vec<N>::Zero(), q_robot = s.q;
+  if (static_cast<int>(problem.goal.configuration.size()) == N) {
+    forward_kinematics(model, kin, Vec<N>(Eigen::Map<const Vec<N>>(problem.goal.configuration.data())));
+    sphere_kinematics(model, kin);
+    r.goal_clearance = world.size() ? sphere_clearance(model, kin, world) : static_cast<double>(INFINITY);
+  }
   forward_kinematics(model, kin, q_robot);
   Eigen::Vector3d p_prev = frame_pose(model, kin, frame).translation();
-  auto measure = [&](const Vec<N>& q, double t) {
-    forward_kinematics(model, kin, q);
-    const Eigen::Isometry3d X = frame_pose(model, kin, frame);
+  // Goal metrics from kinematics already placed at the robot's state (no second pass).
+  auto measure = [&](const KinematicsData<N>& at, double t) {
+    const Eigen::Isometry3d X = frame_pose(model, at, frame);
     r.path_length += (X.translation() - p_prev).norm();
     p_prev = X.translation();
     r.final_position_error = (X.translation() - problem.goal.X_BG.translation()).norm();
@@ -139,7 +147,7 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
         r.collision_self |= rep.contacts.self_contacts > 0;
         hit = rep.contacts.any();
       }
-      q_robot = sim.q();
+      q_robot = sim.q();  // the monitor placed sim.kinematics_data() there
     } else {
       world.advance(dt);
       q_robot = next.q;
@@ -153,7 +161,7 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
     s = next;
     r.duration = (tick + 1) * dt;
     if (hit) break;  // a collision ends the rollout: nothing after it counts
-    measure(q_robot, r.duration);
+    measure(opt.dynamics ? sim.kinematics_data() : kin, r.duration);
     if (r.success_strict) break;
   }
   std::sort(step_times.begin(), step_times.end());
@@ -173,6 +181,7 @@ struct EvalSummary {
   double time_to_goal = NAN;        ///< Median time to strict goal over successful problems (s).
   double path_length = NAN;         ///< Median goal-frame path length over strict successes (m).
   double peak_jerk = 0;             ///< Median over problems of the peak jerk (rad/s³).
+  double goal_clearance = NAN;      ///< Median goal clearance over problems that give one (m).
 };
 
 /// Aggregates \p results.
@@ -185,7 +194,7 @@ inline EvalSummary summarize(const std::vector<ProblemResult>& results) {
     std::sort(v.begin(), v.end());
     return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
   };
-  std::vector<double> rt, ttg, pl, jerk;
+  std::vector<double> rt, ttg, pl, jerk, gc;
   for (const ProblemResult& r : results) {
     s.success_keypoint += r.success_keypoint;
     s.success_strict += r.success_strict;
@@ -194,6 +203,7 @@ inline EvalSummary summarize(const std::vector<ProblemResult>& results) {
     s.collision_self += r.collision_self;
     rt.push_back(r.reaction_time);
     jerk.push_back(r.peak_jerk);
+    if (!std::isnan(r.goal_clearance)) gc.push_back(r.goal_clearance);
     if (r.success_strict) ttg.push_back(r.time_to_goal), pl.push_back(r.path_length);
   }
   const double n = static_cast<double>(results.size());
@@ -202,6 +212,7 @@ inline EvalSummary summarize(const std::vector<ProblemResult>& results) {
   s.time_to_goal = median(ttg);
   s.path_length = median(pl);
   s.peak_jerk = median(jerk);
+  s.goal_clearance = median(gc);
   return s;
 }
 

@@ -19,10 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include <cerrno>
 #include <cmath>
-#include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <optional>
 #include <set>
@@ -30,9 +27,8 @@
 #include <string>
 #include <vector>
 
-#include <unistd.h>
-
 #include <fabrics/core/types.hpp>
+#include <fabrics/io.hpp>
 #include <fabrics/robot/model.hpp>
 #include <fabrics/world/world.hpp>
 
@@ -246,21 +242,6 @@ inline std::string to_json(const ProblemSet& set) {
 
 /// Writes \p set to \p path atomically (temporary file beside it, then rename): a failed write
 /// leaves the previous file as it was.
-inline void save_problem_set(const ProblemSet& set, const std::string& path) {
-  const std::string text = to_json(set);
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw Error(path + ": cannot write (cannot create '" + tmp + "': " + std::strerror(errno) + ")");
-  const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size() && std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
-  if (std::fclose(f) != 0 || !ok) {
-    std::remove(tmp.c_str());
-    throw Error(path + ": writing '" + tmp + "' failed");
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = std::strerror(errno);
-    std::remove(tmp.c_str());
-    throw Error(path + ": rename failed: " + why);
-  }
-}
+inline void save_problem_set(const ProblemSet& set, const std::string& path) { write_file_atomic(path, to_json(set)); }
 
 }  // namespace fabrics
