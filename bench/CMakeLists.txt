@@ -21,3 +21,10 @@ target_link_libraries(bench_ppo PRIVATE fabrics::ppo benchmark::benchmark)
 add_executable(bench_ppo_native bench_ppo.cpp)
 target_link_libraries(bench_ppo_native PRIVATE fabrics::ppo benchmark::benchmark)
 target_compile_options(bench_ppo_native PRIVATE -march=native)
+
+# The example trainer: environment step, BPS, reaction time, whole PPO updates.
+add_executable(bench_trainer bench_trainer.cpp)
+target_link_libraries(bench_trainer PRIVATE fabrics::fabrics fabrics::ppo benchmark::benchmark)
+add_executable(bench_trainer_native bench_trainer.cpp)
+target_link_libraries(bench_trainer_native PRIVATE fabrics::fabrics fabrics::ppo benchmark::benchmark)
+target_compile_options(bench_trainer_native PRIVATE -march=native)

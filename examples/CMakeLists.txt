@@ -4,3 +4,6 @@ add_executable(reach reach.cpp)
 target_link_libraries(reach PRIVATE fabrics::fabrics)
 add_executable(ppo_point_mass ppo_point_mass.cpp)
 target_link_libraries(ppo_point_mass PRIVATE fabrics::ppo)
+# The example trainer: fabrics + ppo (the only place they meet).
+add_executable(trainer trainer/trainer.cpp)
+target_link_libraries(trainer PRIVATE fabrics::fabrics fabrics::ppo Threads::Threads)

@@ -65,3 +65,15 @@ add_test(NAME tools.eval_cli
          COMMAND ${CMAKE_COMMAND} -DIMPORT=$<TARGET_FILE:fabrics-mbm-import> -DSCENES=$<TARGET_FILE:fabrics-scenes>
                  -DEVAL=$<TARGET_FILE:fabrics-eval> -DMBM_DIR=${FABRICS_DATA_DIR}/problems/mbm/panda/box_panda
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli.cmake)
+
+# The example trainer's environment, config and a short training run (fabrics + ppo).
+add_executable(fabrics_trainer_tests main.cpp test_trainer.cpp)
+target_link_libraries(fabrics_trainer_tests PRIVATE fabrics::fabrics fabrics::ppo Catch2::Catch2)
+target_compile_options(fabrics_trainer_tests PRIVATE -Wall -Wextra)
+catch_discover_tests(fabrics_trainer_tests)
+if(FABRICS_BUILD_EXAMPLES)  # the trainer CLI, its --resume and fabrics-eval --policy end to end
+  add_test(NAME tools.trainer_cli
+           COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DSCENES=$<TARGET_FILE:fabrics-scenes>
+                   -DEVAL=$<TARGET_FILE:fabrics-eval> -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/trainer_cli.cmake)
+  set_tests_properties(tools.trainer_cli PROPERTIES TIMEOUT 300)
+endif()

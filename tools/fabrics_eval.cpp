@@ -5,8 +5,13 @@
 //   fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]
 //                [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]
 //                [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]
+//                [--policy FILE.safetensors]
+// With --policy, a policy exported by the example trainer (and its FILE.safetensors.json) steers the
+// fabric; reaction time is then one policy inference plus the BPS update (median per step).
 #include <fabrics/fabrics.hpp>
 #include <fabrics/sim/evaluation.hpp>
+
+#include "../examples/trainer/config.hpp"
 
 #include <atomic>
 #include <cstdio>
@@ -19,7 +24,7 @@
 namespace {
 
 struct Args {
-  std::string problems, robot, urdf, base, tip, records, json, row, sim = "dynamics";
+  std::string problems, robot, urdf, base, tip, records, json, row, policy, sim = "dynamics";
   int jobs = 1, limit = -1;
   double time_limit = 20.0;
   bool quiet = false, without_obstacles = false;
@@ -31,6 +36,8 @@ struct Args {
                "usage: fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]\n"
                "                    [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]\n"
                "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]\n"
+               "                    [--policy FILE.safetensors]\n"
+               "  --policy: a trainer policy export (with FILE.safetensors.json beside it) steers the fabric\n"
                "  --without-obstacles: the same starts and goals with every obstacle removed\n"
                "  --row LABEL: print one markdown table row (label, problems, successes, collisions, times) instead of the table\n",
                why.c_str());
@@ -59,6 +66,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--quiet") a.quiet = true;
     else if (k == "--row") a.row = value();
     else if (k == "--without-obstacles") a.without_obstacles = true;
+    else if (k == "--policy") a.policy = value();
     else if (k == "--help" || k == "-h") usage("help");
     else usage("unknown option '" + k + "'");
   }
@@ -88,6 +96,15 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   const int n = a.limit >= 0 ? std::min<int>(a.limit, static_cast<int>(set.problems.size())) : static_cast<int>(set.problems.size());
   std::vector<ProblemResult> results(n);
   std::vector<std::string> errors(n);
+  if (!a.policy.empty()) {
+    trainer::PolicyInfo info = trainer::load_policy_info(a.policy + ".json");
+    if (info.robot != model.name) throw Error("policy '" + a.policy + "' was trained for " + info.robot + ", not " + model.name);
+    info.env.dynamics = opt.dynamics;
+    std::vector<Problem> problems = set.problems;
+    if (a.without_obstacles)
+      for (Problem& p : problems) p.world = World();
+    results = trainer::evaluate_policy<N>(std::make_shared<const RobotModel<N>>(model), info, a.policy, problems, n, a.jobs);
+  } else {
   std::atomic<int> next{0}, done{0};
   std::mutex print;
   auto worker = [&] {
@@ -112,6 +129,7 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   for (auto& t : pool) t.join();
   for (int i = 0; i < n; ++i)
     if (!errors[i].empty()) throw Error("problem " + std::to_string(i) + " ('" + set.problems[i].name + "'): " + errors[i]);
+  }
 
   const EvalSummary s = summarize(results);
   auto opt_num = [](double x, const char* fmt) {
@@ -126,12 +144,14 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
                 100 * s.collision_self, 1e6 * s.reaction_time, opt_num(s.time_to_goal, "%.1f s").c_str(),
                 opt_num(s.path_length, "%.2f m").c_str(), opt_num(s.peak_jerk, "%.0f rad/s³").c_str());
   } else {
-  std::printf("problem set   %s (%s, %d problems, --sim %s)\n", a.problems.c_str(), model.name.c_str(), s.problems, a.sim.c_str());
+  std::printf("problem set   %s (%s, %d problems, --sim %s%s%s)\n", a.problems.c_str(), model.name.c_str(), s.problems, a.sim.c_str(),
+              a.policy.empty() ? "" : ", policy ", a.policy.c_str());
   std::printf("| metric | value |\n|---|---|\n");
   std::printf("| success (keypoint error < %.2f m) | %.1f %% |\n", opt.keypoint_threshold, 100 * s.success_keypoint);
   std::printf("| success (1 cm / 15 deg) | %.1f %% |\n", 100 * s.success_strict);
   std::printf("| collision (world / self) | %.1f %% (%.1f / %.1f) |\n", 100 * s.collision, 100 * s.collision_world, 100 * s.collision_self);
-  std::printf("| reaction time (median fabric step) | %.1f us |\n", 1e6 * s.reaction_time);
+  std::printf("| reaction time (median %s) | %.1f us |\n", a.policy.empty() ? "fabric step" : "policy inference + BPS update",
+              1e6 * s.reaction_time);
   std::printf("| time to goal (median, successes) | %s s |\n", num(s.time_to_goal, 3).c_str());
   std::printf("| path length (median, successes) | %s m |\n", num(s.path_length, 3).c_str());
   std::printf("| peak joint jerk (median) | %s rad/s^3 |\n", num(s.peak_jerk, 3).c_str());

@@ -1,7 +1,7 @@
 // fabrics-scenes: writes a problem set of procedural scenes (thesis 3.4.1.2) with rejection-sampled
 // start and goal (3.4.1.1), deterministic per seed.
 //
-//   fabrics-scenes --family forest|shelves|flying|flying-moving --count N --seed S
+//   fabrics-scenes --family forest|shelves|flying|flying-moving|wall --count N --seed S
 //                  [--robot panda|ur5e] [--frame NAME] --out FILE.json
 #include <fabrics/fabrics.hpp>
 #include <fabrics/sim/scenes.hpp>
@@ -13,7 +13,7 @@
 namespace {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr,
-               "fabrics-scenes: %s\nusage: fabrics-scenes --family forest|shelves|flying|flying-moving --count N --seed S\n"
+               "fabrics-scenes: %s\nusage: fabrics-scenes --family forest|shelves|flying|flying-moving|wall --count N --seed S\n"
                "                      [--robot panda|ur5e] [--frame NAME] --out FILE.json\n",
                why.c_str());
   std::exit(2);
@@ -28,28 +28,7 @@ fabrics::ProblemSet make(const fabrics::RobotModel<N>& model, const std::string&
   for (int i = 0; i < count; ++i) {
     char name[64];
     std::snprintf(name, sizeof name, "%s-%04d", family.c_str(), i);
-    // A drawn scene may admit no free start (a cuboid through the fixed base links): draw the next
-    // scene of this problem's stream, up to 100 times.
-    for (int attempt = 0;; ++attempt) {
-      SceneRng rng((seed * 1000003ull + static_cast<unsigned long long>(i)) * 1009ull + static_cast<unsigned long long>(attempt));
-      World w;
-      if (family == "forest") w = cuboid_forest(rng);
-      else if (family == "shelves") w = shelves(rng);
-      else if (family == "flying") w = flying_cuboids(rng);
-      else {
-        FlyingParams p;
-        p.speed_max = 0.1;  // slow drift (m/s): the arm moves about ten times faster
-        w = flying_cuboids(rng, p);
-      }
-      SamplingParams sp;
-      sp.max_tries = 2000;
-      try {
-        set.problems.push_back(sample_problem(model, std::move(w), frame, rng, name, sp));
-        break;
-      } catch (const Error&) {
-        if (attempt == 99) throw;
-      }
-    }
+    set.problems.push_back(family_problem(model, family, frame, seed, static_cast<std::uint64_t>(i), name));
   }
   return set;
 }
@@ -73,8 +52,9 @@ int main(int argc, char** argv) {
     else if (k == "--out") out = value();
     else usage("unknown option '" + k + "'");
   }
-  if (family != "forest" && family != "shelves" && family != "flying" && family != "flying-moving")
-    usage("--family must be forest, shelves, flying or flying-moving");
+  bool known = false;
+  for (const char* f : fabrics::scene_families()) known |= family == f;
+  if (!known) usage("--family must be forest, shelves, flying, flying-moving or wall");
   if (out.empty()) usage("--out is required");
   if (count < 1) usage("--count must be positive");
   try {

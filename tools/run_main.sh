@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The README's main job: installs what is missing, builds in Release, runs the reach example (the
 # Panda reaching behind a box; trajectory in build/release/reach_trajectory.csv) and the benchmarks
-# (medians of 5 repetitions), the ppo example and the ppo benchmarks, then the pure-fabrics
-# evaluation baseline (tools/baseline.sh).
+# (medians of 5 repetitions), the ppo example and the ppo benchmarks, the pure-fabrics evaluation
+# baseline (tools/baseline.sh), then a short training run of the example trainer (300k policy
+# steps, about 7 minutes on 2 cores) and its policy against pure fabrics on 100 held-out problems.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install_deps.sh
@@ -16,5 +17,10 @@ done
 # ppo: Pendulum training (300k steps) and thesis-network throughput, portable and -march=native.
 ./build/release/bench/bench_ppo --benchmark_filter='Pendulum|Single|/4096/'
 ./build/release/bench/bench_ppo_native
+# The trainer: environment step, BPS, reaction time, whole PPO updates.
+./build/release/bench/bench_trainer
+./build/release/bench/bench_trainer_native --benchmark_filter=TrainUpdate
 # Pure-fabrics baseline on the MotionBenchMaker Panda scenes and the procedural families (README).
 tools/baseline.sh 2
+# Short training run, then the policy vs pure fabrics on held-out wall problems (table).
+tools/train_eval.sh examples/trainer/configs/main_job.json build/main_job 100

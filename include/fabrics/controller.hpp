@@ -243,6 +243,14 @@ class FabricController {
     impl_->joint_forcing.set_target(q_target);
   }
 
+  /// Gains of the joint-space attractor: \p geometry (its geometry term, FabricParams::joint_geometry_gain)
+  /// and \p forcing (its forcing potential, FabricParams::joint_forcing_gain); 0 and 0 switch it off.
+  /// \throws Error if either is negative or not finite.
+  void set_joint_attractor_gains(double geometry, double forcing) {
+    impl_->joint_term.geometry().potential().set_gain(geometry);
+    impl_->joint_forcing.set_gain(forcing);
+  }
+
   /// The world whose obstacles repel the arm. It is referenced (keep it alive; moving obstacles and
   /// added obstacles are seen by later steps; call set_world again after adding obstacles so the
   /// buffers grow outside the control loop). nullptr removes it.

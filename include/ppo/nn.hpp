@@ -963,9 +963,10 @@ std::unique_ptr<Sequential<S>> mlp(Index in, const std::vector<Index>& hidden, I
 /// map volume, then `proprio` flat features, concatenated in that order.
 struct ThesisInputs {
   Volume bps{3, 16, 16, 16};      ///< Static basis point set: vectors to the nearest obstacle point.
-  Volume explore{1, 20, 20, 20};  ///< Exploration map of visited cells.
+  Volume explore{1, 20, 20, 20};  ///< Exploration map of visited cells (c = 0: no map, no head).
   Index proprio = 0;              ///< Remaining features (goal and EE keypoints, joint states, ...).
-  Index size() const { return bps.size() + explore.size() + proprio; }  ///< Observation width.
+  Index size() const { return bps.size() + explore_size() + proprio; }  ///< Observation width.
+  Index explore_size() const { return explore.c > 0 ? explore.size() : 0; }  ///< Width of the map (0 when absent).
 };
 
 /// The thesis's network (Table 3.4): BPS head Conv3d 3→8 k4 s2, 8→16 k3 s2, 16→32 k2 s1 (+ReLU);
@@ -987,11 +988,11 @@ std::unique_ptr<Sequential<S>> thesis_network(const ThesisInputs& in, Index out,
   };
   auto heads = std::make_unique<Heads<S>>(in.size());
   heads->add("bps", 0, conv_head(in.bps, {8, 16, 32}, {4, 3, 2}, {2, 2, 1}));
-  heads->add("explore", in.bps.size(), conv_head(in.explore, {4, 8, 16}, {4, 3, 3}, {2, 2, 1}));
+  if (in.explore.c > 0) heads->add("explore", in.bps.size(), conv_head(in.explore, {4, 8, 16}, {4, 3, 3}, {2, 2, 1}));
   auto proprio = std::make_unique<Sequential<S>>();
   proprio->add(std::make_unique<Linear<S>>(in.proprio, 256));
   proprio->act(Activation::kELU);
-  heads->add("proprio", in.bps.size() + in.explore.size(), std::move(proprio));
+  heads->add("proprio", in.bps.size() + in.explore_size(), std::move(proprio));
   auto net = std::make_unique<Sequential<S>>();
   net->add(std::move(heads));
   for (Index h : {512, 256, 128}) {

@@ -91,6 +91,7 @@ class ComponentKinematics {
   /// \p point_offset (m) along its x and y axes.
   ComponentKinematics(const RobotModel<N>& model, int frame, double point_offset) : kin(model), model_(&model) {
     set_frame(frame, point_offset);
+    sphere_vel_.setZero(static_cast<Eigen::Index>(model.spheres.size()), 3);
     // link bounding spheres, in link frames
     for (int k = -1; k < N; ++k) {
       Eigen::Vector3d c = Eigen::Vector3d::Zero();
@@ -152,6 +153,7 @@ class ComponentKinematics {
     forward_kinematics(m, kin, q, qd);
     sphere_kinematics(m, kin);
     sphere_jdot_qdot(m, kin);
+    for (int c = 0; c < 3; ++c) sphere_vel_.col(c).noalias() = kin.sphere_J[c] * qd;  // once per tick, not per pair
     stats = ComponentStats{};
     // end-effector points
     const Frame& f = m.frames[frame_];
@@ -167,8 +169,8 @@ class ComponentKinematics {
       ts.Jdot_qdot = point_jdot_qdot(kin, f.link, p);
     }
     forcing_range_ = act.forcing;
-    update_obstacles(qd, world, act.obstacle);
-    update_self(qd, act.self);
+    update_obstacles(world, act.obstacle);
+    update_self(act.self);
     update_limits(q, qd, act.joint_limit);
   }
 
@@ -179,9 +181,7 @@ class ComponentKinematics {
 
   Eigen::Vector3d sphere_center(int s) const { return kin.sphere_centers.row(s).transpose(); }
   Eigen::Vector3d sphere_accel(int s) const { return kin.sphere_jdot_qdot.row(s).transpose(); }
-  Eigen::Vector3d sphere_velocity(int s, const Vec<N>& qd) const {
-    return Eigen::Vector3d(kin.sphere_J[0].row(s).dot(qd), kin.sphere_J[1].row(s).dot(qd), kin.sphere_J[2].row(s).dot(qd));
-  }
+  Eigen::Vector3d sphere_velocity(int s) const { return sphere_vel_.row(s).transpose(); }
   /// nᵀ J_s as a row.
   Mat<1, N> project(const Eigen::Vector3d& n, int s) const {
     return n.x() * kin.sphere_J[0].row(s) + n.y() * kin.sphere_J[1].row(s) + n.z() * kin.sphere_J[2].row(s);
@@ -190,7 +190,7 @@ class ComponentKinematics {
     return k < 0 ? link_center_[0] : Eigen::Vector3d(kin.X_BL[k] * link_center_[k + 1]);
   }
 
-  void update_obstacles(const Vec<N>& qd, const World* world, double activation) {
+  void update_obstacles(const World* world, double activation) {
     obstacle_pairs.states.clear();
     obstacle_close.states.clear();
     if (!world) return;
@@ -210,13 +210,14 @@ class ComponentKinematics {
           const double x = pd.distance - r;
           stats.min_clearance = std::min(stats.min_clearance, x);
           if (x >= activation) continue;
+          const Eigen::Vector3d rel = sphere_velocity(s) - ob.velocity_at(c);
+          const double xd = pd.normal.dot(rel);
+          const bool close = x < forcing_range_;
+          if (!(xd < 0) && !close) continue;  // moving away: the barrier term is off
           TaskState<1, N> ts;
           ts.x[0] = x;
           ts.J = project(pd.normal, s);
-          const Eigen::Vector3d rel = sphere_velocity(s, qd) - ob.velocity_at(c);
-          ts.xd[0] = pd.normal.dot(rel);
-          const bool close = x < forcing_range_;
-          if (!(ts.xd[0] < 0) && !close) continue;  // moving away: the barrier term is off
+          ts.xd[0] = xd;
           ts.Jdot_qdot[0] = pd.normal.dot(sphere_accel(s)) + rel.dot(pd.hessian * rel);
           if (ts.xd[0] < 0) obstacle_pairs.states.push_back(ts);
           if (close) obstacle_close.states.push_back(ts);
@@ -226,7 +227,7 @@ class ComponentKinematics {
     stats.obstacle_pairs = obstacle_pairs.size();
   }
 
-  void update_self(const Vec<N>& qd, double activation) {
+  void update_self(double activation) {
     self_pairs.states.clear();
     self_close.states.clear();
     const RobotModel<N>& m = *model_;
@@ -248,13 +249,14 @@ class ComponentKinematics {
         stats.min_self_clearance = std::min(stats.min_self_clearance, x);
         if (x >= activation || rho < 1e-9) continue;
         const Eigen::Vector3d n = delta / rho;
+        const Eigen::Vector3d dv = sphere_velocity(a) - sphere_velocity(b);
+        const double xd = n.dot(dv);
+        const bool close = x < forcing_range_;
+        if (!(xd < 0) && !close) continue;  // separating and outside the forcing range: no term
         TaskState<1, N> ts;
         ts.x[0] = x;
         ts.J = project(n, a) - project(n, b);
-        ts.xd[0] = ts.J.dot(qd);
-        const bool close = x < forcing_range_;
-        if (!(ts.xd[0] < 0) && !close) continue;
-        const Eigen::Vector3d dv = sphere_velocity(a, qd) - sphere_velocity(b, qd);
+        ts.xd[0] = xd;
         ts.Jdot_qdot[0] = n.dot(sphere_accel(a) - sphere_accel(b)) + (dv.squaredNorm() - std::pow(n.dot(dv), 2)) / rho;
         if (ts.xd[0] < 0) self_pairs.states.push_back(ts);
         if (close) self_close.states.push_back(ts);
@@ -293,6 +295,7 @@ class ComponentKinematics {
   std::array<double, N + 1> link_radius_;
   std::vector<std::pair<int, int>> self_sorted_;
   std::vector<SelfGroup> self_groups_;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> sphere_vel_;  // J_s q̇ of every sphere centre, this tick
 };
 
 }  // namespace fabrics

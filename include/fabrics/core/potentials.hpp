@@ -91,6 +91,11 @@ class LogCoshPotential : public Potential<LogCoshPotential<D>, D> {
   }
   /// Moves the minimum to \p target.
   void set_target(const Vec<D>& target) { target_ = target; }
+  /// Sets the gain k (≥ 0; 0 switches the term off). \throws Error if negative or not finite.
+  void set_gain(double gain) {
+    if (!(gain >= 0 && std::isfinite(gain))) throw Error("LogCoshPotential: gain must be >= 0, got " + std::to_string(gain));
+    k_ = gain;
+  }
   /// The minimum x_d.
   [[nodiscard]] const Vec<D>& target() const { return target_; }
   /// Gain k.

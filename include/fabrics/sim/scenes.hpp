@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -170,6 +171,30 @@ struct SamplingParams {
   int max_tries = 20000;       ///< Draws before giving up (then fabrics::Error).
 };
 
+namespace internal {
+// A configuration uniform within the limits (continuous joints: ±π).
+template <int N>
+Vec<N> uniform_configuration(const RobotModel<N>& model, SceneRng& rng) {
+  Vec<N> q;
+  for (int i = 0; i < N; ++i) {
+    const double lo = std::isfinite(model.q_min[i]) ? model.q_min[i] : -M_PI;
+    const double hi = std::isfinite(model.q_max[i]) ? model.q_max[i] : M_PI;
+    q[i] = rng.uniform(lo, hi);
+  }
+  return q;
+}
+// With \p kin placed by forward kinematics: no moving sphere below the base plane, no self contact,
+// and at least \p clearance from every obstacle (places the spheres).
+template <int N>
+bool free_at(const RobotModel<N>& model, KinematicsData<N>& kin, const CollisionChecker<N>& cc, const World& world, double clearance) {
+  sphere_kinematics(model, kin);
+  for (int s = 0; s < kin.sphere_centers.rows(); ++s)
+    if (model.spheres[s].link >= 1 && kin.sphere_centers(s, 2) < model.spheres[s].radius) return false;  // below the floor
+  if (cc.check_self(kin).any()) return false;
+  return !(world.size() && sphere_clearance(model, kin, world) < clearance);
+}
+}  // namespace internal
+
 /// Draws a configuration uniformly within limits that is free of self contacts and at least
 /// p.clearance from every obstacle (continuous joints: ±π).
 template <int N>
@@ -178,19 +203,9 @@ Vec<N> sample_free_configuration(const RobotModel<N>& model, const World& world,
   KinematicsData<N> kin(model);
   CollisionChecker<N> cc(model);
   for (int t = 0; t < p.max_tries; ++t) {
-    Vec<N> q;
-    for (int i = 0; i < N; ++i) {
-      const double lo = std::isfinite(model.q_min[i]) ? model.q_min[i] : -M_PI;
-      const double hi = std::isfinite(model.q_max[i]) ? model.q_max[i] : M_PI;
-      q[i] = rng.uniform(lo, hi);
-    }
+    const Vec<N> q = internal::uniform_configuration(model, rng);
     forward_kinematics(model, kin, q);
-    sphere_kinematics(model, kin);
-    bool low = false;
-    for (int s = 0; s < kin.sphere_centers.rows(); ++s)
-      low |= model.spheres[s].link >= 1 && kin.sphere_centers(s, 2) < model.spheres[s].radius;  // below the floor
-    if (low || cc.check_self(kin).any()) continue;
-    if (world.size() && sphere_clearance(model, kin, world) < p.clearance) continue;
+    if (!internal::free_at(model, kin, cc, world, p.clearance)) continue;
     return q;
   }
   throw Error("sample_free_configuration: no free configuration in " + std::to_string(p.max_tries) + " draws");
@@ -222,6 +237,114 @@ Problem sample_problem(const RobotModel<N>& model, World world, const std::strin
     return pr;
   }
   throw Error("sample_problem '" + name + "': no start/goal pair met the distance and height conditions");
+}
+
+/// The "local minimum" family: a wall between start and goal. The goal frame is behind the wall
+/// (and below its top, inside its width), the start frame in front of it, so the attractor's
+/// straight pull presses the arm into the wall: pure fabrics stall there unless something lifts
+/// the hand over or around it first. The wall stands on the base plane, facing the base at a random
+/// heading. Not from the thesis (its families are above); it isolates the failure mode that
+/// section 3.4 trains a policy to escape.
+struct WallParams {
+  double distance_min = 0.3, distance_max = 0.45;  ///< Base to the wall's near face (m): inside the reach.
+  double thickness = 0.05;                           ///< Wall thickness (m).
+  double width_min = 0.6, width_max = 1.0;           ///< Wall width (m).
+  double height_min = 0.45, height_max = 0.7;        ///< Wall height above the base plane (m).
+  double heading_max = M_PI;                         ///< Wall normal's heading uniform in ±heading_max (rad).
+  double margin = 0.05;  ///< Goal/start frames at least this far behind/in front of the wall and below its top (m).
+};
+
+/// A wall problem named \p name: the wall of \p wp, a free start with \p frame in front of it and a
+/// free goal configuration with \p frame behind it (rejection sampling as sample_problem, with the
+/// frame's side tested before the contacts). \throws Error if no pair is found in 50·sp.max_tries draws.
+template <int N>
+Problem wall_problem(const RobotModel<N>& model, const std::string& frame, SceneRng& rng, const std::string& name,
+                     const WallParams& wp = {}, const SamplingParams& sp = {}) {
+  const int f = model.frame_index(frame);
+  const double heading = rng.uniform(-wp.heading_max, wp.heading_max);
+  const double near = rng.uniform(wp.distance_min, wp.distance_max), width = rng.uniform(wp.width_min, wp.width_max);
+  const double height = rng.uniform(wp.height_min, wp.height_max);
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(heading, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = R;
+  X.translation() = R * Eigen::Vector3d(near + 0.5 * wp.thickness, 0, 0.5 * height);
+  World world;
+  world.add(Obstacle::box(Eigen::Vector3d(wp.thickness, width, height), X));
+  // Side of the wall a frame position is on: +1 behind, −1 in front, 0 neither (beside/above).
+  auto side = [&](const Eigen::Vector3d& p_W) {
+    const Eigen::Vector3d p = R.transpose() * p_W;
+    if (std::abs(p.y()) > 0.5 * width - wp.margin || p.z() > height - wp.margin) return 0;
+    if (p.x() > near + wp.thickness + wp.margin) return 1;
+    if (p.x() < near - wp.margin) return -1;
+    return 0;
+  };
+  KinematicsData<N> kin(model);
+  CollisionChecker<N> cc(model);
+  Vec<N> start, goal;
+  bool have_start = false, have_goal = false;
+  // Uniform draws within limits, classified by the frame's side first (cheap), checked for contacts
+  // only when the side is still wanted: the same acceptance as sample_free_configuration.
+  for (int t = 0; t < 50 * sp.max_tries && !(have_start && have_goal); ++t) {
+    const Vec<N> q = internal::uniform_configuration(model, rng);
+    forward_kinematics(model, kin, q);
+    const Eigen::Vector3d p = frame_pose(model, kin, f).translation();
+    const int s = side(p);
+    const bool want = (s == 1 && !have_goal && p.z() >= sp.min_ee_height) || (s == -1 && !have_start);
+    if (!want) continue;
+    if (!internal::free_at(model, kin, cc, world, sp.clearance)) continue;
+    if (s == 1) goal = q, have_goal = true;
+    else start = q, have_start = true;
+  }
+  if (!(have_start && have_goal))
+    throw Error("wall_problem '" + name + "': no start in front of and goal behind the wall in " + std::to_string(50 * sp.max_tries) + " draws");
+  Problem pr;
+  pr.name = name;
+  pr.world = std::move(world);
+  pr.start.assign(start.data(), start.data() + N);
+  forward_kinematics(model, kin, goal);
+  pr.goal.frame = frame;
+  pr.goal.X_BG = frame_pose(model, kin, f);
+  pr.goal.configuration.assign(goal.data(), goal.data() + N);
+  return pr;
+}
+
+/// Names of the procedural families family_problem() draws.
+inline const std::array<const char*, 5>& scene_families() {
+  static const std::array<const char*, 5> names{"forest", "shelves", "flying", "flying-moving", "wall"};
+  return names;
+}
+
+/// Problem \p index of \p family ("forest", "shelves", "flying", "flying-moving" — flying cuboids
+/// drifting at up to 0.1 m/s — or "wall") drawn from the stream of \p seed, named \p name: the same
+/// (seed, index) gives the same problem on every platform. A drawn scene that admits no free start
+/// and goal (e.g. a cuboid through the fixed base links) is redrawn from the next stream, up to 100 times.
+/// \throws Error for an unknown family or when 100 scenes fail.
+template <int N>
+Problem family_problem(const RobotModel<N>& model, const std::string& family, const std::string& frame, std::uint64_t seed,
+                       std::uint64_t index, const std::string& name) {
+  bool known = false;
+  for (const char* f : scene_families()) known |= family == f;
+  if (!known) throw Error("family_problem: unknown scene family '" + family + "' (forest, shelves, flying, flying-moving, wall)");
+  for (std::uint64_t attempt = 0;; ++attempt) {
+    SceneRng rng((seed * 1000003ull + index) * 1009ull + attempt);
+    SamplingParams sp;
+    sp.max_tries = 2000;
+    try {
+      if (family == "wall") return wall_problem(model, frame, rng, name, WallParams{}, sp);
+      World w;
+      if (family == "forest") w = cuboid_forest(rng);
+      else if (family == "shelves") w = shelves(rng);
+      else if (family == "flying") w = flying_cuboids(rng);
+      else {
+        FlyingParams p;
+        p.speed_max = 0.1;  // slow drift (m/s): the arm moves about ten times faster
+        w = flying_cuboids(rng, p);
+      }
+      return sample_problem(model, std::move(w), frame, rng, name, sp);
+    } catch (const Error&) {
+      if (attempt == 99) throw;
+    }
+  }
 }
 
 }  // namespace fabrics

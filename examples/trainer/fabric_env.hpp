@@ -1,0 +1,510 @@
+/// \file
+/// The environment of geometric-fabrics-guided RL (thesis section 3.4) on FabricController and,
+/// optionally, the simulator: observations (Table 3.2), actions (Table 3.3), rewards (Table 3.5),
+/// the two-stage curriculum's switches, and the metrics of evaluation (DESIGN.md).
+///
+/// examples/trainer is the only place where fabrics and ppo meet (DESIGN.md layers); fabrics-eval
+/// --policy includes this header to deploy a trained policy.
+///
+/// Frames: robot base frame, SI units. Time: the policy acts every 1/policy_rate s (2 Hz), the
+/// fabric steps at control_rate (60 Hz), the simulator (when on) at its own rate (1 kHz).
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <fabrics/controller.hpp>
+#include <fabrics/robot/kinematics.hpp>
+#include <fabrics/sim/evaluation.hpp>
+#include <fabrics/sim/problem_set.hpp>
+#include <fabrics/sim/scenes.hpp>
+#include <fabrics/sim/simulator.hpp>
+#include <fabrics/world/collision.hpp>
+#include <ppo/algorithm.hpp>
+
+namespace trainer {
+
+using fabrics::Error;
+
+/// An axis-aligned grid of R×R×R cell centres spanning [lo, hi] (the BPS points are its nodes;
+/// the exploration map its cells).
+struct Grid {
+  Eigen::Vector3d lo{-0.75, -1.0, -0.1};  ///< Minimum corner in the base frame (m) (thesis eq. 3.15).
+  Eigen::Vector3d hi{1.5, 1.0, 1.25};     ///< Maximum corner (m) (thesis).
+  int resolution = 16;                    ///< Points (or cells) per axis.
+
+  /// Number of points.
+  [[nodiscard]] int size() const { return resolution * resolution * resolution; }
+  /// Flat index of (i, j, k) (x slowest, z fastest: the (D, H, W) order of ppo::Volume).
+  [[nodiscard]] int index(int i, int j, int k) const { return (i * resolution + j) * resolution + k; }
+  /// Node (i, j, k) of a point grid: lo at 0, hi at R−1.
+  [[nodiscard]] Eigen::Vector3d node(int i, int j, int k) const {
+    const double s = resolution > 1 ? 1.0 / (resolution - 1) : 0.0;
+    return lo + (hi - lo).cwiseProduct(Eigen::Vector3d(i, j, k) * s);
+  }
+  /// Centre of cell (i, j, k) of a cell grid: R cells of equal size between lo and hi.
+  [[nodiscard]] Eigen::Vector3d cell_center(int i, int j, int k) const {
+    return lo + (hi - lo).cwiseProduct((Eigen::Vector3d(i, j, k).array() + 0.5).matrix() / resolution);
+  }
+  /// Cell containing \p p, or −1 outside the grid.
+  [[nodiscard]] int cell_of(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d u = (p - lo).cwiseQuotient(hi - lo) * resolution;
+    if (!(u.minCoeff() >= 0) || !(u.maxCoeff() < resolution)) return -1;
+    return index(static_cast<int>(u.x()), static_cast<int>(u.y()), static_cast<int>(u.z()));
+  }
+};
+
+/// Static basis point set (thesis eq. 3.16): for each grid node b_i the vector x̃_i − b_i to the
+/// nearest obstacle surface point (the robot excluded), written channel-major (3, R, R, R) into
+/// \p out. Inside an obstacle the vector points to its surface (the closest surface point). An
+/// empty world gives zero vectors. Vectors longer than \p cap are scaled to length cap, so far
+/// obstacles do not dominate the input statistics.
+inline void basis_point_set(const fabrics::World& world, const Grid& g, double cap, float* out) {
+  const int P = g.size();
+  for (int i = 0; i < g.resolution; ++i)
+    for (int j = 0; j < g.resolution; ++j)
+      for (int k = 0; k < g.resolution; ++k) {
+        const int n = g.index(i, j, k);
+        const Eigen::Vector3d b = g.node(i, j, k);
+        Eigen::Vector3d v = Eigen::Vector3d::Zero();
+        int which = -1;
+        const double d = world.size() ? world.distance(b, &which) : INFINITY;
+        if (which >= 0 && std::isfinite(d)) {
+          v = world.obstacles()[which].distance(b).closest - b;
+          const double len = v.norm();
+          if (len > cap) v *= cap / len;
+        }
+        for (int c = 0; c < 3; ++c) out[c * P + n] = static_cast<float>(v[c]);
+      }
+}
+
+/// The exploration map (thesis 3.4.2) and its count-based intrinsic reward (eq. 3.17–3.18): visit
+/// counts n of the cells of a grid, per episode.
+class ExplorationMap {
+ public:
+  /// A map over the cells of \p grid; reward r = Σ_{cells} w e^{−decay (n − 1)}, w = 1/(d_goal + offset).
+  ExplorationMap(const Grid& grid, double decay, double offset)
+      : grid_(grid), decay_(decay), offset_(offset), counts_(static_cast<std::size_t>(grid.size()), 0) {}
+  /// Clears every count (a new episode).
+  void reset() {
+    std::fill(counts_.begin(), counts_.end(), 0);
+    unique_ = 0;
+  }
+  /// Counts one visit of each (distinct) cell of \p cells — the cells entered since the last policy
+  /// step — and returns their reward for a goal at \p goal (m). Cells < 0 (outside) are ignored.
+  double visit(const std::vector<int>& cells, const Eigen::Vector3d& goal) {
+    double r = 0;
+    const int R = grid_.resolution;
+    for (int c : cells) {
+      if (c < 0) continue;
+      const int n = ++counts_[static_cast<std::size_t>(c)];
+      if (n == 1) ++unique_;
+      const int i = c / (R * R), j = (c / R) % R, k = c % R;
+      r += std::exp(-decay_ * (n - 1)) / ((grid_.cell_center(i, j, k) - goal).norm() + offset_);
+    }
+    return r;
+  }
+  /// Marks \p cell visited without reward (the start cell of an episode).
+  void mark(int cell) {
+    if (cell >= 0 && counts_[static_cast<std::size_t>(cell)]++ == 0) ++unique_;
+  }
+  /// Visit count of cell \p c.
+  [[nodiscard]] int count(int c) const { return counts_.at(static_cast<std::size_t>(c)); }
+  /// Cells visited at least once.
+  [[nodiscard]] int unique() const { return unique_; }
+  /// Writes the binary map (1: visited) into \p out (grid.size() values, Grid::index order).
+  void write(float* out) const {
+    for (int n : counts_) *out++ = n > 0 ? 1.0f : 0.0f;
+  }
+  /// The grid.
+  [[nodiscard]] const Grid& grid() const { return grid_; }
+
+ private:
+  Grid grid_;
+  double decay_, offset_;
+  std::vector<int> counts_;
+  int unique_ = 0;
+};
+
+/// Everything an environment is built from; every default's source is on it (thesis Tables 3.2–3.5
+/// where it gives one). Read from the trainer's JSON config with config_from_json().
+struct EnvConfig {
+  // --- timing (thesis 3.4) ---
+  double policy_rate = 2.0;      ///< Policy steps per second (Hz) (thesis).
+  double control_rate = 60.0;    ///< Fabric steps per second (Hz) (thesis).
+  double episode_time = 20.0;    ///< Episode length (s) (thesis; DESIGN.md's time limit).
+  bool dynamics = false;         ///< Simulator in the loop (torque tracking at 1 kHz); false: ideal tracking
+                                 ///< (the robot is where the fabric integrates it), about 3× faster to train.
+  // --- actions (Table 3.3) ---
+  double translation_scale = 0.15;  ///< Relative EE translation per unit action (m); actions are clipped to ±1.
+  double rotation_scale = 0.3;      ///< Relative EE rotation per unit action (rad).
+  bool joint_action = true;         ///< Policy sets the joint-space target (ablation: off → the attractor keeps q_neutral).
+  /// The switch turns on when its action exceeds this. 0 is the thesis's rounding of a [0, 1] output
+  /// (here ±1 around 0); a higher value makes an untrained Gaussian policy switch later on average.
+  double switch_threshold = 0.0;
+  /// Stage 2: the switch turns on by itself once this fraction of the episode has passed (≥ 1: never,
+  /// the thesis). A trained Gaussian policy may leave switching to its exploration noise; its
+  /// deterministic mean then never switches, and a deadline leaves the fabric time to converge.
+  double switch_deadline = 1.0;
+  // --- observations (Table 3.2) ---
+  Grid bps{};                       ///< Static BPS grid (16³, thesis).
+  double bps_cap = 1.0;             ///< Longest BPS vector / dynamic-BPS distance passed in (m).
+  bool exploration_map = true;      ///< Exploration map in the observation (ablation: off).
+  Grid explore{Eigen::Vector3d(-0.75, -1.0, -0.1), Eigen::Vector3d(1.5, 1.0, 1.25), 20};  ///< 20³ (thesis), the BPS box.
+  // --- rewards (Table 3.5) ---
+  double success_threshold = 0.08;  ///< Mean keypoint error of success (m) (thesis).
+  double success_reward = 50.0;     ///< Sparse task reward per policy step at the goal (thesis).
+  bool dense_reward = false;        ///< Ablation: task reward −dense_weight·d every step instead of the sparse one.
+  double dense_weight = 1.0;        ///< Weight of the dense task reward (1/m).
+  bool intrinsic_reward = true;     ///< Count-based intrinsic reward (ablation: off).
+  double intrinsic_weight = 0.3;    ///< Its weight (thesis).
+  double intrinsic_offset = 0.25;   ///< w = 1/(d_goal + offset) (m) (thesis eq. 3.18).
+  double intrinsic_decay = 10.0;    ///< e^{−decay (n − 1)} (thesis eq. 3.17).
+  double collision_penalty = 0.0;   ///< Reward of a colliding step (thesis: termination only, 0).
+  // --- fabric ---
+  fabrics::FabricParams fabric{};   ///< The controller's parameters (library defaults).
+  fabrics::KeypointBox keypoints{}; ///< Keypoint box of the goal frame (Panda: the hand's, set by the trainer).
+};
+
+/// What the trainer reads from the environments between updates (then clears).
+struct EpisodeStats {
+  std::int64_t episodes = 0;    ///< Episodes finished.
+  std::int64_t successes = 0;   ///< Of them, reached the keypoint threshold at some policy step.
+  std::int64_t collisions = 0;  ///< Ended by a collision.
+  std::int64_t switched = 0;    ///< Turned the fabrics switch on.
+  double unique_cells = 0;      ///< Sum of unique exploration cells visited per episode.
+  /// Adds \p o.
+  void merge(const EpisodeStats& o) {
+    episodes += o.episodes, successes += o.successes, collisions += o.collisions, switched += o.switched;
+    unique_cells += o.unique_cells;
+  }
+};
+
+/// Source of training problems: a shared, read-only pool drawn up front (procedural families and
+/// dataset problems, in the mix the trainer configures). Each episode picks one at random.
+using ProblemPool = std::shared_ptr<const std::vector<fabrics::Problem>>;
+
+/// The environment for a robot with N joints. Satisfies ppo's Env concept (obs_dim, act_dim,
+/// reset(seed), step(action)); reset_to() and result() serve evaluation. Movable, not copyable.
+template <int N>
+class FabricEnv {
+ public:
+  /// An observation.
+  using Obs = Eigen::VectorXf;
+
+  /// An environment over \p model (shared, read-only) drawing episodes from \p pool (may be empty
+  /// for evaluation-only use). \throws Error for inconsistent rates or grids.
+  FabricEnv(std::shared_ptr<const fabrics::RobotModel<N>> model, EnvConfig cfg, ProblemPool pool = nullptr)
+      : model_(std::move(model)), cfg_(std::move(cfg)), pool_(std::move(pool)), fabric_(*model_, cfg_.fabric),
+        kin_(*model_), checker_(*model_), map_(cfg_.explore, cfg_.intrinsic_decay, cfg_.intrinsic_offset) {
+    if (!(cfg_.policy_rate > 0 && cfg_.control_rate >= cfg_.policy_rate && cfg_.episode_time > 0))
+      throw Error("EnvConfig: need 0 < policy_rate <= control_rate and episode_time > 0");
+    if (cfg_.bps.resolution < 1 || cfg_.explore.resolution < 1) throw Error("EnvConfig: grid resolutions must be positive");
+    if (!((cfg_.bps.hi - cfg_.bps.lo).minCoeff() > 0) || !((cfg_.explore.hi - cfg_.explore.lo).minCoeff() > 0))
+      throw Error("EnvConfig: grid boxes must have hi > lo on every axis");
+    ticks_per_action_ = static_cast<int>(std::lround(cfg_.control_rate / cfg_.policy_rate));
+    max_actions_ = static_cast<int>(std::ceil(cfg_.episode_time * cfg_.policy_rate - 1e-9));
+    spheres_ = static_cast<int>(model_->spheres.size());
+    visited_now_.reserve(ticks_per_action_);
+    obs_.setZero(obs_dim());
+  }
+
+  // --- sizes ---------------------------------------------------------------------------------------
+  /// Width of the static BPS block (3·R³).
+  [[nodiscard]] Eigen::Index bps_size() const { return 3 * cfg_.bps.size(); }
+  /// Width of the exploration-map block (E³, 0 when off).
+  [[nodiscard]] Eigen::Index explore_size() const { return cfg_.exploration_map ? cfg_.explore.size() : 0; }
+  /// Width of the flat features: goal keypoints 24, q N, EE keypoints 24, fabric q, q̇, q̈ 3N, dynamic
+  /// BPS (one distance per collision sphere), fabrics switch 1, episode progress 1.
+  [[nodiscard]] Eigen::Index proprio_size() const { return 24 + N + 24 + 3 * N + spheres_ + 2; }
+  /// Observation width: [BPS | exploration map | flat features].
+  [[nodiscard]] Eigen::Index obs_dim() const { return bps_size() + explore_size() + proprio_size(); }
+  /// Action width: EE translation 3 + rotation 3, joint target N (if joint_action), switch 1.
+  [[nodiscard]] Eigen::Index act_dim() const { return 6 + (cfg_.joint_action ? N : 0) + 1; }
+
+  // --- curriculum ----------------------------------------------------------------------------------
+  /// Curriculum stage 1: intrinsic reward only and the switch forced off; stage 2: all rewards, switch free.
+  void set_stage(int stage) {
+    if (stage != 1 && stage != 2) throw Error("FabricEnv::set_stage: stage must be 1 or 2");
+    stage_ = stage;
+  }
+  /// The current stage.
+  [[nodiscard]] int stage() const { return stage_; }
+  /// Episode statistics since the last take_stats().
+  EpisodeStats take_stats() {
+    EpisodeStats s = stats_;
+    stats_ = {};
+    return s;
+  }
+
+  // --- ppo Env concept -----------------------------------------------------------------------------
+  /// Starts an episode on a problem of the pool picked by \p seed. \throws Error with no pool.
+  Obs reset(std::uint64_t seed) {
+    if (!pool_ || pool_->empty()) throw Error("FabricEnv::reset: no problem pool (use reset_to)");
+    fabrics::SceneRng rng(seed);
+    const auto i = static_cast<std::size_t>(rng.next() % pool_->size());
+    return reset_to((*pool_)[i]);
+  }
+
+  /// Starts an episode on \p problem (copied). \throws Error naming the problem for a wrong start size or frame.
+  Obs reset_to(const fabrics::Problem& problem) {
+    if (static_cast<int>(problem.start.size()) != N)
+      throw Error("FabricEnv: problem '" + problem.name + "' start has " + std::to_string(problem.start.size()) +
+                  " values, expected " + std::to_string(N));
+    finish_episode();
+    *world_ = problem.world;
+    moving_ = false;
+    for (const auto& o : world_->obstacles()) moving_ |= o.v_WO.squaredNorm() > 0 || o.w_WO.squaredNorm() > 0;
+    frame_ = model_->frame_index(problem.goal.frame);
+    goal_ = problem.goal.X_BG;
+    goal_kp_ = cfg_.keypoints.corners(goal_);
+    fabric_.set_world(world_.get());
+    fabric_.set_goal(goal_, frame_);
+    fabric_.set_joint_target(model_->q_neutral);
+    fabric_.set_joint_attractor_gains(cfg_.fabric.joint_geometry_gain, cfg_.fabric.joint_forcing_gain);
+    state_ = {};
+    state_.q = Eigen::Map<const fabrics::Vec<N>>(problem.start.data());
+    q_robot_ = state_.q;
+    if (cfg_.dynamics) {
+      if (!sim_) sim_.emplace(*model_);
+      sim_->set_world(world_.get());
+      sim_->reset(state_.q, state_.qd);
+    }
+    map_.reset();
+    actions_ = 0;
+    switch_on_ = false;
+    ever_success_ = false;
+    in_episode_ = true;
+    result_ = {};
+    result_.name = problem.name;
+    qdd_prev_.setZero();
+    first_tick_ = true;
+    fabrics::forward_kinematics(*model_, kin_, q_robot_);
+    fabrics::sphere_kinematics(*model_, kin_);
+    p_prev_ = fabrics::frame_pose(*model_, kin_, frame_).translation();
+    update_bps();
+    map_.mark(cfg_.explore.cell_of(p_prev_));  // the start cell counts as visited (no reward)
+    build_observation();
+    return obs_;
+  }
+
+  /// Applies \p action (clipped to ±1) for one policy step (ticks_per_action() fabric steps) and
+  /// returns the next observation, the reward, terminated (a world or self collision) and truncated
+  /// (the episode's time is up). \throws Error for a wrong size, a non-finite action, or no episode.
+  ppo::StepResult step(const Eigen::VectorXf& action) {
+    if (!in_episode_) throw Error("FabricEnv::step: call reset() first");
+    if (action.size() != act_dim()) throw Error("FabricEnv::step: action has " + std::to_string(action.size()) + " values, expected " + std::to_string(act_dim()));
+    if (!action.allFinite()) throw Error("FabricEnv::step: action is not finite");
+    const Eigen::VectorXd a = action.cast<double>().cwiseMax(-1.0).cwiseMin(1.0);
+    apply_action(a);
+    const double dt = 1.0 / cfg_.control_rate;
+    visited_now_.clear();
+    bool hit = false;
+    for (int t = 0; t < ticks_per_action_ && !hit; ++t) {
+      hit = tick(dt);
+      const int c = cfg_.explore.cell_of(ee_position_);
+      if (c >= 0 && std::find(visited_now_.begin(), visited_now_.end(), c) == visited_now_.end()) visited_now_.push_back(c);
+    }
+    ++actions_;
+    // Rewards (Table 3.5).
+    double reward = 0;
+    const double intrinsic = map_.visit(visited_now_, goal_.translation());
+    const bool task = stage_ == 2;
+    const double d = cfg_.keypoints.error(fabrics::frame_pose(*model_, current_kin(), frame_), goal_);
+    const bool success = !hit && d < cfg_.success_threshold;
+    ever_success_ |= success;
+    if (cfg_.intrinsic_reward) reward += cfg_.intrinsic_weight * intrinsic;
+    if (task) reward += cfg_.dense_reward ? -cfg_.dense_weight * d : (success ? cfg_.success_reward : 0.0);
+    if (hit) reward += cfg_.collision_penalty;
+    const bool truncated = !hit && actions_ >= max_actions_;
+    if (hit || truncated) {
+      stats_.collisions += hit;
+      finish_episode();
+    }
+    if (!hit) update_bps_if_moving();
+    build_observation();
+    return {obs_, static_cast<float>(reward), hit, truncated};
+  }
+
+  // --- evaluation ----------------------------------------------------------------------------------
+  /// Metrics of the current (or last) episode, as fabrics::evaluate_problem reports them: success at
+  /// the keypoint threshold and strictly (1 cm / 15°), measured at every fabric step until a collision;
+  /// reaction_time is left to the caller (policy inference + BPS update).
+  [[nodiscard]] const fabrics::ProblemResult& result() const { return result_; }
+  /// Time of the last BPS update (s of wall time).
+  [[nodiscard]] double last_bps_seconds() const { return bps_seconds_; }
+  /// Whether the fabrics switch is on.
+  [[nodiscard]] bool switch_on() const { return switch_on_; }
+  /// Unique exploration cells visited in this episode.
+  [[nodiscard]] int unique_cells() const { return map_.unique(); }
+  /// The exploration map of this episode.
+  [[nodiscard]] const ExplorationMap& exploration_map() const { return map_; }
+  /// The fabric's state.
+  [[nodiscard]] const fabrics::FabricState<N>& fabric_state() const { return state_; }
+  /// The configuration.
+  [[nodiscard]] const EnvConfig& config() const { return cfg_; }
+  /// Fabric steps per policy step.
+  [[nodiscard]] int ticks_per_action() const { return ticks_per_action_; }
+  /// Policy steps per episode.
+  [[nodiscard]] int max_actions() const { return max_actions_; }
+  /// The fabric controller.
+  [[nodiscard]] const fabrics::FabricController<N>& fabric() const { return fabric_; }
+  /// Position of the goal frame after the last step (m).
+  [[nodiscard]] const Eigen::Vector3d& ee_position() const { return ee_position_; }
+
+ private:
+  const fabrics::KinematicsData<N>& current_kin() const { return cfg_.dynamics ? sim_->kinematics_data() : kin_; }
+
+  void finish_episode() {
+    if (!in_episode_) return;
+    in_episode_ = false;
+    stats_.episodes += 1;
+    stats_.successes += ever_success_;
+    stats_.switched += switch_on_;
+    stats_.unique_cells += map_.unique();
+  }
+
+  void apply_action(const Eigen::VectorXd& a) {
+    const bool want = a[act_dim() - 1] > cfg_.switch_threshold || actions_ >= cfg_.switch_deadline * max_actions_;
+    if (stage_ == 2 && want && !switch_on_) {
+      switch_on_ = true;
+      fabric_.set_goal(goal_, frame_);
+      fabric_.set_joint_attractor_gains(0.0, 0.0);
+    }
+    if (switch_on_) return;
+    const Eigen::Isometry3d X = fabrics::frame_pose(*model_, current_kin(), frame_);
+    Eigen::Isometry3d T = X;
+    T.translation() = (X.translation() + cfg_.translation_scale * a.head<3>()).cwiseMax(cfg_.bps.lo).cwiseMin(cfg_.bps.hi);
+    const Eigen::Vector3d r = cfg_.rotation_scale * a.segment<3>(3);
+    if (r.norm() > 1e-12) T.linear() = (Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix() * X.linear());
+    fabric_.set_goal(T, frame_);
+    if (cfg_.joint_action) {
+      fabrics::Vec<N> qt;
+      for (int j = 0; j < N; ++j) {
+        const double lo = std::isfinite(model_->q_min[j]) ? model_->q_min[j] : -M_PI;
+        const double hi = std::isfinite(model_->q_max[j]) ? model_->q_max[j] : M_PI;
+        qt[j] = lo + 0.5 * (a[6 + j] + 1.0) * (hi - lo);
+      }
+      fabric_.set_joint_target(qt);
+    }
+  }
+
+  // One fabric step (and the simulator's substeps); metrics; true on a collision.
+  // Metrics stop at strict success or a collision, as in fabrics::evaluate_problem; the episode goes on.
+  bool tick(double dt) {
+    const fabrics::FabricState<N> next = fabric_.step(state_, dt);
+    const bool measuring = !result_.success_strict && !result_.collision_world && !result_.collision_self;
+    if (!first_tick_ && measuring) result_.peak_jerk = std::max(result_.peak_jerk, ((next.qdd - qdd_prev_) / dt).cwiseAbs().maxCoeff());
+    first_tick_ = false;
+    qdd_prev_ = next.qdd;
+    bool hit = false;
+    if (cfg_.dynamics) {
+      const int sub = std::max(1, static_cast<int>(std::lround(dt * sim_->params().rate)));
+      for (int k = 1; k <= sub && !hit; ++k) {
+        const double w = static_cast<double>(k) / sub;
+        fabrics::FabricState<N> d;
+        d.q = (1 - w) * state_.q + w * next.q;
+        d.qd = (1 - w) * state_.qd + w * next.qd;
+        d.qdd = (next.qd - state_.qd) / dt;
+        const fabrics::SimReport& rep = sim_->track(d);
+        hit = rep.contacts.any();
+        if (measuring) result_.collision_world |= rep.contacts.world_contacts > 0, result_.collision_self |= rep.contacts.self_contacts > 0;
+      }
+      q_robot_ = sim_->q();
+    } else {
+      world_->advance(dt);
+      q_robot_ = next.q;
+      fabrics::forward_kinematics(*model_, kin_, q_robot_);
+      fabrics::sphere_kinematics(*model_, kin_);
+      const fabrics::CollisionReport rep = checker_.check(kin_, *world_);
+      hit = rep.any();
+      if (measuring) result_.collision_world |= rep.world_contacts > 0, result_.collision_self |= rep.self_contacts > 0;
+    }
+    state_ = next;
+    const Eigen::Isometry3d X = fabrics::frame_pose(*model_, current_kin(), frame_);
+    ee_position_ = X.translation();
+    if (!measuring) return hit;
+    result_.duration += dt;
+    if (hit) return true;
+    result_.path_length += (X.translation() - p_prev_).norm();
+    p_prev_ = X.translation();
+    result_.final_position_error = (X.translation() - goal_.translation()).norm();
+    result_.final_angle_error = Eigen::AngleAxisd(X.linear().transpose() * goal_.linear()).angle();
+    result_.final_keypoint_error = cfg_.keypoints.error(X, goal_);
+    if (result_.final_keypoint_error < cfg_.success_threshold && !result_.success_keypoint)
+      result_.success_keypoint = true, result_.time_to_keypoint = result_.duration;
+    if (result_.final_position_error <= 0.01 && result_.final_angle_error <= 15.0 * M_PI / 180.0 && !result_.success_strict)
+      result_.success_strict = true, result_.time_to_goal = result_.duration;
+    return false;
+  }
+
+  void update_bps() {
+    const auto t0 = std::chrono::steady_clock::now();
+    basis_point_set(*world_, cfg_.bps, cfg_.bps_cap, obs_.data());
+    bps_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  void update_bps_if_moving() {
+    if (moving_) update_bps();
+    else bps_seconds_ = 0;
+  }
+
+  void build_observation() {
+    float* o = obs_.data() + bps_size();
+    if (cfg_.exploration_map) {
+      map_.write(o);
+      o += cfg_.explore.size();
+    }
+    const fabrics::KinematicsData<N>& kin = current_kin();
+    auto put3 = [&](const Eigen::Vector3d& v) {
+      for (int c = 0; c < 3; ++c) *o++ = static_cast<float>(v[c]);
+    };
+    for (const auto& p : goal_kp_) put3(p);
+    for (int j = 0; j < N; ++j) *o++ = static_cast<float>(q_robot_[j]);
+    const Eigen::Isometry3d X = fabrics::frame_pose(*model_, kin, frame_);
+    ee_position_ = X.translation();
+    for (const auto& p : cfg_.keypoints.corners(X)) put3(p);
+    for (int j = 0; j < N; ++j) *o++ = static_cast<float>(state_.q[j]);
+    for (int j = 0; j < N; ++j) *o++ = static_cast<float>(state_.qd[j]);
+    for (int j = 0; j < N; ++j) *o++ = static_cast<float>(state_.qdd[j]);
+    for (int s = 0; s < spheres_; ++s) {  // dynamic BPS: sphere centres' distances to the nearest obstacle
+      const double d = world_->size() ? world_->distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())) : INFINITY;
+      *o++ = static_cast<float>(std::min(d, cfg_.bps_cap));
+    }
+    *o++ = switch_on_ ? 1.0f : 0.0f;
+    *o++ = static_cast<float>(static_cast<double>(actions_) / max_actions_);
+    if (!obs_.allFinite()) throw Error("FabricEnv: non-finite observation in problem '" + result_.name + "'");
+  }
+
+  std::shared_ptr<const fabrics::RobotModel<N>> model_;
+  EnvConfig cfg_;
+  ProblemPool pool_;
+  fabrics::FabricController<N> fabric_;
+  fabrics::KinematicsData<N> kin_;
+  fabrics::CollisionChecker<N> checker_;
+  std::optional<fabrics::Simulator<N>> sim_;
+  std::unique_ptr<fabrics::World> world_ = std::make_unique<fabrics::World>();  // stable address for fabric and simulator
+  fabrics::FabricState<N> state_;
+  fabrics::Vec<N> q_robot_ = fabrics::Vec<N>::Zero(), qdd_prev_ = fabrics::Vec<N>::Zero();
+  Eigen::Isometry3d goal_ = Eigen::Isometry3d::Identity();
+  std::array<Eigen::Vector3d, 8> goal_kp_{};
+  Eigen::Vector3d ee_position_ = Eigen::Vector3d::Zero(), p_prev_ = Eigen::Vector3d::Zero();
+  int frame_ = 0, spheres_ = 0, ticks_per_action_ = 30, max_actions_ = 40, actions_ = 0, stage_ = 2;
+  bool moving_ = false, switch_on_ = false, ever_success_ = false, in_episode_ = false, first_tick_ = true;
+  ExplorationMap map_;
+  std::vector<int> visited_now_;
+  Obs obs_;
+  EpisodeStats stats_;
+  fabrics::ProblemResult result_;
+  double bps_seconds_ = 0;
+};
+
+}  // namespace trainer

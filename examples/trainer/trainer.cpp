@@ -1,0 +1,350 @@
+// trainer: geometric-fabrics-guided RL (thesis section 3.4) on a CPU. PPO (include/ppo) trains a
+// policy that steers the fabric controller (include/fabrics) through FabricEnv.
+//
+//   trainer [--config FILE.json] [--out DIR] [--resume] [--steps N] [--envs N] [--threads N]
+//           [--seed S] [--eval-problems FILE.json] [--quiet]
+//
+// Writes into DIR: log.csv (one row per update), curve.svg (success vs steps), checkpoint.safetensors
+// (+ trainer_state.json) every checkpoint_every updates, policy.safetensors (+ policy.safetensors.json)
+// at every evaluation and at the end. All files are written atomically.
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "config.hpp"
+
+namespace {
+
+using trainer::Error;
+
+struct Args {
+  std::string config, out = "trainer_out", eval_problems;
+  bool resume = false, quiet = false;
+  std::int64_t steps = -1;
+  int envs = -1, threads = -1;
+  long long seed = -1;
+};
+
+[[noreturn]] void usage(const std::string& why) {
+  std::fprintf(stderr,
+               "trainer: %s\n"
+               "usage: trainer [--config FILE.json] [--out DIR] [--resume] [--steps N] [--envs N] [--threads N]\n"
+               "               [--seed S] [--eval-problems FILE.json] [--quiet]\n"
+               "  Every config field and its default: examples/trainer/config.hpp (README: \"The trainer\").\n",
+               why.c_str());
+  std::exit(2);
+}
+
+Args parse(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) usage(k + " needs a value");
+      return argv[++i];
+    };
+    if (k == "--config") a.config = value();
+    else if (k == "--out") a.out = value();
+    else if (k == "--resume") a.resume = true;
+    else if (k == "--quiet") a.quiet = true;
+    else if (k == "--steps") a.steps = std::atoll(value().c_str());
+    else if (k == "--envs") a.envs = std::atoi(value().c_str());
+    else if (k == "--threads") a.threads = std::atoi(value().c_str());
+    else if (k == "--seed") a.seed = std::atoll(value().c_str());
+    else if (k == "--eval-problems") a.eval_problems = value();
+    else if (k == "--help" || k == "-h") usage("help");
+    else usage("unknown option '" + k + "'");
+  }
+  return a;
+}
+
+// One row of log.csv.
+struct Row {
+  std::int64_t update = 0, env_steps = 0;
+  double seconds = 0, steps_per_second = 0;
+  int stage = 1;
+  std::int64_t episodes = 0;
+  double success = NAN, collision = NAN, switched = NAN, unique_cells = NAN, mean_return = NAN;
+  double policy_loss = 0, value_loss = 0, entropy = 0, kl = 0, lr = 0;
+  double eval_success = NAN, eval_collision = NAN;
+};
+
+const char* kHeader =
+    "update,env_steps,seconds,steps_per_second,stage,episodes,success_rate,collision_rate,switch_rate,unique_cells,"
+    "mean_return,policy_loss,value_loss,entropy,approx_kl,lr,eval_success,eval_collision";
+
+std::string fmt(double x) {
+  if (!std::isfinite(x)) return "";
+  char b[48];
+  std::snprintf(b, sizeof b, "%.6g", x);
+  return b;
+}
+
+std::string to_csv(const Row& r) {
+  return std::to_string(r.update) + "," + std::to_string(r.env_steps) + "," + fmt(r.seconds) + "," + fmt(r.steps_per_second) + "," +
+         std::to_string(r.stage) + "," + std::to_string(r.episodes) + "," + fmt(r.success) + "," + fmt(r.collision) + "," +
+         fmt(r.switched) + "," + fmt(r.unique_cells) + "," + fmt(r.mean_return) + "," + fmt(r.policy_loss) + "," +
+         fmt(r.value_loss) + "," + fmt(r.entropy) + "," + fmt(r.kl) + "," + fmt(r.lr) + "," + fmt(r.eval_success) + "," +
+         fmt(r.eval_collision);
+}
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> f;
+  std::stringstream ss(line);
+  for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+  if (!line.empty() && line.back() == ',') f.push_back("");
+  return f;
+}
+
+double field(const std::vector<std::string>& f, std::size_t i) { return i < f.size() && !f[i].empty() ? std::atof(f[i].c_str()) : NAN; }
+
+// The learning curve: training success rate (per update) and evaluation success vs env steps.
+std::string curve_svg(const std::vector<std::string>& rows) {
+  std::vector<double> x, s, ex, es;
+  for (const std::string& line : rows) {
+    const auto f = split(line);
+    const double steps = field(f, 1);
+    if (!std::isnan(field(f, 6))) x.push_back(steps), s.push_back(field(f, 6));
+    if (!std::isnan(field(f, 16))) ex.push_back(steps), es.push_back(field(f, 16));
+  }
+  const double W = 640, H = 360, L = 60, R = 20, T = 30, B = 50;
+  double xmax = 1;
+  for (double v : x) xmax = std::max(xmax, v);
+  for (double v : ex) xmax = std::max(xmax, v);
+  auto px = [&](double v) { return L + (W - L - R) * v / xmax; };
+  auto py = [&](double v) { return H - B - (H - T - B) * std::clamp(v, 0.0, 1.0); };
+  std::string svg = "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"640\" height=\"360\" font-family=\"sans-serif\" font-size=\"12\">\n";
+  svg += "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+  for (int k = 0; k <= 4; ++k) {
+    const double v = k / 4.0;
+    svg += "<line x1=\"" + fmt(L) + "\" x2=\"" + fmt(W - R) + "\" y1=\"" + fmt(py(v)) + "\" y2=\"" + fmt(py(v)) +
+           "\" stroke=\"#ddd\"/><text x=\"" + fmt(L - 8) + "\" y=\"" + fmt(py(v) + 4) + "\" text-anchor=\"end\">" +
+           std::to_string(25 * k) + "%</text>\n";
+    svg += "<text x=\"" + fmt(px(xmax * v)) + "\" y=\"" + fmt(H - B + 18) + "\" text-anchor=\"middle\">" + fmt(xmax * v) + "</text>\n";
+  }
+  svg += "<text x=\"" + fmt((L + W - R) / 2) + "\" y=\"" + fmt(H - 10) + "\" text-anchor=\"middle\">policy steps</text>\n";
+  svg += "<text x=\"" + fmt(L) + "\" y=\"18\">success rate: training episodes (grey), held-out evaluation (blue)</text>\n";
+  auto polyline = [&](const std::vector<double>& xs, const std::vector<double>& ys, const char* colour, double width) {
+    if (xs.empty()) return;
+    svg += "<polyline fill=\"none\" stroke=\"" + std::string(colour) + "\" stroke-width=\"" + fmt(width) + "\" points=\"";
+    for (std::size_t i = 0; i < xs.size(); ++i) svg += fmt(px(xs[i])) + "," + fmt(py(ys[i])) + " ";
+    svg += "\"/>\n";
+  };
+  polyline(x, s, "#999", 1);
+  polyline(ex, es, "#1f5fbf", 2.5);
+  for (std::size_t i = 0; i < ex.size(); ++i)
+    svg += "<circle cx=\"" + fmt(px(ex[i])) + "\" cy=\"" + fmt(py(es[i])) + "\" r=\"3\" fill=\"#1f5fbf\"/>\n";
+  svg += "<line x1=\"" + fmt(L) + "\" x2=\"" + fmt(L) + "\" y1=\"" + fmt(T) + "\" y2=\"" + fmt(H - B) + "\" stroke=\"black\"/>\n";
+  svg += "<line x1=\"" + fmt(L) + "\" x2=\"" + fmt(W - R) + "\" y1=\"" + fmt(H - B) + "\" y2=\"" + fmt(H - B) + "\" stroke=\"black\"/>\n";
+  return svg + "</svg>\n";
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+bool exists(const std::string& p) {
+  struct stat st;
+  return ::stat(p.c_str(), &st) == 0;
+}
+
+// The training pool: problem i draws its family from the mix with its own stream, so the pool is
+// the same for any thread count.
+template <int N>
+std::vector<fabrics::Problem> make_pool(const fabrics::RobotModel<N>& model, const trainer::TrainerConfig& c, const std::string& frame,
+                                        const std::vector<fabrics::Problem>& dataset, int threads) {
+  std::vector<std::pair<std::string, double>> mix(c.mix.begin(), c.mix.end());
+  double total = 0;
+  for (const auto& m : mix) total += m.second;
+  if (!(total > 0)) throw Error("config: every 'mix' weight is 0");
+  std::vector<fabrics::Problem> pool(c.pool_size);
+  std::vector<std::string> errors(threads);
+  std::atomic<int> next{0};
+  auto worker = [&](int w) {
+    try {
+      for (int i; (i = next++) < c.pool_size;) {
+        fabrics::SceneRng rng(ppo::derive_seed(c.seed, 0x5CE7E000ull + static_cast<std::uint64_t>(i)));
+        double u = rng.uniform() * total;
+        std::string family = mix.back().first;
+        for (const auto& m : mix) {
+          if (u < m.second) {
+            family = m.first;
+            break;
+          }
+          u -= m.second;
+        }
+        if (family == "dataset") {
+          pool[i] = dataset[rng.next() % dataset.size()];
+        } else {
+          pool[i] = fabrics::family_problem(model, family, frame, ppo::derive_seed(c.seed, 0x900Dull), static_cast<std::uint64_t>(i),
+                                            family + "-" + std::to_string(i));
+        }
+      }
+    } catch (const std::exception& e) {
+      errors[w] = e.what();
+      next = c.pool_size;
+    }
+  };
+  std::vector<std::thread> ts;
+  for (int j = 1; j < threads; ++j) ts.emplace_back(worker, j);
+  worker(0);
+  for (auto& t : ts) t.join();
+  for (const auto& e : errors)
+    if (!e.empty()) throw Error("training pool: " + e);
+  return pool;
+}
+
+template <int N>
+int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, const Args& a) {
+  using namespace trainer;
+  auto model = std::make_shared<const fabrics::RobotModel<N>>(robot);
+  cfg.env.keypoints = keypoints_for(cfg.robot);
+  const std::string frame = cfg.robot == "panda" ? "panda_hand" : model->frames[model->tip_frame].name;
+  ::mkdir(a.out.c_str(), 0755);
+  if (!exists(a.out)) throw Error("cannot create output directory '" + a.out + "'");
+  const std::string ckpt = a.out + "/checkpoint.safetensors", state_path = a.out + "/trainer_state.json",
+                    csv_path = a.out + "/log.csv", policy_path = a.out + "/policy.safetensors";
+
+  std::vector<fabrics::Problem> dataset, held_out;
+  for (const std::string& f : cfg.dataset) {
+    fabrics::ProblemSet s = fabrics::load_problem_set(f);
+    s.validate(*model);
+    for (auto& p : s.problems) dataset.push_back(std::move(p));
+  }
+  if (!cfg.eval_problems.empty()) {
+    fabrics::ProblemSet s = fabrics::load_problem_set(cfg.eval_problems);
+    s.validate(*model);
+    held_out = std::move(s.problems);
+  }
+  const auto t_pool = std::chrono::steady_clock::now();
+  auto pool = std::make_shared<const std::vector<fabrics::Problem>>(make_pool(*model, cfg, frame, dataset, cfg.threads));
+  if (!a.quiet)
+    std::fprintf(stderr, "trainer: %d training problems drawn in %.1f s\n", cfg.pool_size,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t_pool).count());
+
+  std::vector<FabricEnv<N>> envs;
+  envs.reserve(cfg.envs);
+  for (int e = 0; e < cfg.envs; ++e) envs.emplace_back(model, cfg.env, pool);
+  int stage = cfg.curriculum ? 1 : 2;
+  for (auto& e : envs) e.set_stage(stage);
+  const Eigen::Index D = envs[0].obs_dim(), A = envs[0].act_dim();
+  ppo::ActorCritic<float> ac(make_actor(cfg.network, cfg.mlp_hidden, cfg.env, D, A), make_critic(cfg.network, cfg.mlp_hidden, cfg.env, D));
+  ppo::PPO<FabricEnv<N>> algo(std::move(envs), std::move(ac), cfg.ppo);
+
+  std::vector<std::string> rows;
+  double seconds0 = 0;
+  if (a.resume) {
+    if (!exists(ckpt)) throw Error("--resume: no checkpoint '" + ckpt + "'");
+    algo.load_checkpoint(ckpt);
+    const nlohmann::json st = nlohmann::json::parse(read_text(state_path));
+    stage = st.at("stage").get<int>();
+    seconds0 = st.at("seconds").get<double>();
+    for (auto& e : algo.envs()) e.set_stage(stage);
+    std::stringstream ss(read_text(csv_path));
+    std::string line;
+    std::getline(ss, line);  // header
+    while (std::getline(ss, line))
+      if (!line.empty() && std::atoll(line.c_str()) <= algo.updates()) rows.push_back(line);  // drop rows after the checkpoint
+    if (!a.quiet) std::fprintf(stderr, "trainer: resumed at update %lld, %lld steps, stage %d\n", static_cast<long long>(algo.updates()),
+                               static_cast<long long>(algo.env_steps()), stage);
+  }
+  const PolicyInfo info{cfg.robot, cfg.network, cfg.mlp_hidden, cfg.env};
+  auto write_logs = [&] {
+    std::string text = std::string(kHeader) + "\n";
+    for (const auto& r : rows) text += r + "\n";
+    fabrics::write_file_atomic(csv_path, text);
+    fabrics::write_file_atomic(a.out + "/curve.svg", curve_svg(rows));
+  };
+  auto export_policy = [&] {
+    algo.export_policy(policy_path);
+    save_policy_info(policy_path + ".json", info);
+  };
+  auto checkpoint = [&](double seconds) {
+    algo.save_checkpoint(ckpt);
+    fabrics::write_file_atomic(state_path, nlohmann::json{{"stage", stage}, {"seconds", seconds}, {"update", algo.updates()}}.dump() + "\n");
+  };
+  auto evaluate = [&](Row& r) {
+    if (held_out.empty()) return;
+    export_policy();
+    const auto res = evaluate_policy<N>(model, info, policy_path, held_out, cfg.eval_limit, cfg.threads);
+    const fabrics::EvalSummary s = fabrics::summarize(res);
+    r.eval_success = s.success_keypoint;
+    r.eval_collision = s.collision;
+  };
+
+  const std::int64_t per_update = static_cast<std::int64_t>(cfg.envs) * cfg.ppo.horizon;
+  const std::int64_t planned = (cfg.total_steps + per_update - 1) / per_update;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return seconds0 + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  while (algo.env_steps() < cfg.total_steps) {
+    const ppo::UpdateStats u = algo.update(planned);
+    EpisodeStats es;
+    for (auto& e : algo.envs()) es.merge(e.take_stats());
+    Row r;
+    r.update = u.update, r.env_steps = u.env_steps, r.steps_per_second = u.steps_per_second, r.stage = stage;
+    r.episodes = es.episodes, r.mean_return = u.mean_return;
+    if (es.episodes > 0) {
+      const double n = static_cast<double>(es.episodes);
+      r.success = es.successes / n, r.collision = es.collisions / n, r.switched = es.switched / n, r.unique_cells = es.unique_cells / n;
+    }
+    r.policy_loss = u.policy_loss, r.value_loss = u.value_loss, r.entropy = u.entropy, r.kl = u.approx_kl, r.lr = u.lr;
+    if (stage == 1 && ((es.episodes > 0 && r.unique_cells >= cfg.curriculum_threshold) ||
+                       (cfg.curriculum_max_steps > 0 && u.env_steps >= cfg.curriculum_max_steps))) {
+      stage = 2;
+      for (auto& e : algo.envs()) e.set_stage(2);
+      if (!a.quiet) std::fprintf(stderr, "\ntrainer: curriculum stage 2 at update %lld (%.1f unique cells per episode)\n",
+                                 static_cast<long long>(u.update), r.unique_cells);
+    }
+    const bool last = algo.env_steps() >= cfg.total_steps;
+    if (last || (cfg.eval_every > 0 && u.update % cfg.eval_every == 0)) evaluate(r);
+    r.seconds = elapsed();
+    rows.push_back(to_csv(r));
+    write_logs();
+    if (last || (cfg.checkpoint_every > 0 && u.update % cfg.checkpoint_every == 0)) checkpoint(r.seconds);
+    if (!a.quiet) {
+      std::fprintf(stderr, "\rupdate %lld  steps %lld/%lld  %.0f steps/s  stage %d  success %.0f%%  collision %.0f%%  return %.1f  cells %.1f%s",
+                   static_cast<long long>(u.update), static_cast<long long>(u.env_steps), static_cast<long long>(cfg.total_steps),
+                   u.steps_per_second, r.stage, 100 * (std::isnan(r.success) ? 0 : r.success),
+                   100 * (std::isnan(r.collision) ? 0 : r.collision), std::isnan(r.mean_return) ? 0.0 : r.mean_return,
+                   std::isnan(r.unique_cells) ? 0.0 : r.unique_cells,
+                   std::isnan(r.eval_success) ? "" : ("  eval " + fmt(100 * r.eval_success) + "%").c_str());
+      if (!std::isnan(r.eval_success)) std::fprintf(stderr, "\n");
+    }
+  }
+  export_policy();
+  if (!a.quiet) std::fprintf(stderr, "\n");
+  std::printf("trainer: %lld steps in %.0f s; policy %s; log %s\n", static_cast<long long>(algo.env_steps()), elapsed(),
+              policy_path.c_str(), csv_path.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Args a = parse(argc, argv);
+  try {
+    trainer::TrainerConfig cfg = a.config.empty() ? trainer::config_from_json("{}", "defaults") : trainer::load_config(a.config);
+    if (a.steps > 0) cfg.total_steps = a.steps;
+    if (a.envs > 0) cfg.envs = a.envs;
+    if (a.threads > 0) cfg.threads = cfg.ppo.threads = a.threads;
+    if (a.seed >= 0) cfg.seed = cfg.ppo.seed = static_cast<std::uint64_t>(a.seed);
+    if (!a.eval_problems.empty()) cfg.eval_problems = a.eval_problems;
+    if (cfg.robot == "panda") return run<7>(fabrics::robots::panda(), cfg, a);
+    return run<6>(fabrics::robots::ur5e(), cfg, a);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "\ntrainer: %s\n", e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,412 @@
+// The example trainer's environment (examples/trainer): observation and action shapes, the BPS
+// against brute force, exploration-map counts and intrinsic reward, reward values on hand-made
+// cases, the curriculum's switch rules, equivalence with pure fabrics, the config's errors, and a
+// short training run whose checkpoint loads and whose policy acts.
+#include <catch2/catch.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <random>
+
+#include <fabrics/robots/robots.hpp>
+#include <fabrics/sim/scenes.hpp>
+
+#include "../examples/trainer/config.hpp"
+
+namespace {
+
+using trainer::EnvConfig;
+using trainer::FabricEnv;
+using trainer::Grid;
+
+std::shared_ptr<const fabrics::RobotModel<7>> panda() {
+  static const auto m = std::make_shared<const fabrics::RobotModel<7>>(fabrics::robots::panda());
+  return m;
+}
+
+// A problem in free space (optionally with one obstacle) from q_neutral to the pose of \p q_goal.
+fabrics::Problem free_problem(const fabrics::Vec<7>& q_start, const fabrics::Vec<7>& q_goal, fabrics::World world = {}) {
+  fabrics::Problem p;
+  p.name = "hand-made";
+  p.world = std::move(world);
+  p.start.assign(q_start.data(), q_start.data() + 7);
+  p.goal.frame = "panda_hand";
+  p.goal.X_BG = fabrics::frame_pose(*panda(), q_goal, "panda_hand");
+  p.goal.configuration.assign(q_goal.data(), q_goal.data() + 7);
+  return p;
+}
+
+EnvConfig small_config() {
+  EnvConfig c;
+  c.keypoints = fabrics::KeypointBox::panda_hand();
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("trainer env: observation and action shapes follow Table 3.2 / 3.3", "[trainer]") {
+  const int S = static_cast<int>(panda()->spheres.size());
+  EnvConfig c = small_config();
+  FabricEnv<7> env(panda(), c);
+  CHECK(env.obs_dim() == 3 * 16 * 16 * 16 + 20 * 20 * 20 + 24 + 7 + 24 + 3 * 7 + S + 2);
+  CHECK(env.act_dim() == 3 + 3 + 7 + 1);
+  CHECK(env.ticks_per_action() == 30);
+  CHECK(env.max_actions() == 40);
+  c.joint_action = false;
+  c.exploration_map = false;
+  FabricEnv<7> lean(panda(), c);
+  CHECK(lean.act_dim() == 7);
+  CHECK(lean.obs_dim() == 3 * 16 * 16 * 16 + 24 + 7 + 24 + 3 * 7 + S + 2);
+  // The network's view of the same layout.
+  const ppo::ThesisInputs in = trainer::thesis_inputs(small_config(), env.obs_dim());
+  CHECK(in.size() == env.obs_dim());
+  CHECK(in.proprio == env.obs_dim() - 3 * 4096 - 8000);
+
+  // Flat features: goal keypoints first, then q, ... (checked against the KeypointBox).
+  const fabrics::Vec<7> q0 = panda()->q_neutral;
+  fabrics::Vec<7> q1 = q0;
+  q1[0] += 0.5;
+  const fabrics::Problem p = free_problem(q0, q1);
+  const Eigen::VectorXf o = env.reset_to(p);
+  REQUIRE(o.size() == env.obs_dim());
+  const auto goal_kp = c.keypoints.corners(p.goal.X_BG);
+  const Eigen::Index off = env.bps_size() + env.explore_size();
+  for (int i = 0; i < 8; ++i)
+    for (int k = 0; k < 3; ++k) CHECK(o[off + 3 * i + k] == Approx(goal_kp[i][k]).margin(1e-6));
+  for (int j = 0; j < 7; ++j) CHECK(o[off + 24 + j] == Approx(q0[j]).margin(1e-6));
+  CHECK(o[env.obs_dim() - 2] == 0.0f);  // switch off
+  CHECK(o[env.obs_dim() - 1] == 0.0f);  // progress 0
+  // Empty world: BPS vectors are zero, dynamic BPS distances at the cap.
+  CHECK(o.head(env.bps_size()).cwiseAbs().maxCoeff() == 0.0f);
+  for (int s = 0; s < S; ++s) CHECK(o[off + 24 + 7 + 24 + 21 + s] == Approx(c.bps_cap));
+}
+
+TEST_CASE("trainer env: the static BPS matches brute-force nearest surface points", "[trainer]") {
+  fabrics::World w;
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  X.translation() = Eigen::Vector3d(0.5, -0.2, 0.4);
+  w.add(fabrics::Obstacle::box(Eigen::Vector3d(0.2, 0.3, 0.1), X));
+  w.add(fabrics::Obstacle::sphere(0.15, Eigen::Vector3d(0.1, 0.5, 0.6)));
+  Grid g;
+  g.resolution = 6;
+  std::vector<float> out(3 * g.size());
+  trainer::basis_point_set(w, g, 10.0, out.data());
+  // Brute force: dense samples on both surfaces (box faces on a grid, the sphere by directions).
+  std::vector<Eigen::Vector3d> surface;
+  const int M = 60;
+  for (int face = 0; face < 6; ++face)
+    for (int u = 0; u <= M; ++u)
+      for (int v = 0; v <= M; ++v) {
+        Eigen::Vector3d l;
+        const double a = -0.5 + double(u) / M, b = -0.5 + double(v) / M, s = (face % 2) ? 0.5 : -0.5;
+        const int ax = face / 2;
+        l[ax] = s, l[(ax + 1) % 3] = a, l[(ax + 2) % 3] = b;
+        surface.push_back(X * l.cwiseProduct(Eigen::Vector3d(0.2, 0.3, 0.1)));
+      }
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01;
+  for (int k = 0; k < 40000; ++k) {
+    const Eigen::Vector3d d = Eigen::Vector3d(n01(rng), n01(rng), n01(rng)).normalized();
+    surface.push_back(Eigen::Vector3d(0.1, 0.5, 0.6) + 0.15 * d);
+  }
+  const int P = g.size();
+  for (int i = 0; i < g.resolution; ++i)
+    for (int j = 0; j < g.resolution; ++j)
+      for (int k = 0; k < g.resolution; ++k) {
+        const Eigen::Vector3d b = g.node(i, j, k);
+        double best = 1e9;
+        for (const auto& s : surface) best = std::min(best, (s - b).norm());
+        const int n = g.index(i, j, k);
+        const Eigen::Vector3d v(out[n], out[P + n], out[2 * P + n]);
+        CHECK(v.norm() == Approx(best).margin(6e-3));        // nearest distance, to the sampling's resolution
+        CHECK(std::abs(w.distance(b + v)) < 1e-6);           // b + v lies on a surface (float32 vectors)
+      }
+  // The cap scales long vectors to its length without turning them.
+  std::vector<float> capped(3 * g.size());
+  trainer::basis_point_set(w, g, 0.1, capped.data());
+  for (int n = 0; n < P; ++n) {
+    const Eigen::Vector3d v(out[n], out[P + n], out[2 * P + n]), c(capped[n], capped[P + n], capped[2 * P + n]);
+    CHECK(c.norm() <= 0.1 + 1e-6);
+    if (v.norm() > 0.1) CHECK((c - v * (0.1 / v.norm())).norm() < 1e-5);
+  }
+}
+
+TEST_CASE("trainer env: exploration-map counts and the intrinsic reward (eq. 3.17-3.18)", "[trainer]") {
+  Grid g;
+  g.resolution = 20;
+  trainer::ExplorationMap map(g, 10.0, 0.25);
+  const Eigen::Vector3d goal(0.5, 0.0, 0.5);
+  const int a = g.cell_of(Eigen::Vector3d(0.5, 0.0, 0.5)), b = g.cell_of(Eigen::Vector3d(0.0, 0.3, 0.2)),
+            c = g.cell_of(Eigen::Vector3d(1.0, -0.5, 1.0));
+  REQUIRE(a >= 0);
+  REQUIRE(b >= 0);
+  REQUIRE(c >= 0);
+  CHECK(g.cell_of(Eigen::Vector3d(3, 0, 0)) == -1);
+  auto w = [&](int cell) {
+    const int R = g.resolution, i = cell / (R * R), j = (cell / R) % R, k = cell % R;
+    return 1.0 / ((g.cell_center(i, j, k) - goal).norm() + 0.25);
+  };
+  // The cell of a point contains it.
+  const Eigen::Vector3d p(0.0, 0.3, 0.2);
+  const int R = g.resolution, bi = b / (R * R), bj = (b / R) % R, bk = b % R;
+  CHECK(((g.cell_center(bi, bj, bk) - p).cwiseAbs().array() <= 0.5 * (g.hi - g.lo).array() / R + 1e-12).all());
+  CHECK(map.visit({a, b}, goal) == Approx(w(a) + w(b)));
+  CHECK(map.visit({a, c}, goal) == Approx(w(a) * std::exp(-10.0) + w(c)));
+  CHECK(map.visit({a}, goal) == Approx(w(a) * std::exp(-20.0)));
+  CHECK(map.count(a) == 3);
+  CHECK(map.count(b) == 1);
+  CHECK(map.count(c) == 1);
+  CHECK(map.unique() == 3);
+  std::vector<float> flags(g.size());
+  map.write(flags.data());
+  CHECK(std::count(flags.begin(), flags.end(), 1.0f) == 3);
+  CHECK(flags[b] == 1.0f);
+  map.reset();
+  CHECK(map.unique() == 0);
+  CHECK(map.count(a) == 0);
+}
+
+TEST_CASE("trainer env: rewards on hand-made cases and the curriculum's switch rules", "[trainer]") {
+  const fabrics::Vec<7> q0 = panda()->q_neutral;
+  const fabrics::Problem at_goal = free_problem(q0, q0);  // the hand starts at its goal: d = 0
+  EnvConfig c = small_config();
+  c.intrinsic_reward = false;
+  FabricEnv<7> env(panda(), c);
+  Eigen::VectorXf hold = Eigen::VectorXf::Zero(env.act_dim());
+  for (int j = 0; j < 7; ++j) {  // joint target = the start (normalised into ±1)
+    const double lo = panda()->q_min[j], hi = panda()->q_max[j];
+    hold[6 + j] = static_cast<float>(2 * (q0[j] - lo) / (hi - lo) - 1);
+  }
+  Eigen::VectorXf on = hold;
+  on[env.act_dim() - 1] = 1.0f;
+  Eigen::VectorXf off = hold;
+  off[env.act_dim() - 1] = -1.0f;
+
+  SECTION("stage 1: no task reward, the switch is held off") {
+    env.set_stage(1);
+    env.reset_to(at_goal);
+    const ppo::StepResult r = env.step(on);
+    CHECK(r.reward == 0.0f);
+    CHECK_FALSE(env.switch_on());
+    CHECK_FALSE(r.terminated);
+  }
+  SECTION("stage 2: sparse reward 50 at the goal; the switch latches on") {
+    env.set_stage(2);
+    env.reset_to(at_goal);
+    ppo::StepResult r = env.step(on);
+    CHECK(r.reward == Approx(50.0f));
+    CHECK(env.switch_on());
+    r = env.step(off);  // once on, it stays on for the episode
+    CHECK(env.switch_on());
+    CHECK(r.observation[env.obs_dim() - 2] == 1.0f);
+    CHECK(r.reward == Approx(50.0f));
+    env.reset_to(at_goal);
+    CHECK_FALSE(env.switch_on());
+  }
+  SECTION("stage 2, far from the goal: no sparse reward; dense reward is -d") {
+    fabrics::Vec<7> q1 = q0;
+    q1[0] += 1.2;
+    const fabrics::Problem far = free_problem(q0, q1);
+    env.set_stage(2);
+    env.reset_to(far);
+    CHECK(env.step(off).reward == 0.0f);
+    EnvConfig cd = c;
+    cd.dense_reward = true;
+    FabricEnv<7> dense(panda(), cd);
+    dense.set_stage(2);
+    dense.reset_to(far);
+    const ppo::StepResult r = dense.step(off);
+    const double d = cd.keypoints.error(fabrics::frame_pose(*panda(), dense.fabric_state().q, "panda_hand"), far.goal.X_BG);
+    CHECK(r.reward == Approx(-d).epsilon(1e-5));
+    CHECK(d > 0.2);
+  }
+  SECTION("intrinsic reward: weight 0.3 times the map's reward of the cells entered") {
+    EnvConfig ci = small_config();
+    ci.intrinsic_reward = true;
+    FabricEnv<7> e(panda(), ci);
+    e.set_stage(1);
+    fabrics::Vec<7> q1 = q0;
+    q1[0] += 1.2;
+    const fabrics::Problem far = free_problem(q0, q1);
+    e.reset_to(far);
+    Eigen::VectorXf move = Eigen::VectorXf::Zero(e.act_dim());
+    move[1] = 1.0f;  // +0.15 m in y per policy step
+    double total = 0;
+    int steps = 0;
+    for (; steps < 6; ++steps) total += e.step(move).reward;
+    CHECK(e.unique_cells() > 1);  // the hand crossed cells, each rewarded once
+    CHECK(total > 0);
+    // Upper bound: every new cell's weight is at most 1/0.25 = 4.
+    CHECK(total <= 0.3 * 4.0 * (e.unique_cells() - 1) + 0.01);  // + revisits at e^-10
+  }
+  SECTION("episode ends by time (truncated) after 40 policy steps") {
+    env.set_stage(2);
+    env.reset_to(at_goal);
+    int n = 0;
+    ppo::StepResult r;
+    do {
+      r = env.step(on);
+      ++n;
+    } while (!r.truncated && !r.terminated && n < 100);
+    CHECK(r.truncated);
+    CHECK_FALSE(r.terminated);
+    CHECK(n == 40);
+    CHECK_THROWS_AS(env.step(on), fabrics::Error);  // no step after the end without a reset
+  }
+}
+
+TEST_CASE("trainer env: a collision terminates the episode; bad actions are refused", "[trainer]") {
+  const fabrics::Vec<7> q0 = panda()->q_neutral;
+  fabrics::KinematicsData<7> kin(*panda());
+  fabrics::forward_kinematics(*panda(), kin, q0);
+  const Eigen::Vector3d hand = fabrics::frame_pose(*panda(), kin, panda()->frame_index("panda_hand")).translation();
+  fabrics::World w;
+  w.add(fabrics::Obstacle::sphere(0.05, hand));  // inside the hand at the start
+  EnvConfig c = small_config();
+  FabricEnv<7> env(panda(), c);
+  env.reset_to(free_problem(q0, q0, w));
+  Eigen::VectorXf a = Eigen::VectorXf::Zero(env.act_dim());
+  const ppo::StepResult r = env.step(a);
+  CHECK(r.terminated);
+  CHECK(env.result().collision_world);
+  env.reset_to(free_problem(q0, q0));
+  Eigen::VectorXf bad = a;
+  bad[0] = NAN;
+  CHECK_THROWS_AS(env.step(bad), fabrics::Error);
+  CHECK_THROWS_AS(env.step(Eigen::VectorXf::Zero(3)), fabrics::Error);
+}
+
+TEST_CASE("trainer env: switch on from the first step is pure fabrics (evaluate_problem)", "[trainer]") {
+  const fabrics::Problem p = fabrics::family_problem(*panda(), "shelves", "panda_hand", 5, 0, "shelves-0");
+  EnvConfig c = small_config();
+  c.fabric.joint_geometry_gain = 0.0;  // the switch turns the joint attractor off; pure fabrics without it
+  FabricEnv<7> env(panda(), c);
+  env.set_stage(2);
+  env.reset_to(p);
+  Eigen::VectorXf a = Eigen::VectorXf::Zero(env.act_dim());
+  a[env.act_dim() - 1] = 1.0f;
+  for (;;) {
+    const ppo::StepResult r = env.step(a);
+    if (r.terminated || r.truncated || env.result().success_strict) break;
+  }
+  fabrics::EvalOptions opt;
+  opt.dynamics = false;
+  opt.keypoints = c.keypoints;
+  const fabrics::ProblemResult ref = fabrics::evaluate_problem(*panda(), c.fabric, p, opt);
+  const fabrics::ProblemResult& got = env.result();
+  CHECK(got.success_keypoint == ref.success_keypoint);
+  CHECK(got.success_strict == ref.success_strict);
+  CHECK(got.collision_world == ref.collision_world);
+  CHECK(got.final_keypoint_error == Approx(ref.final_keypoint_error).margin(1e-9));
+  CHECK(got.path_length == Approx(ref.path_length).margin(1e-9));
+}
+
+TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[trainer]") {
+  const trainer::TrainerConfig d = trainer::config_from_json("{}", "test.json");
+  CHECK(d.robot == "panda");
+  CHECK(d.env.bps.resolution == 16);
+  CHECK(d.env.explore.resolution == 20);
+  CHECK(d.env.intrinsic_weight == 0.3);
+  CHECK(d.env.success_reward == 50.0);
+  auto fails = [](const std::string& text, const std::string& needle) {
+    try {
+      trainer::config_from_json(text, "cfg.json");
+    } catch (const fabrics::Error& e) {
+      INFO(e.what());
+      CHECK(std::string(e.what()).find(needle) != std::string::npos);
+      CHECK(std::string(e.what()).find("cfg.json") != std::string::npos);
+      return;
+    }
+    FAIL("accepted: " << text);
+  };
+  fails("{\"envz\": 3}", "unknown field 'envz'");
+  fails("{\"env\": {\"bps\": {\"resolutoin\": 3}}}", "env.bps.resolutoin");
+  fails("{\"envs\": \"many\"}", "'envs'");
+  fails("{\"mix\": {\"jungle\": 1}}", "jungle");
+  fails("{\"mix\": {\"dataset\": 1}}", "dataset");
+  fails("{\"network\": \"rnn\"}", "network");
+  fails("[1, 2", "not JSON");
+  EnvConfig e;
+  e.translation_scale = 0.2;
+  e.bps.resolution = 7;
+  e.exploration_map = false;
+  EnvConfig back;
+  trainer::env_from_json(trainer::env_to_json(e), back);
+  CHECK(trainer::env_to_json(back) == trainer::env_to_json(e));
+}
+
+TEST_CASE("trainer: a short training run checkpoints, resumes and exports a policy that acts", "[trainer][smoke]") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "fabrics_trainer_smoke";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto model = panda();
+  EnvConfig c = small_config();
+  c.bps.resolution = 4;
+  c.explore.resolution = 5;
+  c.episode_time = 4.0;
+  std::vector<fabrics::Problem> problems;
+  for (int i = 0; i < 3; ++i) problems.push_back(fabrics::family_problem(*model, "wall", "panda_hand", 11, i, "w" + std::to_string(i)));
+  auto pool = std::make_shared<const std::vector<fabrics::Problem>>(problems);
+  auto make = [&](std::uint64_t seed) {
+    std::vector<FabricEnv<7>> envs;
+    for (int e = 0; e < 2; ++e) envs.emplace_back(model, c, pool);
+    const Eigen::Index D = envs[0].obs_dim(), A = envs[0].act_dim();
+    ppo::PPOConfig pc;
+    pc.horizon = 8, pc.epochs = 2, pc.minibatch_size = 16, pc.threads = 2, pc.seed = seed;
+    ppo::ActorCritic<float> ac(trainer::make_actor(trainer::NetworkKind::kMlp, {32}, c, D, A),
+                               trainer::make_critic(trainer::NetworkKind::kMlp, {32}, c, D));
+    return std::make_unique<ppo::PPO<FabricEnv<7>>>(std::move(envs), std::move(ac), pc);
+  };
+  auto algo_ptr = make(4);
+  auto& algo = *algo_ptr;
+  for (auto& e : algo.envs()) e.set_stage(2);
+  for (int u = 0; u < 2; ++u) algo.update(4);
+  trainer::EpisodeStats st;
+  for (auto& e : algo.envs()) st.merge(e.take_stats());
+  CHECK(st.episodes >= 2);  // 8-step episodes, 16 steps per env
+  const std::string ckpt = (dir / "ckpt.safetensors").string(), pol = (dir / "policy.safetensors").string();
+  algo.save_checkpoint(ckpt);
+  algo.export_policy(pol);
+  trainer::save_policy_info(pol + ".json", {"panda", trainer::NetworkKind::kMlp, {32}, c});
+  // The checkpoint loads into a fresh trainer with the same parameters.
+  auto again_ptr = make(99);
+  auto& again = *again_ptr;
+  again.load_checkpoint(ckpt);
+  CHECK(again.model().params() == algo.model().params());
+  CHECK(again.env_steps() == algo.env_steps());
+  again.update(4);  // and trains on
+  // The exported policy acts through fabrics-eval's path.
+  const trainer::PolicyInfo info = trainer::load_policy_info(pol + ".json");
+  const auto res = trainer::evaluate_policy<7>(model, info, pol, problems, 2, 2);
+  REQUIRE(res.size() == 2);
+  for (const auto& r : res) {
+    CHECK(r.duration > 0);
+    CHECK(r.reaction_time > 0);
+    CHECK(std::isfinite(r.final_keypoint_error));
+  }
+  // ...identically on one thread.
+  const auto res1 = trainer::evaluate_policy<7>(model, info, pol, problems, 2, 1);
+  for (int i = 0; i < 2; ++i) CHECK(res1[i].final_keypoint_error == res[i].final_keypoint_error);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("trainer env: the UR5e (6 joints) has its own shapes and steps", "[trainer]") {
+  auto ur = std::make_shared<const fabrics::RobotModel<6>>(fabrics::robots::ur5e());
+  EnvConfig c;
+  c.bps.resolution = 4;
+  c.explore.resolution = 5;
+  trainer::FabricEnv<6> env(ur, c);
+  const int S = static_cast<int>(ur->spheres.size());
+  CHECK(env.act_dim() == 6 + 6 + 1);
+  CHECK(env.obs_dim() == 3 * 64 + 125 + 24 + 6 + 24 + 18 + S + 2);
+  const std::string tip = ur->frames[ur->tip_frame].name;
+  const fabrics::Problem p = fabrics::family_problem(*ur, "forest", tip, 2, 0, "ur-0");
+  Eigen::VectorXf o = env.reset_to(p);
+  CHECK(o.allFinite());
+  env.set_stage(2);
+  const ppo::StepResult r = env.step(Eigen::VectorXf::Zero(env.act_dim()));
+  CHECK(r.observation.size() == env.obs_dim());
+  CHECK(r.observation.allFinite());
+}

@@ -1,0 +1,58 @@
+# The trainer and fabrics-eval --policy end to end: a tiny training run writes its log, curve,
+# checkpoint and policy; --resume continues from the checkpoint; fabrics-eval rolls the policy out;
+# a config with an unknown field is refused naming it.
+file(REMOVE_RECURSE ${WORK}/trainer_cli)
+file(MAKE_DIRECTORY ${WORK}/trainer_cli)
+set(D ${WORK}/trainer_cli)
+file(WRITE ${D}/cfg.json [=[
+{"mix": {"wall": 1.0}, "pool_size": 4, "envs": 2, "threads": 2, "total_steps": 32, "eval_limit": 2, "eval_every": 1,
+ "checkpoint_every": 1, "mlp_hidden": [16],
+ "ppo": {"horizon": 8, "epochs": 1, "minibatch_size": 16},
+ "env": {"bps": {"resolution": 4}, "explore": {"resolution": 4}, "episode_time": 3.0}}
+]=])
+execute_process(COMMAND ${SCENES} --family wall --count 2 --seed 5 --out ${D}/val.json RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "fabrics-scenes failed: ${err}")
+endif()
+execute_process(COMMAND ${TRAINER} --config ${D}/cfg.json --out ${D}/run --eval-problems ${D}/val.json --quiet
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "trainer failed: ${err}")
+endif()
+foreach(f log.csv curve.svg checkpoint.safetensors trainer_state.json policy.safetensors policy.safetensors.json)
+  if(NOT EXISTS ${D}/run/${f})
+    message(FATAL_ERROR "trainer did not write ${f}")
+  endif()
+endforeach()
+file(STRINGS ${D}/run/log.csv rows)
+list(LENGTH rows n)
+if(NOT n EQUAL 3)  # header + 2 updates of 16 steps
+  message(FATAL_ERROR "log.csv has ${n} lines, expected 3")
+endif()
+# Resume: 2 more updates from the checkpoint; the log continues (header + 4 rows).
+execute_process(COMMAND ${TRAINER} --config ${D}/cfg.json --out ${D}/run --eval-problems ${D}/val.json --steps 64 --resume --quiet
+                RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "trainer --resume failed: ${err}")
+endif()
+file(STRINGS ${D}/run/log.csv rows)
+list(LENGTH rows n)
+list(GET rows 4 last)
+if(NOT n EQUAL 5 OR NOT last MATCHES "^4,64,")
+  message(FATAL_ERROR "after --resume log.csv has ${n} lines, last '${last}', expected 5 ending with update 4 at 64 steps")
+endif()
+execute_process(COMMAND ${EVAL} --problems ${D}/val.json --policy ${D}/run/policy.safetensors --sim ideal --quiet --json ${D}/eval.json
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0 OR NOT out MATCHES "policy inference")
+  message(FATAL_ERROR "fabrics-eval --policy failed: ${err}\n${out}")
+endif()
+file(READ ${D}/eval.json summary)
+string(JSON np GET "${summary}" problems)
+if(NOT np EQUAL 2)
+  message(FATAL_ERROR "fabrics-eval --policy evaluated ${np} problems, expected 2")
+endif()
+file(WRITE ${D}/bad.json "{\"envz\": 3}")
+execute_process(COMMAND ${TRAINER} --config ${D}/bad.json --out ${D}/bad RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(rc EQUAL 0 OR NOT err MATCHES "unknown field 'envz'")
+  message(FATAL_ERROR "a bad config was not refused clearly: ${err}")
+endif()
