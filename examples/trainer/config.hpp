@@ -53,9 +53,10 @@ struct TrainerConfig {
   int eval_every = 20;                ///< Updates between evaluations (0: only at the end).
   int checkpoint_every = 10;          ///< Updates between checkpoints.
   bool curriculum = true;             ///< Two-stage curriculum (stage 1: intrinsic only, switch off).
-  /// Mean unique exploration cells per episode that ends stage 1 (thesis: "a certain threshold").
-  /// A 20-step random walk of the hand visits about 8 cells of the 20³ map; 12 asks for directed
-  /// exploration without spending the run on it.
+  /// Mean unique exploration cells per episode that ends stage 1 (the thesis gives no value: "a
+  /// certain threshold"). An untrained policy already visits about 30 cells of a 10³ map per
+  /// 40-step episode (the wall demonstration's first updates), so 12 ends stage 1 almost at once;
+  /// set it with curriculum_max_steps per task (the demonstration: 45 on its 10³ map, cap 400k steps).
   double curriculum_threshold = 12.0;
   /// Stage 2 starts after this many policy steps at the latest (≤ 0: only the threshold decides).
   std::int64_t curriculum_max_steps = 0;

@@ -353,7 +353,8 @@ class FabricEnv {
 
   // --- evaluation ----------------------------------------------------------------------------------
   /// Metrics of the current (or last) episode, as fabrics::evaluate_problem reports them: success at
-  /// the keypoint threshold and strictly (1 cm / 15°), measured at every fabric step until a collision;
+  /// the keypoint threshold and strictly (1 cm / 15°), measured at every fabric step until strict
+  /// success or a collision (the episode itself goes on to its end);
   /// reaction_time is left to the caller (policy inference + BPS update).
   [[nodiscard]] const fabrics::ProblemResult& result() const { return result_; }
   /// Time of the last BPS update (s of wall time).
