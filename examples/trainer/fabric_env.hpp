@@ -227,6 +227,8 @@ class FabricEnv {
     if (cfg_.bps.resolution < 1 || cfg_.explore.resolution < 1) throw Error("EnvConfig: grid resolutions must be positive");
     if (!((cfg_.bps.hi - cfg_.bps.lo).minCoeff() > 0) || !((cfg_.explore.hi - cfg_.explore.lo).minCoeff() > 0))
       throw Error("EnvConfig: grid boxes must have hi > lo on every axis");
+    metrics_.keypoints = cfg_.keypoints;
+    metrics_.keypoint_threshold = cfg_.success_threshold;
     ticks_per_action_ = static_cast<int>(std::lround(cfg_.control_rate / cfg_.policy_rate));
     max_actions_ = static_cast<int>(std::ceil(cfg_.episode_time * cfg_.policy_rate - 1e-9));
     spheres_ = static_cast<int>(model_->spheres.size());
@@ -452,15 +454,7 @@ class FabricEnv {
     if (!measuring) return hit;
     result_.duration += dt;
     if (hit) return true;
-    result_.path_length += (X.translation() - p_prev_).norm();
-    p_prev_ = X.translation();
-    result_.final_position_error = (X.translation() - goal_.translation()).norm();
-    result_.final_angle_error = Eigen::AngleAxisd(X.linear().transpose() * goal_.linear()).angle();
-    result_.final_keypoint_error = cfg_.keypoints.error(X, goal_);
-    if (result_.final_keypoint_error < cfg_.success_threshold && !result_.success_keypoint)
-      result_.success_keypoint = true, result_.time_to_keypoint = result_.duration;
-    if (result_.final_position_error <= 0.01 && result_.final_angle_error <= 15.0 * M_PI / 180.0 && !result_.success_strict)
-      result_.success_strict = true, result_.time_to_goal = result_.duration;
+    fabrics::record_pose(result_, p_prev_, X, goal_, result_.duration, metrics_);
     return false;
   }
 
@@ -521,6 +515,7 @@ class FabricEnv {
   Obs obs_;
   EpisodeStats stats_;
   fabrics::ProblemResult result_;
+  fabrics::EvalOptions metrics_;  // thresholds of result_ (keypoint box and threshold from cfg_; strict 1 cm / 15°)
   double bps_seconds_ = 0;
 };
 

@@ -83,6 +83,21 @@ struct ProblemResult {
   double goal_clearance = NAN;      ///< Sphere–obstacle clearance of goal.configuration (m; NaN if none given).
 };
 
+/// Adds one pose \p X of the goal frame at robot time \p t (s) to the metrics \p r of a rollout toward
+/// \p goal: path length (from \p p_prev, updated), final errors, first times of keypoint and strict
+/// success. Shared by evaluate_problem and the example trainer's environment.
+inline void record_pose(ProblemResult& r, Eigen::Vector3d& p_prev, const Eigen::Isometry3d& X, const Eigen::Isometry3d& goal,
+                        double t, const EvalOptions& opt) {
+  r.path_length += (X.translation() - p_prev).norm();
+  p_prev = X.translation();
+  r.final_position_error = (X.translation() - goal.translation()).norm();
+  r.final_angle_error = Eigen::AngleAxisd(X.linear().transpose() * goal.linear()).angle();
+  r.final_keypoint_error = opt.keypoints.error(X, goal);
+  if (r.final_keypoint_error < opt.keypoint_threshold && !r.success_keypoint) r.success_keypoint = true, r.time_to_keypoint = t;
+  if (r.final_position_error <= opt.position_tolerance && r.final_angle_error <= opt.angle_tolerance && !r.success_strict)
+    r.success_strict = true, r.time_to_goal = t;
+}
+
 /// Rolls out \p problem with a FabricController of \p params on \p model.
 template <int N>
 ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& params, const Problem& problem,
@@ -118,15 +133,7 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
   Eigen::Vector3d p_prev = frame_pose(model, kin, frame).translation();
   // Goal metrics from kinematics already placed at the robot's state (no second pass).
   auto measure = [&](const KinematicsData<N>& at, double t) {
-    const Eigen::Isometry3d X = frame_pose(model, at, frame);
-    r.path_length += (X.translation() - p_prev).norm();
-    p_prev = X.translation();
-    r.final_position_error = (X.translation() - problem.goal.X_BG.translation()).norm();
-    r.final_angle_error = Eigen::AngleAxisd(X.linear().transpose() * problem.goal.X_BG.linear()).angle();
-    r.final_keypoint_error = opt.keypoints.error(X, problem.goal.X_BG);
-    if (r.final_keypoint_error < opt.keypoint_threshold && !r.success_keypoint) r.success_keypoint = true, r.time_to_keypoint = t;
-    if (r.final_position_error <= opt.position_tolerance && r.final_angle_error <= opt.angle_tolerance && !r.success_strict)
-      r.success_strict = true, r.time_to_goal = t;
+    record_pose(r, p_prev, frame_pose(model, at, frame), problem.goal.X_BG, t, opt);
   };
   for (int tick = 0; tick < ticks; ++tick) {
     const auto t0 = std::chrono::steady_clock::now();
