@@ -53,9 +53,28 @@ target_include_directories(fabrics_ppo INTERFACE
 target_link_libraries(fabrics_ppo INTERFACE Eigen3::Eigen Threads::Threads)
 target_compile_features(fabrics_ppo INTERFACE cxx_std_17)
 
+# fabrics::ppo_mpi — data-parallel PPO over MPI (ppo/mpi.hpp); only where MPI is found
+# (Debian: libopenmpi-dev openmpi-bin). The core ppo target stays dependency-free.
+option(FABRICS_WITH_MPI "Build the MPI layer of ppo where MPI is found" ON)
+set(FABRICS_MPI_DEPENDENCY "")
+if(FABRICS_WITH_MPI)
+  find_package(MPI COMPONENTS CXX QUIET)
+endif()
+if(MPI_CXX_FOUND)
+  add_library(fabrics_ppo_mpi INTERFACE)
+  add_library(fabrics::ppo_mpi ALIAS fabrics_ppo_mpi)
+  set_target_properties(fabrics_ppo_mpi PROPERTIES EXPORT_NAME ppo_mpi)
+  target_link_libraries(fabrics_ppo_mpi INTERFACE fabrics_ppo MPI::MPI_CXX)
+  set(FABRICS_MPI_DEPENDENCY "find_dependency(MPI COMPONENTS CXX)")
+  set(FABRICS_MPI_TARGETS fabrics_ppo_mpi)
+  message(STATUS "fabrics: MPI ${MPI_CXX_VERSION} found: fabrics::ppo_mpi")
+else()
+  message(STATUS "fabrics: MPI not found: no fabrics::ppo_mpi (install libopenmpi-dev openmpi-bin)")
+endif()
+
 # Install + export: find_package(fabrics CONFIG REQUIRED) from another project.
 install(DIRECTORY include/fabrics include/ppo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS fabrics_core fabrics_fabrics fabrics_ppo EXPORT fabricsTargets)
+install(TARGETS fabrics_core fabrics_fabrics fabrics_ppo ${FABRICS_MPI_TARGETS} EXPORT fabricsTargets)
 set(FABRICS_CMAKE_DIR ${CMAKE_INSTALL_DATADIR}/cmake/fabrics)
 install(EXPORT fabricsTargets NAMESPACE fabrics:: DESTINATION ${FABRICS_CMAKE_DIR})
 # The config template is written here, so the top level keeps exactly the layout of the brief.
@@ -68,6 +87,7 @@ find_dependency(fcl 0.7)
 find_dependency(urdfdom)
 find_dependency(Threads)
 find_dependency(nlohmann_json 3.10)
+@FABRICS_MPI_DEPENDENCY@
 include("${CMAKE_CURRENT_LIST_DIR}/fabricsTargets.cmake")
 check_required_components(fabrics)
 ]=])

@@ -28,3 +28,9 @@ target_link_libraries(bench_trainer PRIVATE fabrics::fabrics fabrics::ppo benchm
 add_executable(bench_trainer_native bench_trainer.cpp)
 target_link_libraries(bench_trainer_native PRIVATE fabrics::fabrics fabrics::ppo benchmark::benchmark)
 target_compile_options(bench_trainer_native PRIVATE -march=native)
+
+# ppo over MPI: the thesis's network update on K ranks (mpirun -np K bench_ppo_mpi).
+if(TARGET fabrics::ppo_mpi)
+  add_executable(bench_ppo_mpi bench_ppo_mpi.cpp)
+  target_link_libraries(bench_ppo_mpi PRIVATE fabrics::ppo_mpi benchmark::benchmark)
+endif()

@@ -7,3 +7,7 @@ target_link_libraries(ppo_point_mass PRIVATE fabrics::ppo)
 # The example trainer: fabrics + ppo (the only place they meet).
 add_executable(trainer trainer/trainer.cpp)
 target_link_libraries(trainer PRIVATE fabrics::fabrics fabrics::ppo Threads::Threads)
+if(TARGET fabrics::ppo_mpi)  # mpirun -np K trainer …
+  target_link_libraries(trainer PRIVATE fabrics::ppo_mpi)
+  target_compile_definitions(trainer PRIVATE FABRICS_TRAINER_MPI)
+endif()

@@ -60,6 +60,26 @@ target_link_libraries(fabrics_ppo_tests PRIVATE fabrics::ppo Catch2::Catch2)
 target_compile_options(fabrics_ppo_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
 catch_discover_tests(fabrics_ppo_tests)
 
+# ppo over MPI: 2 ranks on loopback (Open MPI: --oversubscribe, and --allow-run-as-root for CI's root).
+if(TARGET fabrics::ppo_mpi AND MPIEXEC_EXECUTABLE)
+  add_executable(fabrics_mpi_tests test_mpi.cpp)
+  target_link_libraries(fabrics_mpi_tests PRIVATE fabrics::ppo_mpi Catch2::Catch2)
+  target_compile_options(fabrics_mpi_tests PRIVATE -Wall -Wextra)
+  set(FABRICS_MPIEXEC_FLAGS "")
+  execute_process(COMMAND ${MPIEXEC_EXECUTABLE} --version OUTPUT_VARIABLE FABRICS_MPIEXEC_VERSION ERROR_QUIET)
+  if(FABRICS_MPIEXEC_VERSION MATCHES "Open MPI|OpenRTE")
+    set(FABRICS_MPIEXEC_FLAGS --oversubscribe --allow-run-as-root --mca btl self,vader)
+  endif()
+  add_test(NAME ppo.mpi
+           COMMAND ${MPIEXEC_EXECUTABLE} ${FABRICS_MPIEXEC_FLAGS} ${MPIEXEC_NUMPROC_FLAG} 2 ${MPIEXEC_PREFLAGS}
+                   $<TARGET_FILE:fabrics_mpi_tests> ${MPIEXEC_POSTFLAGS})
+  # vader's single-copy (CMA) needs ptrace rights containers often lack; plain shared memory works.
+  set_tests_properties(ppo.mpi PROPERTIES TIMEOUT 300 ENVIRONMENT "OMPI_MCA_btl_vader_single_copy_mechanism=none")
+else()
+  add_test(NAME ppo.mpi COMMAND sh -c "echo 'ppo.mpi skipped: MPI not found (Debian: libopenmpi-dev openmpi-bin; tools/install_deps.sh installs them)'; exit 77")
+  set_tests_properties(ppo.mpi PROPERTIES SKIP_RETURN_CODE 77)
+endif()
+
 # The evaluation tools end to end (MotionBenchMaker box scene when ../shared/data is there).
 add_test(NAME tools.eval_cli
          COMMAND ${CMAKE_COMMAND} -DIMPORT=$<TARGET_FILE:fabrics-mbm-import> -DSCENES=$<TARGET_FILE:fabrics-scenes>
@@ -76,4 +96,12 @@ if(FABRICS_BUILD_EXAMPLES)  # the trainer CLI, its --resume and fabrics-eval --p
            COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DSCENES=$<TARGET_FILE:fabrics-scenes>
                    -DEVAL=$<TARGET_FILE:fabrics-eval> -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/trainer_cli.cmake)
   set_tests_properties(tools.trainer_cli PROPERTIES TIMEOUT 300)
+  if(TARGET fabrics::ppo_mpi AND MPIEXEC_EXECUTABLE)  # mpirun -np 2 trainer ≡ trainer with twice the envs
+    list(JOIN FABRICS_MPIEXEC_FLAGS " " mpi_flags)
+    add_test(NAME tools.trainer_mpi
+             COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DWORK=${CMAKE_CURRENT_BINARY_DIR}
+                     "-DMPIRUN=${MPIEXEC_EXECUTABLE} ${mpi_flags} ${MPIEXEC_NUMPROC_FLAG} 2"
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/trainer_mpi.cmake)
+    set_tests_properties(tools.trainer_mpi PROPERTIES TIMEOUT 300 ENVIRONMENT "OMPI_MCA_btl_vader_single_copy_mechanism=none")
+  endif()
 endif()

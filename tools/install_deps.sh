@@ -2,7 +2,7 @@
 # Installs, with apt-get, the Debian packages fabrics needs that are missing; silent when all are
 # present. Idempotent. Usage: tools/install_deps.sh [extra-package ...]
 set -euo pipefail
-pkgs=(build-essential cmake libeigen3-dev libfcl-dev libccd-dev liburdfdom-dev nlohmann-json3-dev libyaml-cpp-dev catch2 libbenchmark-dev "$@")
+pkgs=(build-essential cmake libeigen3-dev libfcl-dev libccd-dev liburdfdom-dev nlohmann-json3-dev libyaml-cpp-dev catch2 libbenchmark-dev libopenmpi-dev openmpi-bin "$@")
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -2,11 +2,17 @@
 // policy that steers the fabric controller (include/fabrics) through FabricEnv.
 //
 //   trainer [--config FILE.json] [--out DIR] [--resume] [--steps N] [--envs N] [--threads N]
-//           [--seed S] [--eval-problems FILE.json] [--quiet]
+//           [--seed S] [--eval-problems FILE.json] [--quiet] [--mpi]
+//   mpirun -np K trainer …   (data-parallel: K ranks × `envs` environments; built with MPI)
 //
 // Writes into DIR: log.csv (one row per update), curve.svg (success vs steps), checkpoint.safetensors
 // (+ trainer_state.json) every checkpoint_every updates, policy.safetensors (+ policy.safetensors.json)
 // at every evaluation and at the end. All files are written atomically.
+//
+// Under an MPI launcher (detected from its environment variables, or forced with --mpi) every rank
+// runs its own `envs` environments and PPO merges gradients and statistics over ranks (ppo/mpi.hpp);
+// rank 0 alone prints progress, evaluates and writes files. All ranks draw the same training pool;
+// environments are numbered globally, so rank r's episodes differ from every other rank's.
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -22,13 +28,17 @@
 
 #include "config.hpp"
 
+#ifdef FABRICS_TRAINER_MPI
+#include <ppo/mpi.hpp>
+#endif
+
 namespace {
 
 using trainer::Error;
 
 struct Args {
   std::string config, out = "trainer_out", eval_problems;
-  bool resume = false, quiet = false;
+  bool resume = false, quiet = false, mpi = false;
   std::int64_t steps = -1;
   int envs = -1, threads = -1;
   long long seed = -1;
@@ -38,7 +48,8 @@ struct Args {
   std::fprintf(stderr,
                "trainer: %s\n"
                "usage: trainer [--config FILE.json] [--out DIR] [--resume] [--steps N] [--envs N] [--threads N]\n"
-               "               [--seed S] [--eval-problems FILE.json] [--quiet]\n"
+               "               [--seed S] [--eval-problems FILE.json] [--quiet] [--mpi]\n"
+               "  Data-parallel: mpirun -np K trainer … (K ranks × envs environments; --mpi forces MPI on).\n"
                "  Every config field and its default: examples/trainer/config.hpp (README: \"The trainer\").\n",
                why.c_str());
   std::exit(2);
@@ -56,6 +67,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--out") a.out = value();
     else if (k == "--resume") a.resume = true;
     else if (k == "--quiet") a.quiet = true;
+    else if (k == "--mpi") a.mpi = true;
     else if (k == "--steps") a.steps = std::atoll(value().c_str());
     else if (k == "--envs") a.envs = std::atoi(value().c_str());
     else if (k == "--threads") a.threads = std::atoi(value().c_str());
@@ -207,8 +219,10 @@ std::vector<fabrics::Problem> make_pool(const fabrics::RobotModel<N>& model, con
 }
 
 template <int N>
-int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, const Args& a) {
+int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a, std::shared_ptr<ppo::Collective> comm) {
   using namespace trainer;
+  const bool root = comm->rank() == 0;
+  if (!root) a.quiet = true;
   auto model = std::make_shared<const fabrics::RobotModel<N>>(robot);
   cfg.env.keypoints = keypoints_for(cfg.robot);
   const std::string frame = cfg.robot == "panda" ? "panda_hand" : model->frames[model->tip_frame].name;
@@ -241,7 +255,10 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, const A
   for (auto& e : envs) e.set_stage(stage);
   const Eigen::Index D = envs[0].obs_dim(), A = envs[0].act_dim();
   ppo::ActorCritic<float> ac(make_actor(cfg.network, cfg.mlp_hidden, cfg.env, D, A), make_critic(cfg.network, cfg.mlp_hidden, cfg.env, D));
-  ppo::PPO<FabricEnv<N>> algo(std::move(envs), std::move(ac), cfg.ppo);
+  ppo::PPO<FabricEnv<N>> algo(std::move(envs), std::move(ac), cfg.ppo, comm);
+  if (!a.quiet && comm->size() > 1)
+    std::fprintf(stderr, "trainer: %d ranks x %d environments (%lld in all)\n", comm->size(), cfg.envs,
+                 static_cast<long long>(algo.global_envs()));
 
   std::vector<std::string> rows;
   double seconds0 = 0;
@@ -262,21 +279,24 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, const A
   }
   const PolicyInfo info{cfg.robot, cfg.network, cfg.mlp_hidden, cfg.env};
   auto write_logs = [&] {
+    if (!root) return;
     std::string text = std::string(kHeader) + "\n";
     for (const auto& r : rows) text += r + "\n";
     fabrics::write_file_atomic(csv_path, text);
     fabrics::write_file_atomic(a.out + "/curve.svg", curve_svg(rows));
   };
   auto export_policy = [&] {
+    if (!root) return;
     algo.export_policy(policy_path);
     save_policy_info(policy_path + ".json", info);
   };
   auto checkpoint = [&](double seconds) {
-    algo.save_checkpoint(ckpt);
-    fabrics::write_file_atomic(state_path, nlohmann::json{{"stage", stage}, {"seconds", seconds}, {"update", algo.updates()}}.dump() + "\n");
+    algo.save_checkpoint(ckpt);  // collective
+    if (root)
+      fabrics::write_file_atomic(state_path, nlohmann::json{{"stage", stage}, {"seconds", seconds}, {"update", algo.updates()}}.dump() + "\n");
   };
   auto evaluate = [&](Row& r) {
-    if (held_out.empty()) return;
+    if (held_out.empty() || !root) return;
     export_policy();
     const auto res = evaluate_policy<N>(model, info, policy_path, held_out, cfg.eval_limit, cfg.threads);
     const fabrics::EvalSummary s = fabrics::summarize(res);
@@ -284,7 +304,7 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, const A
     r.eval_collision = s.collision;
   };
 
-  const std::int64_t per_update = static_cast<std::int64_t>(cfg.envs) * cfg.ppo.horizon;
+  const std::int64_t per_update = static_cast<std::int64_t>(algo.global_envs()) * cfg.ppo.horizon;
   const std::int64_t planned = (cfg.total_steps + per_update - 1) / per_update;
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return seconds0 + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
@@ -292,6 +312,13 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, const A
     const ppo::UpdateStats u = algo.update(planned);
     EpisodeStats es;
     for (auto& e : algo.envs()) es.merge(e.take_stats());
+    if (comm->size() > 1) {  // all ranks' episodes: the curriculum switches everywhere at once
+      double x[5] = {static_cast<double>(es.episodes), static_cast<double>(es.successes), static_cast<double>(es.collisions),
+                     static_cast<double>(es.switched), es.unique_cells};
+      comm->allreduce_sum(x, 5);
+      es.episodes = static_cast<std::int64_t>(x[0]), es.successes = static_cast<std::int64_t>(x[1]);
+      es.collisions = static_cast<std::int64_t>(x[2]), es.switched = static_cast<std::int64_t>(x[3]), es.unique_cells = x[4];
+    }
     Row r;
     r.update = u.update, r.env_steps = u.env_steps, r.steps_per_second = u.steps_per_second, r.stage = stage;
     r.episodes = es.episodes, r.mean_return = u.mean_return;
@@ -325,8 +352,9 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, const A
   }
   export_policy();
   if (!a.quiet) std::fprintf(stderr, "\n");
-  std::printf("trainer: %lld steps in %.0f s; policy %s; log %s\n", static_cast<long long>(algo.env_steps()), elapsed(),
-              policy_path.c_str(), csv_path.c_str());
+  if (root)
+    std::printf("trainer: %lld steps in %.0f s; policy %s; log %s\n", static_cast<long long>(algo.env_steps()), elapsed(),
+                policy_path.c_str(), csv_path.c_str());
   return 0;
 }
 
@@ -334,6 +362,24 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, const A
 
 int main(int argc, char** argv) {
   const Args a = parse(argc, argv);
+  std::shared_ptr<ppo::Collective> comm = std::make_shared<ppo::SingleProcess>();
+#ifdef FABRICS_TRAINER_MPI
+  std::unique_ptr<ppo::MpiSession> mpi;
+  if (a.mpi || ppo::MpiSession::launched()) {
+    try {
+      mpi = std::make_unique<ppo::MpiSession>(argc, argv);
+      comm = std::make_shared<ppo::MpiCollective>();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "trainer: %s\n", e.what());
+      return 1;
+    }
+  }
+#else
+  if (a.mpi) {
+    std::fprintf(stderr, "trainer: --mpi: this trainer was built without MPI (install libopenmpi-dev and rebuild)\n");
+    return 2;
+  }
+#endif
   try {
     trainer::TrainerConfig cfg = a.config.empty() ? trainer::config_from_json("{}", "defaults") : trainer::load_config(a.config);
     if (a.steps > 0) cfg.total_steps = a.steps;
@@ -341,10 +387,14 @@ int main(int argc, char** argv) {
     if (a.threads > 0) cfg.threads = cfg.ppo.threads = a.threads;
     if (a.seed >= 0) cfg.seed = cfg.ppo.seed = static_cast<std::uint64_t>(a.seed);
     if (!a.eval_problems.empty()) cfg.eval_problems = a.eval_problems;
-    if (cfg.robot == "panda") return run<7>(fabrics::robots::panda(), cfg, a);
-    return run<6>(fabrics::robots::ur5e(), cfg, a);
+    if (cfg.robot == "panda") return run<7>(fabrics::robots::panda(), cfg, a, comm);
+    return run<6>(fabrics::robots::ur5e(), cfg, a, comm);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "\ntrainer: %s\n", e.what());
+    std::fprintf(stderr, "\ntrainer%s: %s\n", comm->size() > 1 ? (" (rank " + std::to_string(comm->rank()) + ")").c_str() : "",
+                 e.what());
+#ifdef FABRICS_TRAINER_MPI
+    if (comm->size() > 1) MPI_Abort(MPI_COMM_WORLD, 1);  // the other ranks would wait in a collective
+#endif
     return 1;
   }
 }

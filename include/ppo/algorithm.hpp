@@ -20,6 +20,18 @@
 /// surrogate + clipped value loss − entropy bonus (+ bounds loss), global gradient-norm clip, Adam,
 /// learning-rate schedule. Gradients of a minibatch are computed in fixed shards of `shard_size`
 /// samples and reduced in shard order, so results are bit-identical for any thread count.
+///
+/// Data-parallel runs (see ppo/collective.hpp, ppo/mpi.hpp): every process (rank) constructs a PPO
+/// with its own environments and the same configuration, and passes the same Collective. Each rank
+/// collects its own rollouts; observation, value and return statistics are merged over all ranks
+/// at every update of them; episode counters, advantage normalisation, the loss divisor and the KL of
+/// the adaptive schedule are global; minibatch gradients are summed over ranks before the norm clip
+/// and Adam. Every rank therefore holds the same parameters after every step (checked in tests).
+/// Environments are numbered globally: rank r's environment e is number o_r + e, o_r the environment
+/// count of the ranks before it, and its action noise and episode seeds are those environment e'
+/// = o_r + e would have in one process with all environments. K ranks × E environments thus sample
+/// like one process with K·E environments; env_steps() counts all ranks' steps. The minibatch shuffle
+/// uses the same generator on every rank, each over its own samples.
 #pragma once
 
 #include <Eigen/Dense>
@@ -29,12 +41,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <numeric>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include <ppo/actor_critic.hpp>
+#include <ppo/collective.hpp>
 #include <ppo/losses.hpp>
 #include <ppo/normalizers.hpp>
 #include <ppo/optim.hpp>
@@ -106,12 +120,17 @@ class PPO {
   using Vec = Eigen::VectorXf;  ///< Flat vector.
 
   /// Trains \p model on \p envs with \p config; initialises the model's parameters from config.seed.
-  PPO(std::vector<Env> envs, ActorCritic<float> model, PPOConfig config)
-      : envs_(std::move(envs)), model_(std::move(model)), cfg_(config), pool_(config.threads), rng_(config.seed) {
+  /// \p comm: the processes of a data-parallel run (null: this process alone). Collective: in a
+  /// data-parallel run every rank constructs its PPO at the same point, with the same configuration
+  /// and network.
+  PPO(std::vector<Env> envs, ActorCritic<float> model, PPOConfig config, std::shared_ptr<Collective> comm = nullptr)
+      : envs_(std::move(envs)), model_(std::move(model)), cfg_(config), pool_(config.threads), rng_(config.seed),
+        comm_(comm ? std::move(comm) : std::make_shared<SingleProcess>()) {
     E_ = static_cast<Index>(envs_.size());
-    if (E_ == 0) throw Error("PPO: no environments");
+    if (E_ == 0) throw Error("PPO: no environments" + rank_suffix());
     if (cfg_.horizon < 1 || cfg_.epochs < 1 || cfg_.minibatch_size < 1 || cfg_.shard_size < 1)
       throw Error("PPO: horizon, epochs, minibatch_size and shard_size must be positive");
+    layout_ranks();
     for (Index e = 0; e < E_; ++e) {
       if (envs_[e].obs_dim() != model_.obs_dim() || envs_[e].act_dim() != model_.act_dim())
         throw Error("PPO: environment " + std::to_string(e) + " has obs/act dims " + std::to_string(envs_[e].obs_dim()) +
@@ -133,7 +152,7 @@ class PPO {
     raw_.resize(D, E_), cur_.resize(D, E_), final_raw_.resize(D, E_), step_act_.resize(A, E_);
     ep_return_.assign(E_, 0.0), ep_length_.assign(E_, 0), ep_count_.assign(E_, 0), disc_ret_.assign(E_, 0.0);
     env_rng_.clear();
-    for (Index e = 0; e < E_; ++e) env_rng_.emplace_back(derive_seed(cfg_.seed, 0x10000 + e));
+    for (Index e = 0; e < E_; ++e) env_rng_.emplace_back(derive_seed(cfg_.seed, 0x10000 + offset_ + e));
     const Index cap = std::max<Index>(cfg_.shard_size, 1);
     work_.resize(pool_.size());
     for (auto& w : work_) model_.reserve(w, cap);
@@ -147,11 +166,19 @@ class PPO {
     mb_obs_.resize(D, std::min(cfg_.minibatch_size, N)), mb_act_.resize(A, mb_obs_.cols());
     mb_.resize(4, mb_obs_.cols());
     perm_.resize(N);
+    // Rank 0's initial parameters everywhere (they agree already when every rank seeds alike).
+    comm_->broadcast(model_.params().data(), sizeof(float) * static_cast<std::size_t>(model_.params().size()), 0);
     reset_all();
   }
 
-  /// Number of environments.
+  /// Number of environments of this process.
   Index num_envs() const { return E_; }
+  /// Number of environments of all ranks together.
+  Index global_envs() const { return E_global_; }
+  /// Global number of this process's first environment (0 in a single process).
+  Index env_offset() const { return offset_; }
+  /// The processes of this run (a SingleProcess when none was given).
+  Collective& collective() const { return *comm_; }
   /// The model being trained.
   const ActorCritic<float>& model() const { return model_; }
   /// The model (mutable: e.g. to set log σ clamps).
@@ -162,7 +189,7 @@ class PPO {
   const RunningMeanStd& obs_normalizer() const { return obs_norm_; }
   /// The environments.
   std::vector<Env>& envs() { return envs_; }
-  /// Environment steps done.
+  /// Environment steps done (by all ranks together).
   std::int64_t env_steps() const { return steps_; }
   /// Updates done.
   std::int64_t updates() const { return updates_; }
@@ -186,7 +213,7 @@ class PPO {
     st.mean_std = model_.log_std().unaryExpr([&](float x) { return std::exp(model_.distribution().clamped(x)); }).mean();
     st.collect_seconds = std::chrono::duration<double>(t1 - t0).count();
     st.learn_seconds = std::chrono::duration<double>(t2 - t1).count();
-    st.steps_per_second = static_cast<double>(E_ * cfg_.horizon) / std::max(1e-9, st.collect_seconds + st.learn_seconds);
+    st.steps_per_second = static_cast<double>(E_global_ * cfg_.horizon) / std::max(1e-9, st.collect_seconds + st.learn_seconds);
     return st;
   }
 
@@ -194,7 +221,7 @@ class PPO {
   /// budget is never exceeded; \p on_update(stats) after each (return false from it to stop early).
   template <class Callback>
   void train(std::int64_t total_steps, Callback&& on_update) {
-    const std::int64_t per = E_ * cfg_.horizon;
+    const std::int64_t per = E_global_ * cfg_.horizon;
     const std::int64_t planned = updates_ + std::max<std::int64_t>(1, (total_steps - steps_) / per);
     while (updates_ < planned) {
       const UpdateStats st = update(planned);
@@ -208,33 +235,39 @@ class PPO {
 
   /// Writes the whole training state (weights, Adam moments, normalisers, RNG states, counters) as
   /// safetensors, atomically. Environments are not saved: on load every environment starts a new episode.
+  /// Collective: every rank calls it; rank 0 gathers the environments' generator states and writes
+  /// the file (a file of K ranks × E environments equals one of a single process with K·E); if the
+  /// write fails, every rank throws.
   void save_checkpoint(const std::string& path) const {
-    SafetensorsWriter w;
-    w.metadata("format", "ppo-checkpoint");
-    w.metadata("spec", model_.spec());
-    for (const TensorInfo& t : model_.tensors()) {
-      w.add(t.name, shape64(t.shape), model_.params().data() + t.offset, t.size());
-      w.add("optim.m." + t.name, shape64(t.shape), adam_.m().data() + t.offset, t.size());
-      w.add("optim.v." + t.name, shape64(t.shape), adam_.v().data() + t.offset, t.size());
-    }
-    const std::int64_t counters[3] = {adam_.steps(), steps_, updates_};
-    w.add("progress.counters", {3}, counters, 3);
-    w.add("optim.lr", {1}, &sched_.lr, 1);
-    add_norm(w, "obs_norm", obs_norm_);
-    add_norm(w, "value_norm", value_norm_);
-    add_norm(w, "reward_scale", ret_norm_);
-    w.add("rng.state", {4}, rng_.state().data(), 4);
-    w.add("rng.seed", {1}, &cfg_.seed, 1);
+    std::vector<std::uint64_t> mine;
+    for (const auto& r : env_rng_) mine.insert(mine.end(), r.state().begin(), r.state().end());
+    for (Index e = 0; e < E_; ++e) mine.push_back(static_cast<std::uint64_t>(ep_count_[e]));
+    const std::vector<std::uint64_t> all = comm_->allgather(mine);
     std::vector<std::uint64_t> env_states;
-    for (const auto& r : env_rng_) env_states.insert(env_states.end(), r.state().begin(), r.state().end());
-    w.add("rng.envs", {E_, 4}, env_states.data(), env_states.size());
-    std::vector<std::int64_t> counts(ep_count_.begin(), ep_count_.end());
-    w.add("progress.episodes", {E_}, counts.data(), counts.size());
-    w.write(path);
+    std::vector<std::int64_t> counts;
+    for (std::size_t r = 0, at = 0; r < env_counts_.size(); ++r) {
+      const std::size_t n = static_cast<std::size_t>(env_counts_[r]);
+      env_states.insert(env_states.end(), all.begin() + at, all.begin() + at + 4 * n);
+      for (std::size_t e = 0; e < n; ++e) counts.push_back(static_cast<std::int64_t>(all[at + 4 * n + e]));
+      at += 5 * n;
+    }
+    std::uint8_t ok = 1;
+    std::string why;
+    if (comm_->rank() == 0) {
+      try {
+        write_checkpoint(path, env_states, counts);
+      } catch (const std::exception& e) {
+        ok = 0, why = e.what();
+      }
+    }
+    comm_->broadcast(&ok, 1, 0);
+    if (!ok) throw Error(comm_->rank() == 0 ? why : "'" + path + "': rank 0 failed to write the checkpoint");
   }
 
   /// Restores a checkpoint of save_checkpoint() (including the run's seed, so episode seeds continue
-  /// its sequence); everything is validated before anything changes.
+  /// its sequence); everything is validated before anything changes. In a data-parallel run every
+  /// rank reads the file (a shared file system or a copy per node); its environment count must be
+  /// that of all ranks together, and each rank takes its own environments' states.
   void load_checkpoint(const std::string& path) {
     const SafetensorsFile f = SafetensorsFile::load(path);
     if (f.metadata("format") != "ppo-checkpoint")
@@ -259,10 +292,10 @@ class PPO {
     f.read("rng.state", {4}, rs.data(), 4);
     std::uint64_t seed = 0;
     f.read("rng.seed", {1}, &seed, 1);
-    std::vector<std::uint64_t> es(4 * E_);
-    f.read("rng.envs", {E_, 4}, es.data(), es.size());
-    std::vector<std::int64_t> counts(E_);
-    f.read("progress.episodes", {E_}, counts.data(), counts.size());
+    std::vector<std::uint64_t> es(4 * E_global_);
+    f.read("rng.envs", {E_global_, 4}, es.data(), es.size());
+    std::vector<std::int64_t> counts(E_global_);
+    f.read("progress.episodes", {E_global_}, counts.data(), counts.size());
     // Everything read and valid: commit.
     model_.params() = p;
     adam_.m() = m, adam_.v() = v, adam_.steps() = counters[0];
@@ -271,13 +304,18 @@ class PPO {
     obs_norm_ = on, value_norm_ = vn, ret_norm_ = rn;
     rng_.set_state(rs);
     cfg_.seed = seed;  // episode seeds continue the saved run's sequence
-    for (Index e = 0; e < E_; ++e) env_rng_[e].set_state({es[4 * e], es[4 * e + 1], es[4 * e + 2], es[4 * e + 3]});
-    for (Index e = 0; e < E_; ++e) ep_count_[e] = counts[e];
+    for (Index e = 0; e < E_; ++e) {
+      const std::size_t g = static_cast<std::size_t>(offset_ + e);
+      env_rng_[e].set_state({es[4 * g], es[4 * g + 1], es[4 * g + 2], es[4 * g + 3]});
+      ep_count_[e] = counts[g];
+    }
     reset_all(false);
   }
 
-  /// Writes the policy alone (actor weights, log σ, observation normaliser) for ppo::Policy.
+  /// Writes the policy alone (actor weights, log σ, observation normaliser) for ppo::Policy. In a
+  /// data-parallel run rank 0 writes it and the other ranks return at once (not collective).
   void export_policy(const std::string& path) const {
+    if (comm_->rank() != 0) return;
     SafetensorsWriter w;
     w.metadata("format", "ppo-policy");
     w.metadata("spec", model_.actor().spec());
@@ -300,6 +338,58 @@ class PPO {
   }
 
  private:
+  std::string rank_suffix() const { return comm_->size() > 1 ? " (rank " + std::to_string(comm_->rank()) + ")" : ""; }
+
+  // Environment numbering and the agreement data-parallel ranks need: the same horizon, epochs,
+  // minibatches per epoch and network on every rank.
+  void layout_ranks() {
+    const Index N = E_ * cfg_.horizon, M = std::min(cfg_.minibatch_size, N);
+    const std::vector<std::uint64_t> mine = {static_cast<std::uint64_t>(E_), static_cast<std::uint64_t>(cfg_.horizon),
+                                             static_cast<std::uint64_t>(cfg_.epochs), static_cast<std::uint64_t>((N + M - 1) / M),
+                                             static_cast<std::uint64_t>(model_.params().size())};
+    const std::vector<std::uint64_t> all = comm_->allgather(mine);
+    if (all.size() != mine.size() * static_cast<std::size_t>(comm_->size()))
+      throw Error("PPO: ranks disagree on the layout exchange" + rank_suffix());
+    env_counts_.clear();
+    offset_ = 0, E_global_ = 0;
+    const char* names[] = {"", "horizon", "epochs", "minibatches per epoch", "parameter count"};
+    for (int r = 0; r < comm_->size(); ++r) {
+      const std::uint64_t* x = all.data() + mine.size() * static_cast<std::size_t>(r);
+      for (std::size_t k = 1; k < mine.size(); ++k)
+        if (x[k] != mine[k])
+          throw Error("PPO: rank " + std::to_string(r) + " has " + names[k] + " " + std::to_string(x[k]) + ", rank " +
+                      std::to_string(comm_->rank()) + " " + std::to_string(mine[k]) +
+                      " (data-parallel ranks need the same horizon, epochs, minibatches per epoch and network)");
+      env_counts_.push_back(static_cast<Index>(x[0]));
+      if (r < comm_->rank()) offset_ += static_cast<Index>(x[0]);
+      E_global_ += static_cast<Index>(x[0]);
+    }
+  }
+
+  void write_checkpoint(const std::string& path, const std::vector<std::uint64_t>& env_states,
+                        const std::vector<std::int64_t>& counts) const {
+    SafetensorsWriter w;
+    w.metadata("format", "ppo-checkpoint");
+    w.metadata("spec", model_.spec());
+    for (const TensorInfo& t : model_.tensors()) {
+      w.add(t.name, shape64(t.shape), model_.params().data() + t.offset, t.size());
+      w.add("optim.m." + t.name, shape64(t.shape), adam_.m().data() + t.offset, t.size());
+      w.add("optim.v." + t.name, shape64(t.shape), adam_.v().data() + t.offset, t.size());
+    }
+    const std::int64_t counters[3] = {adam_.steps(), steps_, updates_};
+    w.add("progress.counters", {3}, counters, 3);
+    w.add("optim.lr", {1}, &sched_.lr, 1);
+    add_norm(w, "obs_norm", obs_norm_);
+    add_norm(w, "value_norm", value_norm_);
+    add_norm(w, "reward_scale", ret_norm_);
+    w.add("rng.state", {4}, rng_.state().data(), 4);
+    w.add("rng.seed", {1}, &cfg_.seed, 1);
+    const Index envs = static_cast<Index>(counts.size());
+    w.add("rng.envs", {envs, 4}, env_states.data(), env_states.size());
+    w.add("progress.episodes", {envs}, counts.data(), counts.size());
+    w.write(path);
+  }
+
   static std::vector<std::int64_t> shape64(const std::vector<Index>& s) { return {s.begin(), s.end()}; }
   static void add_norm(SafetensorsWriter& w, const std::string& name, const RunningMeanStd& n) {
     w.add(name + ".mean", {n.dim()}, n.mean().data(), n.dim());
@@ -336,20 +426,22 @@ class PPO {
   // (not after loading a checkpoint, whose statistics are restored as saved).
   void reset_all(bool observe = true) {
     for (Index e = 0; e < E_; ++e) start_episode(e);
-    if (cfg_.normalize_obs && observe) obs_norm_.update(raw_);
+    if (cfg_.normalize_obs && observe) update_global(obs_norm_, raw_, *comm_);
     normalize_obs(raw_, cur_);
   }
   void start_episode(Index e) {
-    const Eigen::VectorXf o = envs_[e].reset(derive_seed(cfg_.seed, (static_cast<std::uint64_t>(e) << 32) ^ ep_count_[e]++));
+    const Eigen::VectorXf o =
+        envs_[e].reset(derive_seed(cfg_.seed, (static_cast<std::uint64_t>(offset_ + e) << 32) ^ ep_count_[e]++));
     check_obs(o, e, "reset");
     raw_.col(e) = o;
     ep_return_[e] = 0, ep_length_[e] = 0, disc_ret_[e] = 0;
   }
   void check_obs(const Eigen::VectorXf& o, Index e, const char* where) const {
     if (o.size() != model_.obs_dim())
-      throw Error("PPO: environment " + std::to_string(e) + " " + where + "() returned " + std::to_string(o.size()) +
-                  " observations, expected " + std::to_string(model_.obs_dim()));
-    if (!o.allFinite()) throw Error("PPO: environment " + std::to_string(e) + " " + where + "() returned a non-finite observation");
+      throw Error("PPO: environment " + std::to_string(e) + rank_suffix() + " " + where + "() returned " +
+                  std::to_string(o.size()) + " observations, expected " + std::to_string(model_.obs_dim()));
+    if (!o.allFinite())
+      throw Error("PPO: environment " + std::to_string(e) + rank_suffix() + " " + where + "() returned a non-finite observation");
   }
 
   // Policy and value of the current observations cur_ (columns 0..E−1), in shards over the pool.
@@ -387,7 +479,8 @@ class PPO {
       pool_.run(E_, [&](std::int64_t e, int) {
         StepResult r = envs_[e].step(step_act_.col(e));
         check_obs(r.observation, e, "step");
-        if (!std::isfinite(r.reward)) throw Error("PPO: environment " + std::to_string(e) + " returned a non-finite reward");
+        if (!std::isfinite(r.reward))
+          throw Error("PPO: environment " + std::to_string(e) + rank_suffix() + " returned a non-finite reward");
         const Index k = k0 + e;
         term_[k] = r.terminated, trunc_[k] = r.truncated && !r.terminated;
         rew_(k) = r.reward;
@@ -395,11 +488,11 @@ class PPO {
         raw_.col(e) = r.observation;
         if (r.terminated || r.truncated) final_raw_.col(e) = r.observation;
       });
-      steps_ += E_;
+      steps_ += E_global_;
       if (cfg_.scale_rewards) {
         Eigen::Matrix<double, 1, Eigen::Dynamic> rets(1, E_);
         for (Index e = 0; e < E_; ++e) rets(e) = disc_ret_[e] = disc_ret_[e] * cfg_.gamma + rew_(k0 + e);
-        ret_norm_.update(rets);
+        update_global(ret_norm_, rets, *comm_);
         const float scale = static_cast<float>(1.0 / std::sqrt(ret_norm_.var()(0) + 1e-8));
         rew_.segment(k0, E_) *= scale;
       }
@@ -425,7 +518,7 @@ class PPO {
           nval_(k0 + truncated[i]) = denormalize_value(model_.value(w, j + 1)(0, j));
         });
       }
-      if (cfg_.normalize_obs) obs_norm_.update(raw_);
+      if (cfg_.normalize_obs) update_global(obs_norm_, raw_, *comm_);
       normalize_obs(raw_, cur_);
     }
     // V of the state after every step that did not end its episode: the next step's value, and
@@ -444,18 +537,27 @@ class PPO {
       if (term_[(T - 1) * E_ + e]) nval_((T - 1) * E_ + e) = 0;
     for (Index k = 0; k < E_ * T; ++k)
       if (term_[k]) nval_(k) = 0;
+    double sums[3] = {ret_sum, len_sum, static_cast<double>(episodes)};
+    comm_->allreduce_sum(sums, 3);
+    episodes = static_cast<std::int64_t>(sums[2]);
     st.episodes = episodes;
-    st.mean_return = episodes ? ret_sum / episodes : std::nan("");
-    st.mean_length = episodes ? len_sum / episodes : std::nan("");
+    st.mean_return = episodes ? sums[0] / sums[2] : std::nan("");
+    st.mean_length = episodes ? sums[1] / sums[2] : std::nan("");
   }
 
   void advantages(UpdateStats& st) {
     const Index N = E_ * cfg_.horizon;
     gae(rew_.data(), val_.data(), nval_.data(), term_.data(), trunc_.data(), cfg_.horizon, E_,
         static_cast<float>(cfg_.gamma), static_cast<float>(cfg_.lambda), adv_.data(), ret_.data());
-    st.explained_variance = explained_variance(val_.data(), ret_.data(), N);
+    if (comm_->size() == 1) {
+      st.explained_variance = explained_variance(val_.data(), ret_.data(), N);
+    } else {  // 1 − Var[R − V]/Var[R] over all ranks' samples
+      const Vec resid = ret_ - val_;
+      const Eigen::Vector3d r = global_mean_sd(ret_.data(), N, *comm_), d = global_mean_sd(resid.data(), N, *comm_);
+      st.explained_variance = r(1) > 0 ? 1.0 - (d(1) * d(1)) / (r(1) * r(1)) : 0.0;
+    }
     if (cfg_.normalize_value) {
-      value_norm_.update(ret_.transpose().cast<double>());
+      update_global(value_norm_, ret_.transpose(), *comm_);
       const double mu = value_norm_.mean()(0), sd = std::sqrt(value_norm_.var()(0) + 1e-8);
       ret_l_ = ((ret_.cast<double>().array() - mu) / sd).cast<float>();
       val_l_ = ((val_.cast<double>().array() - mu) / sd).cast<float>();
@@ -483,11 +585,11 @@ class PPO {
           mb_act_.col(j) = act_.col(k);
           mb_(0, j) = adv_(k), mb_(1, j) = ret_l_(k), mb_(2, j) = val_l_(k), mb_(3, j) = logp_(k);
         }
-        if (cfg_.normalize_advantage && m > 1) {
-          const double mu = mb_.row(0).head(m).cast<double>().mean();
-          const double sd = std::sqrt((mb_.row(0).head(m).cast<double>().array() - mu).square().sum() / (m - 1));
-          mb_.row(0).head(m) = ((mb_.row(0).head(m).cast<double>().array() - mu) / (sd + 1e-8)).cast<float>();
-        }
+        // Loss divisor and advantage statistics over the minibatches of all ranks.
+        const Eigen::Vector3d adv = global_mean_sd(mb_.row(0).data(), m, *comm_);
+        const Index denom = static_cast<Index>(adv(2));
+        if (cfg_.normalize_advantage && denom > 1)
+          mb_.row(0).head(m) = ((mb_.row(0).head(m).cast<double>().array() - adv(0)) / (adv(1) + 1e-8)).cast<float>();
         const Eigen::VectorXf raw_log_std = model_.log_std();
         const Index shards = (m + cap - 1) / cap;
         pool_.run(shards, [&](std::int64_t s, int w) {
@@ -497,12 +599,12 @@ class PPO {
           model_.forward(work, x);
           shard_grad_[s].setZero();
           shard_dlog_[s].setZero();
-          const float* adv = mb_.row(0).data() + b;
+          const float* advs = mb_.row(0).data() + b;
           const float* ret = mb_.row(1).data() + b;
           const float* old_v = mb_.row(2).data() + b;
           const float* old_lp = mb_.row(3).data() + b;
           shard_stats_[s] = ppo_loss(dist, cfg_.loss, model_.mean(work, len), raw_log_std, model_.value(work, len),
-                                     mb_act_.middleCols(b, len), old_lp, adv, ret, old_v, m, model_.dmean(work, len),
+                                     mb_act_.middleCols(b, len), old_lp, advs, ret, old_v, denom, model_.dmean(work, len),
                                      model_.dvalue(work, len), shard_dlog_[s], shard_work_[s].leftCols(len));
           model_.backward(work, x, shard_grad_[s].data());
         });
@@ -512,6 +614,12 @@ class PPO {
           grad_ += shard_grad_[s];
           grad_.tail(A) += shard_dlog_[s];
           mbst += shard_stats_[s];
+        }
+        if (comm_->size() > 1) {  // sum of every rank's share of the global minibatch mean
+          comm_->allreduce_sum(grad_.data(), static_cast<std::size_t>(grad_.size()));
+          double l[5] = {mbst.policy_loss, mbst.value_loss, mbst.bounds_loss, mbst.approx_kl, mbst.clip_fraction};
+          comm_->allreduce_sum(l, 5);
+          mbst.policy_loss = l[0], mbst.value_loss = l[1], mbst.bounds_loss = l[2], mbst.approx_kl = l[3], mbst.clip_fraction = l[4];
         }
         for (Index i = 0; i < A; ++i)
           if (dist.passes(raw_log_std(i))) grad_(model_.log_std_offset() + i) -= static_cast<float>(cfg_.loss.entropy_coef);
@@ -534,7 +642,9 @@ class PPO {
   PPOConfig cfg_;
   ThreadPool pool_;
   Rng rng_;
-  Index E_ = 0;
+  std::shared_ptr<Collective> comm_;
+  Index E_ = 0, E_global_ = 0, offset_ = 0;
+  std::vector<Index> env_counts_;
   Adam<float> adam_;
   LrScheduler sched_;
   RunningMeanStd obs_norm_, value_norm_, ret_norm_;

@@ -45,6 +45,14 @@ class RunningMeanStd {
     if (o.dim() != dim()) throw Error("RunningMeanStd: cannot merge statistics of different widths");
     merge(o.mean_, o.m2_, o.count_);
   }
+  /// Merges the moments of a batch: its means, its sums of squared deviations from them (M₂) and
+  /// its sample count \p n (nothing happens for n ≤ 0).
+  void merge_moments(const Eigen::VectorXd& batch_mean, const Eigen::VectorXd& batch_m2, double n) {
+    if (batch_mean.size() != dim() || batch_m2.size() != dim())
+      throw Error("RunningMeanStd: moments have " + std::to_string(batch_mean.size()) + "/" +
+                  std::to_string(batch_m2.size()) + " features, expected " + std::to_string(dim()));
+    merge(batch_mean, batch_m2, n);
+  }
   /// Adds one column \p x without temporaries (hot loops).
   template <class Derived>
   void update_one(const Eigen::MatrixBase<Derived>& x) {
