@@ -57,8 +57,7 @@ void BM_ThesisUpdate(benchmark::State& st) {
   PPOConfig c;
   c.horizon = 16, c.epochs = 2, c.minibatch_size = 128, c.shard_size = 64, c.threads = threads, c.seed = 3;
   const Index envs = 16;
-  ActorCritic<float> ac(Network<float>("actor", thesis_network<float>(thesis_inputs(), 14, 0.01)),
-                        Network<float>("critic", thesis_network<float>(thesis_inputs(), 1, 1.0)));
+  ActorCritic<float> ac(thesis_network<float>(thesis_inputs(), 14, 0.01), thesis_network<float>(thesis_inputs(), 1, 1.0));
   PPO<SyntheticEnv> algo(std::vector<SyntheticEnv>(envs), std::move(ac), c, g_comm);
   double learn = 0;
   for (auto _ : st) {

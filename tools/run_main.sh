@@ -2,7 +2,7 @@
 # The README's main job: installs what is missing, builds in Release, runs the reach example (the
 # Panda reaching behind a box; trajectory in build/release/reach_trajectory.csv) and the benchmarks
 # (medians of 5 repetitions), the ppo example and the ppo benchmarks, the pure-fabrics evaluation
-# baseline (tools/baseline.sh), then a short training run of the example trainer (300k policy
+# baseline (tools/baseline.sh), the data-parallel update on 1 and 2 MPI ranks, then a short training run of the example trainer (300k policy
 # steps, about 7 minutes on 2 cores) and its policy against pure fabrics on 100 held-out problems.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,6 +20,14 @@ done
 # The trainer: environment step, BPS, reaction time, whole PPO updates.
 ./build/release/bench/bench_trainer
 ./build/release/bench/bench_trainer_native --benchmark_filter=TrainUpdate
+# Data-parallel PPO: the thesis's network update on 1 and 2 MPI ranks (where MPI was found).
+if [ -x ./build/release/bench/bench_ppo_mpi ]; then
+  mpi=(mpirun --oversubscribe --mca btl self,vader)
+  [ "$(id -u)" -eq 0 ] && mpi+=(--allow-run-as-root)
+  for k in 1 2; do
+    OMPI_MCA_btl_vader_single_copy_mechanism=none "${mpi[@]}" -np "$k" ./build/release/bench/bench_ppo_mpi --benchmark_filter=threads:1
+  done
+fi
 # Pure-fabrics baseline on the MotionBenchMaker Panda scenes and the procedural families (README).
 tools/baseline.sh 2
 # Short training run, then the policy vs pure fabrics on held-out wall problems (table).
