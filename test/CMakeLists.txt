@@ -86,6 +86,28 @@ add_test(NAME tools.eval_cli
                  -DEVAL=$<TARGET_FILE:fabrics-eval> -DMBM_DIR=${FABRICS_DATA_DIR}/problems/mbm/panda/box_panda
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli.cmake)
 
+# The rollout viewer and SVG plots (three.js from tools/node_modules), and the viewer in headless Chromium.
+if(EXISTS ${FABRICS_THREE_JS})
+  add_test(NAME tools.viewer
+           COMMAND ${CMAKE_COMMAND} -DSCENES=$<TARGET_FILE:fabrics-scenes> -DEVAL=$<TARGET_FILE:fabrics-eval>
+                   -DVIEW=$<TARGET_FILE:fabrics-view> -DPLOT=$<TARGET_FILE:fabrics-plot> -DWORK=${CMAKE_CURRENT_BINARY_DIR}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/viewer.cmake)
+else()
+  add_test(NAME tools.viewer COMMAND sh -c "echo 'tools.viewer skipped: three.js not found at ${FABRICS_THREE_JS} (npm ci --prefix tools; tools/install_deps.sh does)'; exit 77")
+  set_tests_properties(tools.viewer PROPERTIES SKIP_RETURN_CODE 77)
+endif()
+find_program(CHROMIUM NAMES chromium chromium-browser)
+if(CHROMIUM AND EXISTS ${FABRICS_THREE_JS})
+  add_test(NAME tools.viewer_browser
+           COMMAND ${CMAKE_COMMAND} -DSCENES=$<TARGET_FILE:fabrics-scenes> -DEVAL=$<TARGET_FILE:fabrics-eval>
+                   -DCHROMIUM=${CHROMIUM} -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser.cmake)
+  set_tests_properties(tools.viewer_browser PROPERTIES TIMEOUT 400)
+else()
+  add_test(NAME tools.viewer_browser
+           COMMAND sh -c "echo 'tools.viewer_browser skipped: needs chromium (Debian package chromium; tools/install_deps.sh --optional chromium) and three.js'; exit 77")
+  set_tests_properties(tools.viewer_browser PROPERTIES SKIP_RETURN_CODE 77)
+endif()
+
 # The example trainer's environment, config and a short training run (fabrics + ppo).
 add_executable(fabrics_trainer_tests main.cpp test_trainer.cpp)
 target_link_libraries(fabrics_trainer_tests PRIVATE fabrics::fabrics fabrics::ppo Catch2::Catch2)

@@ -5,13 +5,20 @@
 //   fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]
 //                [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]
 //                [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]
-//                [--policy FILE.safetensors]
+//                [--policy FILE.safetensors] [--record DIR [--three FILE]]
+// With --record DIR, every rollout's motion is recorded and DIR receives viewer.html (the rollout
+// viewer, three.js inlined: opens offline), rollouts.json (its data), summary.svg (success and
+// collision rates) and step_times.svg (histogram of the control steps' wall times).
 // With --policy, a policy exported by the example trainer (and its FILE.safetensors.json) steers the
 // fabric; reaction time is then one policy inference plus the BPS update (median per step).
 #include <fabrics/fabrics.hpp>
 #include <fabrics/sim/evaluation.hpp>
 
 #include "../examples/trainer/config.hpp"
+#include "plots.hpp"
+#include "viewer.hpp"
+
+#include <sys/stat.h>
 
 #include <atomic>
 #include <cstdio>
@@ -24,7 +31,7 @@
 namespace {
 
 struct Args {
-  std::string problems, robot, urdf, base, tip, records, json, row, policy, sim = "dynamics";
+  std::string problems, robot, urdf, base, tip, records, json, row, policy, record_dir, three, sim = "dynamics";
   int jobs = 1, limit = -1;
   double time_limit = 20.0;
   bool quiet = false, without_obstacles = false;
@@ -36,7 +43,8 @@ struct Args {
                "usage: fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]\n"
                "                    [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]\n"
                "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]\n"
-               "                    [--policy FILE.safetensors]\n"
+               "                    [--policy FILE.safetensors] [--record DIR [--three FILE]]\n"
+               "  --record DIR: writes DIR/viewer.html (replay, opens offline), rollouts.json, summary.svg, step_times.svg\n"
                "  --policy: a trainer policy export (with FILE.safetensors.json beside it) steers the fabric\n"
                "  --without-obstacles: the same starts and goals with every obstacle removed\n"
                "  --row LABEL: print one markdown table row (label, problems, successes, collisions, times) instead of the table\n",
@@ -67,6 +75,8 @@ Args parse(int argc, char** argv) {
     else if (k == "--row") a.row = value();
     else if (k == "--without-obstacles") a.without_obstacles = true;
     else if (k == "--policy") a.policy = value();
+    else if (k == "--record") a.record_dir = value();
+    else if (k == "--three") a.three = value();
     else if (k == "--help" || k == "-h") usage("help");
     else usage("unknown option '" + k + "'");
   }
@@ -96,6 +106,15 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   const int n = a.limit >= 0 ? std::min<int>(a.limit, static_cast<int>(set.problems.size())) : static_cast<int>(set.problems.size());
   std::vector<ProblemResult> results(n);
   std::vector<std::string> errors(n);
+  const bool recording = !a.record_dir.empty();
+  std::vector<Recording> recs(recording ? n : 0);
+  std::string three;
+  if (recording) {
+    three = viewer::load_three(a.three);  // fail before the rollouts, not after
+    ::mkdir(a.record_dir.c_str(), 0755);
+    struct stat st;
+    if (::stat(a.record_dir.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) throw Error("--record: cannot create directory '" + a.record_dir + "'");
+  }
   if (!a.policy.empty()) {
     trainer::PolicyInfo info = trainer::load_policy_info(a.policy + ".json");
     if (info.robot != model.name) throw Error("policy '" + a.policy + "' was trained for " + info.robot + ", not " + model.name);
@@ -103,14 +122,15 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
     std::vector<Problem> problems = set.problems;
     if (a.without_obstacles)
       for (Problem& p : problems) p.world = World();
-    results = trainer::evaluate_policy<N>(std::make_shared<const RobotModel<N>>(model), info, a.policy, problems, n, a.jobs);
+    results = trainer::evaluate_policy<N>(std::make_shared<const RobotModel<N>>(model), info, a.policy, problems, n, a.jobs,
+                                          recording ? &recs : nullptr);
   } else {
   std::atomic<int> next{0}, done{0};
   std::mutex print;
   auto worker = [&] {
     for (int i; (i = next++) < n;) {
       try {
-        results[i] = evaluate_problem(model, FabricParams{}, set.problems[i], opt);
+        results[i] = evaluate_problem(model, FabricParams{}, set.problems[i], opt, recording ? &recs[i] : nullptr);
       } catch (const std::exception& e) {
         errors[i] = e.what();
       }
@@ -168,6 +188,30 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
            ",\"final_keypoint_error\":" + num(r.final_keypoint_error) +
            ",\"goal_clearance\":" + num(r.goal_clearance) + "}";
   };
+  if (recording) {
+    const std::string title = a.problems + " — " + (a.policy.empty() ? "pure fabrics" : "policy " + a.policy) + ", --sim " + a.sim;
+    std::string data = "{\"title\":" + nlohmann::json(title).dump() + ",\"robot\":" + robot_geometry_json(model) + ",\"rollouts\":[";
+    std::vector<double> step_us;
+    for (int i = 0; i < n; ++i) {
+      const Problem& p = set.problems[i];
+      data += (i ? ",\n" : "\n") + recording_json(p, a.without_obstacles ? World() : p.world, record(results[i]), recs[i]);
+      for (double t : recs[i].step_times) step_us.push_back(1e6 * t);
+    }
+    data += "]}\n";
+    const std::string& d = a.record_dir;
+    fabrics::write_file_atomic(d + "/rollouts.json", data);
+    fabrics::write_file_atomic(d + "/viewer.html", viewer::html(three, data));
+    fabrics::write_file_atomic(
+        d + "/summary.svg",
+        plots::bar_chart({title, "", "share of " + std::to_string(s.problems) + " problems", true}, {"success (keypoint)", "success (strict)", "collision"},
+                         {{"rate", "#1f5fbf"}}, {{s.success_keypoint, s.success_strict, s.collision}}));
+    fabrics::write_file_atomic(d + "/step_times.svg",
+                               plots::histogram({std::string(a.policy.empty() ? "fabric step" : "policy step (inference + BPS)") +
+                                                     " wall time, all recorded steps",
+                                                 "µs", "steps", false},
+                                                step_us));
+    if (!a.quiet) std::fprintf(stderr, "fabrics-eval: recorded %d rollouts: %s/viewer.html\n", n, d.c_str());
+  }
   if (!a.records.empty()) {
     std::string text;
     for (const ProblemResult& r : results) text += record(r) + "\n";

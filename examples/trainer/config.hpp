@@ -309,7 +309,9 @@ inline fabrics::KeypointBox keypoints_for(const std::string& robot) {
 /// episode ends (collision or time). reaction_time of the result is the median wall time of one
 /// policy inference plus the BPS update (the fabric's own step time is fabrics-eval's figure).
 template <int N>
-fabrics::ProblemResult rollout_policy(FabricEnv<N>& env, ppo::Policy& policy, const fabrics::Problem& problem) {
+fabrics::ProblemResult rollout_policy(FabricEnv<N>& env, ppo::Policy& policy, const fabrics::Problem& problem,
+                                      fabrics::Recording* rec = nullptr) {
+  env.set_recording(rec);
   Eigen::VectorXf obs = env.reset_to(problem), action(env.act_dim());
   std::vector<double> times;
   times.reserve(env.max_actions());
@@ -323,6 +325,8 @@ fabrics::ProblemResult rollout_policy(FabricEnv<N>& env, ppo::Policy& policy, co
     if (r.terminated || r.truncated || env.result().success_strict) break;  // as evaluate_problem: stop at the goal
     obs = std::move(r.observation);
   }
+  env.set_recording(nullptr);
+  if (rec) rec->step_times.assign(times.begin(), times.end());
   fabrics::ProblemResult res = env.result();
   std::sort(times.begin(), times.end());
   res.reaction_time = times.empty() ? 0 : times[times.size() / 2];
@@ -331,20 +335,23 @@ fabrics::ProblemResult rollout_policy(FabricEnv<N>& env, ppo::Policy& policy, co
 
 /// Rolls the exported policy \p policy_path (with its description \p info) out on the first \p limit
 /// problems of \p problems (all if negative) over \p jobs threads, each with its own environment and
-/// policy copy. Results are in problem order and do not depend on \p jobs.
+/// policy copy. Results are in problem order and do not depend on \p jobs. With \p recordings, each
+/// rollout's motion is recorded there (resized to the problem count).
 template <int N>
 std::vector<fabrics::ProblemResult> evaluate_policy(std::shared_ptr<const fabrics::RobotModel<N>> model, const PolicyInfo& info,
                                                     const std::string& policy_path, const std::vector<fabrics::Problem>& problems,
-                                                    int limit, int jobs) {
+                                                    int limit, int jobs, std::vector<fabrics::Recording>* recordings = nullptr) {
   const int n = limit >= 0 ? std::min<int>(limit, static_cast<int>(problems.size())) : static_cast<int>(problems.size());
   std::vector<fabrics::ProblemResult> results(n);
+  if (recordings) recordings->assign(static_cast<std::size_t>(n), fabrics::Recording());
   std::vector<std::string> errors(std::max(jobs, 1));
   std::atomic<int> next{0};
   auto worker = [&](int w) {
     try {
       FabricEnv<N> env(model, info.env);
       ppo::Policy policy(make_actor(info.network, info.mlp_hidden, info.env, env.obs_dim(), env.act_dim()), policy_path);
-      for (int i; (i = next++) < n;) results[i] = rollout_policy(env, policy, problems[i]);
+      for (int i; (i = next++) < n;)
+        results[i] = rollout_policy(env, policy, problems[i], recordings ? &(*recordings)[static_cast<std::size_t>(i)] : nullptr);
     } catch (const std::exception& e) {
       errors[w] = e.what();
       next = n;

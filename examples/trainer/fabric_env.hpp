@@ -309,6 +309,12 @@ class FabricEnv {
     fabrics::forward_kinematics(*model_, kin_, q_robot_);
     fabrics::sphere_kinematics(*model_, kin_);
     p_prev_ = fabrics::frame_pose(*model_, kin_, frame_).translation();
+    ticks_ = 0;
+    if (rec_) {
+      *rec_ = fabrics::Recording();
+      rec_->dt = rec_every_ / cfg_.control_rate;
+      rec_->add(0.0, kin_, *world_, p_prev_);
+    }
     update_bps();
     map_.mark(cfg_.explore.cell_of(p_prev_));  // the start cell counts as visited (no reward)
     build_observation();
@@ -379,6 +385,12 @@ class FabricEnv {
   [[nodiscard]] const fabrics::FabricController<N>& fabric() const { return fabric_; }
   /// Position of the goal frame after the last step (m).
   [[nodiscard]] const Eigen::Vector3d& ee_position() const { return ee_position_; }
+  /// Records the motion of every following episode into \p rec (null: stop), every \p every fabric
+  /// steps and at a collision; a reset starts the recording anew.
+  void set_recording(fabrics::Recording* rec, int every = 2) {
+    if (every < 1) throw Error("FabricEnv::set_recording: every must be at least 1");
+    rec_ = rec, rec_every_ = every;
+  }
 
  private:
   const fabrics::KinematicsData<N>& current_kin() const { return cfg_.dynamics ? sim_->kinematics_data() : kin_; }
@@ -451,6 +463,8 @@ class FabricEnv {
     state_ = next;
     const Eigen::Isometry3d X = fabrics::frame_pose(*model_, current_kin(), frame_);
     ee_position_ = X.translation();
+    ++ticks_;
+    if (rec_ && (hit || ticks_ % rec_every_ == 0)) rec_->add(ticks_ * dt, current_kin(), *world_, ee_position_);
     if (!measuring) return hit;
     result_.duration += dt;
     if (hit) return true;
@@ -517,6 +531,8 @@ class FabricEnv {
   fabrics::ProblemResult result_;
   fabrics::EvalOptions metrics_;  // thresholds of result_ (keypoint box and threshold from cfg_; strict 1 cm / 15°)
   double bps_seconds_ = 0;
+  fabrics::Recording* rec_ = nullptr;
+  int rec_every_ = 2, ticks_ = 0;
 };
 
 }  // namespace trainer

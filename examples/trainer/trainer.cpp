@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "config.hpp"
+#include "../../tools/plots.hpp"
 
 #ifdef FABRICS_TRAINER_MPI
 #include <ppo/mpi.hpp>
@@ -107,57 +108,6 @@ std::string to_csv(const Row& r) {
          fmt(r.switched) + "," + fmt(r.unique_cells) + "," + fmt(r.mean_return) + "," + fmt(r.policy_loss) + "," +
          fmt(r.value_loss) + "," + fmt(r.entropy) + "," + fmt(r.kl) + "," + fmt(r.lr) + "," + fmt(r.eval_success) + "," +
          fmt(r.eval_collision);
-}
-
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> f;
-  std::stringstream ss(line);
-  for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-  if (!line.empty() && line.back() == ',') f.push_back("");
-  return f;
-}
-
-double field(const std::vector<std::string>& f, std::size_t i) { return i < f.size() && !f[i].empty() ? std::atof(f[i].c_str()) : NAN; }
-
-// The learning curve: training success rate (per update) and evaluation success vs env steps.
-std::string curve_svg(const std::vector<std::string>& rows) {
-  std::vector<double> x, s, ex, es;
-  for (const std::string& line : rows) {
-    const auto f = split(line);
-    const double steps = field(f, 1);
-    if (!std::isnan(field(f, 6))) x.push_back(steps), s.push_back(field(f, 6));
-    if (!std::isnan(field(f, 16))) ex.push_back(steps), es.push_back(field(f, 16));
-  }
-  const double W = 640, H = 360, L = 60, R = 20, T = 30, B = 50;
-  double xmax = 1;
-  for (double v : x) xmax = std::max(xmax, v);
-  for (double v : ex) xmax = std::max(xmax, v);
-  auto px = [&](double v) { return L + (W - L - R) * v / xmax; };
-  auto py = [&](double v) { return H - B - (H - T - B) * std::clamp(v, 0.0, 1.0); };
-  std::string svg = "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"640\" height=\"360\" font-family=\"sans-serif\" font-size=\"12\">\n";
-  svg += "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  for (int k = 0; k <= 4; ++k) {
-    const double v = k / 4.0;
-    svg += "<line x1=\"" + fmt(L) + "\" x2=\"" + fmt(W - R) + "\" y1=\"" + fmt(py(v)) + "\" y2=\"" + fmt(py(v)) +
-           "\" stroke=\"#ddd\"/><text x=\"" + fmt(L - 8) + "\" y=\"" + fmt(py(v) + 4) + "\" text-anchor=\"end\">" +
-           std::to_string(25 * k) + "%</text>\n";
-    svg += "<text x=\"" + fmt(px(xmax * v)) + "\" y=\"" + fmt(H - B + 18) + "\" text-anchor=\"middle\">" + fmt(xmax * v) + "</text>\n";
-  }
-  svg += "<text x=\"" + fmt((L + W - R) / 2) + "\" y=\"" + fmt(H - 10) + "\" text-anchor=\"middle\">policy steps</text>\n";
-  svg += "<text x=\"" + fmt(L) + "\" y=\"18\">success rate: training episodes (grey), held-out evaluation (blue)</text>\n";
-  auto polyline = [&](const std::vector<double>& xs, const std::vector<double>& ys, const char* colour, double width) {
-    if (xs.empty()) return;
-    svg += "<polyline fill=\"none\" stroke=\"" + std::string(colour) + "\" stroke-width=\"" + fmt(width) + "\" points=\"";
-    for (std::size_t i = 0; i < xs.size(); ++i) svg += fmt(px(xs[i])) + "," + fmt(py(ys[i])) + " ";
-    svg += "\"/>\n";
-  };
-  polyline(x, s, "#999", 1);
-  polyline(ex, es, "#1f5fbf", 2.5);
-  for (std::size_t i = 0; i < ex.size(); ++i)
-    svg += "<circle cx=\"" + fmt(px(ex[i])) + "\" cy=\"" + fmt(py(es[i])) + "\" r=\"3\" fill=\"#1f5fbf\"/>\n";
-  svg += "<line x1=\"" + fmt(L) + "\" x2=\"" + fmt(L) + "\" y1=\"" + fmt(T) + "\" y2=\"" + fmt(H - B) + "\" stroke=\"black\"/>\n";
-  svg += "<line x1=\"" + fmt(L) + "\" x2=\"" + fmt(W - R) + "\" y1=\"" + fmt(H - B) + "\" y2=\"" + fmt(H - B) + "\" stroke=\"black\"/>\n";
-  return svg + "</svg>\n";
 }
 
 std::string read_text(const std::string& path) {
@@ -283,7 +233,7 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
     std::string text = std::string(kHeader) + "\n";
     for (const auto& r : rows) text += r + "\n";
     fabrics::write_file_atomic(csv_path, text);
-    fabrics::write_file_atomic(a.out + "/curve.svg", curve_svg(rows));
+    fabrics::write_file_atomic(a.out + "/curve.svg", plots::training_curve(text));
   };
   auto export_policy = [&] {
     if (!root) return;

@@ -20,6 +20,7 @@
 #include <fabrics/controller.hpp>
 #include <fabrics/robot/kinematics.hpp>
 #include <fabrics/sim/problem_set.hpp>
+#include <fabrics/sim/recording.hpp>
 #include <fabrics/sim/scenes.hpp>
 #include <fabrics/sim/simulator.hpp>
 #include <fabrics/world/collision.hpp>
@@ -98,10 +99,11 @@ inline void record_pose(ProblemResult& r, Eigen::Vector3d& p_prev, const Eigen::
     r.success_strict = true, r.time_to_goal = t;
 }
 
-/// Rolls out \p problem with a FabricController of \p params on \p model.
+/// Rolls out \p problem with a FabricController of \p params on \p model. With \p rec, the motion is
+/// recorded every \p record_every control ticks (and at the first and last) for replay.
 template <int N>
 ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& params, const Problem& problem,
-                               const EvalOptions& opt) {
+                               const EvalOptions& opt, Recording* rec = nullptr, int record_every = 2) {
   if (static_cast<int>(problem.start.size()) != N)
     throw Error("evaluate_problem '" + problem.name + "': start has " + std::to_string(problem.start.size()) + " values, expected " + std::to_string(N));
   ProblemResult r;
@@ -131,6 +133,11 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
   }
   forward_kinematics(model, kin, q_robot);
   Eigen::Vector3d p_prev = frame_pose(model, kin, frame).translation();
+  if (rec) {
+    *rec = Recording();
+    rec->dt = record_every * dt;
+    rec->add(0.0, kin, world, p_prev);
+  }
   // Goal metrics from kinematics already placed at the robot's state (no second pass).
   auto measure = [&](const KinematicsData<N>& at, double t) {
     record_pose(r, p_prev, frame_pose(model, at, frame), problem.goal.X_BG, t, opt);
@@ -167,10 +174,17 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
     }
     s = next;
     r.duration = (tick + 1) * dt;
+    const KinematicsData<N>& at = opt.dynamics ? sim.kinematics_data() : kin;
+    if (rec && (hit || (tick + 1) % record_every == 0 || tick + 1 == ticks))
+      rec->add(r.duration, at, world, frame_pose(model, at, frame).translation());
     if (hit) break;  // a collision ends the rollout: nothing after it counts
-    measure(opt.dynamics ? sim.kinematics_data() : kin, r.duration);
-    if (r.success_strict) break;
+    measure(at, r.duration);
+    if (r.success_strict) {
+      if (rec && (tick + 1) % record_every != 0 && tick + 1 != ticks) rec->add(r.duration, at, world, frame_pose(model, at, frame).translation());
+      break;
+    }
   }
+  if (rec) rec->step_times = step_times;
   std::sort(step_times.begin(), step_times.end());
   r.reaction_time = step_times.empty() ? 0 : step_times[step_times.size() / 2];
   return r;
