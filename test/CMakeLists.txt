@@ -87,7 +87,9 @@ add_test(NAME tools.eval_cli
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli.cmake)
 
 # The rollout viewer and SVG plots (three.js from tools/node_modules), and the viewer in headless Chromium.
+set(FABRICS_HAVE_THREE OFF)
 if(EXISTS ${FABRICS_THREE_JS})
+  set(FABRICS_HAVE_THREE ON)
   add_test(NAME tools.viewer
            COMMAND ${CMAKE_COMMAND} -DSCENES=$<TARGET_FILE:fabrics-scenes> -DEVAL=$<TARGET_FILE:fabrics-eval>
                    -DVIEW=$<TARGET_FILE:fabrics-view> -DPLOT=$<TARGET_FILE:fabrics-plot> -DWORK=${CMAKE_CURRENT_BINARY_DIR}
@@ -116,7 +118,8 @@ catch_discover_tests(fabrics_trainer_tests)
 if(FABRICS_BUILD_EXAMPLES)  # the trainer CLI, its --resume and fabrics-eval --policy end to end
   add_test(NAME tools.trainer_cli
            COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DSCENES=$<TARGET_FILE:fabrics-scenes>
-                   -DEVAL=$<TARGET_FILE:fabrics-eval> -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/trainer_cli.cmake)
+                   -DEVAL=$<TARGET_FILE:fabrics-eval> -DWORK=${CMAKE_CURRENT_BINARY_DIR} -DHAVE_THREE=${FABRICS_HAVE_THREE}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/trainer_cli.cmake)
   set_tests_properties(tools.trainer_cli PROPERTIES TIMEOUT 300)
   if(TARGET fabrics::ppo_mpi AND MPIEXEC_EXECUTABLE)  # mpirun -np 2 trainer ≡ trainer with twice the envs
     list(JOIN FABRICS_MPIEXEC_FLAGS " " mpi_flags)

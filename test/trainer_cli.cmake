@@ -51,6 +51,20 @@ string(JSON np GET "${summary}" problems)
 if(NOT np EQUAL 2)
   message(FATAL_ERROR "fabrics-eval --policy evaluated ${np} problems, expected 2")
 endif()
+# The policy's rollouts recorded for the viewer (where three.js is installed): every policy step's
+# 30 fabric steps are frames, and the recording ends where the rollout ended.
+if(HAVE_THREE)
+  execute_process(COMMAND ${EVAL} --problems ${D}/val.json --policy ${D}/run/policy.safetensors --sim ideal --quiet --record ${D}/rec
+                  RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0 OR NOT EXISTS ${D}/rec/viewer.html)
+    message(FATAL_ERROR "fabrics-eval --policy --record failed: ${err}")
+  endif()
+  file(READ ${D}/rec/rollouts.json data)
+  string(JSON frames GET "${data}" rollouts 0 frames)
+  if(frames LESS 16)  # at least one policy step: 30 fabric steps, every 2nd recorded
+    message(FATAL_ERROR "policy recording has ${frames} frames")
+  endif()
+endif()
 file(WRITE ${D}/bad.json "{\"envz\": 3}")
 execute_process(COMMAND ${TRAINER} --config ${D}/bad.json --out ${D}/bad RESULT_VARIABLE rc ERROR_VARIABLE err)
 if(rc EQUAL 0 OR NOT err MATCHES "unknown field 'envz'")

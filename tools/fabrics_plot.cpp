@@ -52,9 +52,10 @@ double number(const nlohmann::json& j, const std::string& path, const char* key)
   return j[key].is_number() ? j[key].get<double>() : static_cast<double>(NAN);
 }
 
+// File name without directory and extensions (".result.json" included).
 std::string stem(const std::string& path) {
-  std::string s = path.substr(path.find_last_of('/') + 1);
-  return s.substr(0, s.rfind('.'));
+  const std::string s = path.substr(path.find_last_of('/') + 1);
+  return s.substr(0, s.find('.'));
 }
 
 }  // namespace

@@ -29,14 +29,14 @@ namespace {
   std::exit(2);
 }
 
-nlohmann::json load(const std::string& path) {
+nlohmann::ordered_json load(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw fabrics::Error("cannot open '" + path + "'");
   std::stringstream ss;
   ss << in.rdbuf();
-  nlohmann::json j;
+  nlohmann::ordered_json j;
   try {
-    j = nlohmann::json::parse(ss.str());
+    j = nlohmann::ordered_json::parse(ss.str());
   } catch (const std::exception& e) {
     throw fabrics::Error("'" + path + "': not JSON: " + e.what());
   }
@@ -77,9 +77,9 @@ int main(int argc, char** argv) {
   if (inputs.empty()) usage("no rollouts file given");
   if (out.empty()) usage("--out is required");
   try {
-    nlohmann::json all = load(inputs[0]);
+    nlohmann::ordered_json all = load(inputs[0]);
     for (std::size_t f = 1; f < inputs.size(); ++f) {
-      nlohmann::json more = load(inputs[f]);
+      nlohmann::ordered_json more = load(inputs[f]);
       if (more["robot"] != all["robot"])
         throw fabrics::Error("'" + inputs[f] + "': recorded with robot '" + more["robot"].value("name", "?") + "', '" + inputs[0] +
                              "' with '" + all["robot"].value("name", "?") + "' (one robot per page)");

@@ -64,7 +64,7 @@ inline std::string label(double v, bool percent) {
 
 // Frame of a W × H chart with margins; maps data to pixels.
 struct Frame {
-  double W = 640, H = 360, L = 64, R = 20, T = 34, B = 50;
+  double W = 640, H = 380, L = 64, R = 20, T = 52, B = 50;
   double x0 = 0, x1 = 1, y0 = 0, y1 = 1;
   double px(double x) const { return L + (W - L - R) * (x - x0) / (x1 - x0); }
   double py(double y) const { return H - B - (H - T - B) * (y - y0) / (y1 - y0); }
@@ -95,8 +95,8 @@ inline std::string legend(const Frame& fr, const std::vector<std::pair<std::stri
   double x = fr.W - fr.R;
   for (auto it = entries.rbegin(); it != entries.rend(); ++it) {
     x -= 14 + 7.0 * static_cast<double>(it->first.size()) + 12;
-    s += "<rect x=\"" + f(x) + "\" y=\"" + f(fr.T - 12) + "\" width=\"10\" height=\"10\" fill=\"" + it->second + "\"/><text x=\"" +
-         f(x + 14) + "\" y=\"" + f(fr.T - 3) + "\">" + esc(it->first) + "</text>\n";
+    s += "<rect x=\"" + f(x) + "\" y=\"" + f(fr.T - 26) + "\" width=\"10\" height=\"10\" fill=\"" + it->second + "\"/><text x=\"" +
+         f(x + 14) + "\" y=\"" + f(fr.T - 17) + "\">" + esc(it->first) + "</text>\n";
   }
   return s;
 }
@@ -144,7 +144,12 @@ inline std::string bar_chart(const Axes& ax, const std::vector<std::string>& cat
                              const std::vector<std::vector<double>>& values) {
   detail::Frame fr;
   fr.W = std::max(640.0, 110.0 * static_cast<double>(categories.size()) + 90);
-  fr.B = 70;
+  std::size_t longest = 0;
+  for (const std::string& c : categories) longest = std::max(longest, c.size());
+  const bool slanted = 7.0 * static_cast<double>(longest) > 100.0;  // labels wider than a group: slant them
+  fr.B = slanted ? 40 + 5.0 * static_cast<double>(longest) : 60;
+  fr.H += fr.B - 50;
+  if (slanted) fr.L = std::max(fr.L, 5.5 * static_cast<double>(longest));
   if (!ax.percent) {
     double hi = 1e-12;
     for (const auto& v : values)
@@ -167,8 +172,9 @@ inline std::string bar_chart(const Axes& ax, const std::vector<std::string>& cat
       svg += "<text x=\"" + detail::f(x + bar / 2 - 1) + "\" y=\"" + detail::f(y - 3) + "\" text-anchor=\"middle\" font-size=\"10\">" +
              detail::label(v, ax.percent) + "</text>\n";
     }
-    svg += "<text x=\"" + detail::f(g0 + 0.4 * group) + "\" y=\"" + detail::f(fr.H - fr.B + 16) + "\" text-anchor=\"middle\">" +
-           detail::esc(categories[c]) + "</text>\n";
+    const double lx = g0 + 0.4 * group, ly = fr.H - fr.B + 16;
+    svg += "<text x=\"" + detail::f(lx) + "\" y=\"" + detail::f(ly) + "\" text-anchor=\"" + (slanted ? "end" : "middle") + "\"" +
+           (slanted ? " transform=\"rotate(-30 " + detail::f(lx) + " " + detail::f(ly) + ")\"" : "") + ">" + detail::esc(categories[c]) + "</text>\n";
   }
   return svg + detail::axes_lines(fr) + detail::legend(fr, series) + "</svg>\n";
 }
