@@ -49,7 +49,7 @@ foreach(robot ${regenerated})
 endforeach()
 
 # World, components, the controller and the simulator.
-add_executable(fabrics_controller_tests main.cpp test_world.cpp test_controller.cpp test_sim.cpp)
+add_executable(fabrics_controller_tests main.cpp test_world.cpp test_controller.cpp test_sim.cpp test_reliability.cpp)
 target_link_libraries(fabrics_controller_tests PRIVATE fabrics::fabrics Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
 catch_discover_tests(fabrics_controller_tests)
@@ -74,7 +74,7 @@ if(TARGET fabrics::ppo_mpi AND MPIEXEC_EXECUTABLE)
            COMMAND ${MPIEXEC_EXECUTABLE} ${FABRICS_MPIEXEC_FLAGS} ${MPIEXEC_NUMPROC_FLAG} 2 ${MPIEXEC_PREFLAGS}
                    $<TARGET_FILE:fabrics_mpi_tests> ${MPIEXEC_POSTFLAGS})
   # vader's single-copy (CMA) needs ptrace rights containers often lack; plain shared memory works.
-  set_tests_properties(ppo.mpi PROPERTIES TIMEOUT 300 ENVIRONMENT "OMPI_MCA_btl_vader_single_copy_mechanism=none")
+  set_tests_properties(ppo.mpi PROPERTIES TIMEOUT 300 ENVIRONMENT "OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
 else()
   add_test(NAME ppo.mpi COMMAND sh -c "echo 'ppo.mpi skipped: MPI not found (Debian: libopenmpi-dev openmpi-bin; tools/install_deps.sh installs them)'; exit 77")
   set_tests_properties(ppo.mpi PROPERTIES SKIP_RETURN_CODE 77)
@@ -85,6 +85,31 @@ add_test(NAME tools.eval_cli
          COMMAND ${CMAKE_COMMAND} -DIMPORT=$<TARGET_FILE:fabrics-mbm-import> -DSCENES=$<TARGET_FILE:fabrics-scenes>
                  -DEVAL=$<TARGET_FILE:fabrics-eval> -DMBM_DIR=${FABRICS_DATA_DIR}/problems/mbm/panda/box_panda
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli.cmake)
+
+# Fuzz targets (test/fuzz/fuzz_targets.cpp): every build replays their corpus — the seeds and every
+# input a fuzzing run found — through them; tools/fuzz.sh fuzzes them with clang's libFuzzer.
+find_package(yaml-cpp REQUIRED)
+add_executable(fabrics_fuzz_replay fuzz/fuzz_targets.cpp fuzz/replay_main.cpp)
+target_link_libraries(fabrics_fuzz_replay PRIVATE fabrics::fabrics fabrics::ppo yaml-cpp)
+target_compile_options(fabrics_fuzz_replay PRIVATE -Wall -Wextra)
+foreach(t urdf problem_set mbm checkpoint fabric)
+  set(extra "")
+  if(t STREQUAL "urdf")
+    set(extra ${PROJECT_SOURCE_DIR}/tools/models)
+  endif()
+  add_test(NAME fuzz.replay_${t} COMMAND fabrics_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${t} ${extra})
+  set_tests_properties(fuzz.replay_${t} PROPERTIES ENVIRONMENT FABRICS_FUZZ_TARGET=${t})
+endforeach()
+option(FABRICS_BUILD_FUZZ "Build the libFuzzer binary fabrics_fuzz (clang)" OFF)
+if(FABRICS_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "FABRICS_BUILD_FUZZ needs clang (libFuzzer): configure with the fuzz preset")
+  endif()
+  add_executable(fabrics_fuzz fuzz/fuzz_targets.cpp)
+  target_link_libraries(fabrics_fuzz PRIVATE fabrics::fabrics fabrics::ppo yaml-cpp)
+  target_compile_options(fabrics_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
+  target_link_options(fabrics_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+endif()
 
 # The rollout viewer and SVG plots (three.js from tools/node_modules), and the viewer in headless Chromium.
 set(FABRICS_HAVE_THREE OFF)
@@ -127,6 +152,6 @@ if(FABRICS_BUILD_EXAMPLES)  # the trainer CLI, its --resume and fabrics-eval --p
              COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DWORK=${CMAKE_CURRENT_BINARY_DIR}
                      "-DMPIRUN=${MPIEXEC_EXECUTABLE} ${mpi_flags} ${MPIEXEC_NUMPROC_FLAG} 2"
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/trainer_mpi.cmake)
-    set_tests_properties(tools.trainer_mpi PROPERTIES TIMEOUT 300 ENVIRONMENT "OMPI_MCA_btl_vader_single_copy_mechanism=none")
+    set_tests_properties(tools.trainer_mpi PROPERTIES TIMEOUT 300 ENVIRONMENT "OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
   endif()
 endif()

@@ -6,7 +6,11 @@
 #include <ppo/envs/pendulum.hpp>
 #include <ppo/ppo.hpp>
 
+#include <dirent.h>
+#include <sys/resource.h>
+
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -308,6 +312,57 @@ TEST_CASE("Checkpoints round-trip; corrupt files are refused; writes are atomic"
   REQUIRE_THROWS_AS(a.save_checkpoint("/nonexistent-dir/ckpt.safetensors"), ppo::Error);
   REQUIRE(read_all(path) == good);
   std::remove(path.c_str());
+}
+
+TEST_CASE("Checkpoints: a corrupt one beside a good one, and a full disk while saving", "[ppo][checkpoint][edge]") {
+  auto a = small_trainer(1, 21);
+  a.update();
+  const std::string good_path = temp_path("good.safetensors"), bad_path = temp_path("corrupt.safetensors");
+  a.save_checkpoint(good_path);
+  const std::string good = read_all(good_path);
+  // Truncated and bit-flipped copies next to it: refused by name, the good file untouched and still loadable.
+  for (const std::string& bytes : {good.substr(0, good.size() / 2), std::string(good).replace(good.size() - 64, 8, "\xff\xff\xff\xff\xff\xff\xff\x7f")}) {
+    write_all(bad_path, bytes);
+    auto b = small_trainer(1, 22);
+    try {
+      b.load_checkpoint(bad_path);
+      // a flipped weight that still parses must be refused as non-finite, or load as finite values
+      CHECK(b.model().params().allFinite());
+    } catch (const ppo::Error& e) {
+      CHECK(std::string(e.what()).find(bad_path) != std::string::npos);
+    }
+    CHECK(read_all(good_path) == good);
+    b.load_checkpoint(good_path);
+    CHECK(b.model().params() == a.model().params());
+  }
+  // Disk full: a file-size limit below the checkpoint's size makes the write fail (EFBIG, as ENOSPC
+  // would); the save throws, the previous checkpoint is intact and no temporary file is left.
+  a.update();
+  struct rlimit old;
+  REQUIRE(::getrlimit(RLIMIT_FSIZE, &old) == 0);
+  void (*previous)(int) = std::signal(SIGXFSZ, SIG_IGN);
+  struct rlimit small = old;
+  small.rlim_cur = 1024;
+  REQUIRE(::setrlimit(RLIMIT_FSIZE, &small) == 0);
+  bool threw = false;
+  try {
+    a.save_checkpoint(good_path);
+  } catch (const ppo::Error&) {
+    threw = true;
+  }
+  ::setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, previous);
+  CHECK(threw);
+  CHECK(read_all(good_path) == good);
+  const std::string dir = ".";
+  bool leftover = false;
+  if (DIR* d = ::opendir(dir.c_str())) {
+    while (dirent* e = ::readdir(d)) leftover |= std::string(e->d_name).rfind(good_path + ".tmp", 0) == 0;
+    ::closedir(d);
+  }
+  CHECK_FALSE(leftover);
+  std::remove(good_path.c_str());
+  std::remove(bad_path.c_str());
 }
 
 TEST_CASE("Policy export: ppo::Policy reproduces the trainer's deterministic action without allocating", "[ppo][policy]") {

@@ -53,6 +53,7 @@ TEST_CASE("simulator: passive energy is conserved without gravity (first-order i
 TEST_CASE("simulator: a free-falling unactuated arm matches direct ABA integration", "[sim]") {
   const RobotModel<7>& m = bundled_panda();
   SimParams<7> p;
+  p.joint_stops = false;  // the integrator alone (the arm falls through its limits)
   p.joint_damping = p.joint_friction = p.collisions = false;
   Simulator<7> sim(m, p);
   Vec<7> q = m.q_neutral, qd = Vec<7>::Zero();

@@ -15,6 +15,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "mbm_yaml.hpp"
+
 #include <cstdio>
 #include <cstdlib>
 #include <dirent.h>
@@ -31,52 +33,6 @@ namespace {
                "       fabrics-mbm-import --scene-dir DIR --out FILE.json --urdf FILE --base LINK --tip LINK [--frame NAME] [--name ROBOT]\n",
                why.c_str());
   std::exit(2);
-}
-
-Eigen::Isometry3d pose_of(const YAML::Node& p, const std::string& at) {
-  const YAML::Node pos = p["position"], ori = p["orientation"];
-  if (!pos || !pos.IsSequence() || pos.size() != 3) throw fabrics::Error(at + ": 'position' must be 3 numbers");
-  if (!ori || !ori.IsSequence() || ori.size() != 4) throw fabrics::Error(at + ": 'orientation' must be 4 numbers [x, y, z, w]");
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.translation() = Eigen::Vector3d(pos[0].as<double>(), pos[1].as<double>(), pos[2].as<double>());
-  Eigen::Quaterniond q(ori[3].as<double>(), ori[0].as<double>(), ori[1].as<double>(), ori[2].as<double>());
-  if (!(q.norm() > 0.5)) throw fabrics::Error(at + ": degenerate quaternion");
-  X.linear() = q.normalized().toRotationMatrix();
-  return X;
-}
-
-fabrics::World read_scene(const std::string& path) {
-  const YAML::Node root = YAML::LoadFile(path);
-  fabrics::World w;
-  const YAML::Node objects = root["world"]["collision_objects"];
-  if (!objects) return w;
-  for (std::size_t i = 0; i < objects.size(); ++i) {
-    const YAML::Node o = objects[i];
-    const std::string at = path + ": collision_objects[" + std::to_string(i) + "] ('" + o["id"].as<std::string>("") + "')";
-    const Eigen::Isometry3d X_obj = o["pose"] ? pose_of(o["pose"], at + ": pose") : Eigen::Isometry3d::Identity();
-    const YAML::Node prims = o["primitives"], poses = o["primitive_poses"];
-    if (!prims) continue;
-    if (!poses || poses.size() != prims.size()) throw fabrics::Error(at + ": primitives and primitive_poses differ in number");
-    for (std::size_t k = 0; k < prims.size(); ++k) {
-      const std::string pat = at + ": primitives[" + std::to_string(k) + "]";
-      const std::string type = prims[k]["type"].as<std::string>("");
-      const YAML::Node d = prims[k]["dimensions"];
-      const Eigen::Isometry3d X = X_obj * pose_of(poses[k], pat);
-      if (type == "box") {
-        if (!d || d.size() != 3) throw fabrics::Error(pat + ": box dimensions must be [x, y, z]");
-        w.add(fabrics::Obstacle::box(Eigen::Vector3d(d[0].as<double>(), d[1].as<double>(), d[2].as<double>()), X));
-      } else if (type == "cylinder") {
-        if (!d || d.size() != 2) throw fabrics::Error(pat + ": cylinder dimensions must be [height, radius]");
-        w.add(fabrics::Obstacle::cylinder(d[1].as<double>(), d[0].as<double>(), X));
-      } else if (type == "sphere") {
-        if (!d || d.size() != 1) throw fabrics::Error(pat + ": sphere dimensions must be [radius]");
-        w.add(fabrics::Obstacle::sphere(d[0].as<double>(), X.translation()));
-      } else {
-        throw fabrics::Error(pat + ": unsupported primitive type '" + type + "'");
-      }
-    }
-  }
-  return w;
 }
 
 template <int N>
@@ -104,19 +60,15 @@ fabrics::ProblemSet import(const fabrics::RobotModel<N>& model, const std::strin
     const std::string req_path = dir + "/request" + id + ".yaml";
     Problem p;
     p.name = base + "-" + id;
-    p.world = read_scene(dir + "/scene" + id + ".yaml");
-    const YAML::Node req = YAML::LoadFile(req_path);
-    std::map<std::string, double> start, goal;
-    const YAML::Node js = req["start_state"]["joint_state"];
-    for (std::size_t i = 0; i < js["name"].size(); ++i) start[js["name"][i].as<std::string>()] = js["position"][i].as<double>();
-    for (const YAML::Node& c : req["goal_constraints"][0]["joint_constraints"])
-      goal[c["joint_name"].as<std::string>()] = c["position"].as<double>();
+    p.world = mbm::read_scene(dir + "/scene" + id + ".yaml");
+    const mbm::Request req = mbm::read_request(req_path);
+    const std::map<std::string, double>&start = req.start, &goal = req.goal;
     Vec<N> q0, q1;
     for (int j = 0; j < N; ++j) {
       const std::string& jn = model.joint_names[j];
       if (!start.count(jn)) throw Error(req_path + ": start_state has no joint '" + jn + "'");
       if (!goal.count(jn)) throw Error(req_path + ": goal_constraints have no joint '" + jn + "'");
-      q0[j] = start[jn], q1[j] = goal[jn];
+      q0[j] = start.at(jn), q1[j] = goal.at(jn);
     }
     forward_kinematics(model, kin, q1);
     p.start.assign(q0.data(), q0.data() + N);

@@ -22,9 +22,11 @@ inline void write_file_atomic(const std::string& path, const std::string& bytes)
   if (!f) throw Error(path + ": cannot write (cannot create '" + tmp + "': " + std::strerror(errno) + ")");
   const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() && std::fflush(f) == 0 &&
                   ::fsync(::fileno(f)) == 0;
+  const int err = ok ? 0 : errno;
   if (std::fclose(f) != 0 || !ok) {
+    const std::string why = std::strerror(ok ? errno : err);
     std::remove(tmp.c_str());
-    throw Error(path + ": writing '" + tmp + "' failed");
+    throw Error(path + ": writing '" + tmp + "' failed (" + why + "); the previous file is untouched");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const std::string why = std::strerror(errno);

@@ -208,10 +208,12 @@ inline void write_file_atomic(const std::string& path, const std::string& bytes)
   if (!f) throw Error("cannot write '" + path + "': cannot create '" + tmp + "': " + std::strerror(errno));
   const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() && std::fflush(f) == 0 &&
                   ::fsync(::fileno(f)) == 0;
+  const int err = ok ? 0 : errno;
   const bool closed = std::fclose(f) == 0;
   if (!ok || !closed) {
+    const std::string why = std::strerror(ok ? errno : err);
     std::remove(tmp.c_str());
-    throw Error("cannot write '" + path + "': writing '" + tmp + "' failed");
+    throw Error("cannot write '" + path + "': writing '" + tmp + "' failed (" + why + "); the previous file is untouched");
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const std::string why = std::strerror(errno);

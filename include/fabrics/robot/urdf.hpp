@@ -155,6 +155,15 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
   }
   const urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDFFile(path);
   if (!urdf) throw Error(who + ": not a valid URDF (urdfdom could not parse it)" + internal::diagnose_urdf(path));
+  // urdfdom links hold their children by shared_ptr: a parent loop in the file (which it accepts)
+  // is a reference cycle. Break every link's child lists when done, loaded or not, so nothing leaks.
+  struct BreakCycles {
+    const urdf::ModelInterfaceSharedPtr& m;
+    ~BreakCycles() {
+      for (auto& kv : m->links_)
+        if (kv.second) kv.second->child_links.clear(), kv.second->child_joints.clear();
+    }
+  } break_cycles{urdf};
   const urdf::LinkConstSharedPtr base = urdf->getLink(base_link);
   if (!base) throw Error(who + ": unknown base link '" + base_link + "'");
   const urdf::LinkConstSharedPtr tip = urdf->getLink(tip_link);
@@ -165,6 +174,8 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
   for (urdf::LinkConstSharedPtr l = tip; l != base; l = l->getParent()) {
     if (!l->parent_joint || !l->getParent())
       throw Error(who + ": tip link '" + tip_link + "' is not below base link '" + base_link + "'");
+    if (chain.size() > urdf->links_.size())  // a parent cycle urdfdom let through
+      throw Error(who + ": the links above '" + tip_link + "' form a loop (link '" + l->name + "')");
     chain.insert(chain.begin(), l->parent_joint);
   }
   std::set<std::string> chain_joints;

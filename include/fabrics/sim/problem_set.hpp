@@ -155,14 +155,27 @@ inline Obstacle parse_obstacle(const nlohmann::json& j, const std::string& at) {
 }
 }  // namespace internal
 
+namespace internal {
+inline ProblemSet parse_problem_set_json(const nlohmann::json& root, const std::string& what);
+}  // namespace internal
+
 /// Parses problem-set JSON \p text; \p what (a file name) prefixes every error.
 inline ProblemSet parse_problem_set(const std::string& text, const std::string& what) {
   nlohmann::json root;
   try {
     root = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // syntax, and numbers out of range
     throw Error(what + ": malformed JSON: " + e.what());
   }
+  try {
+    return internal::parse_problem_set_json(root, what);
+  } catch (const nlohmann::json::exception& e) {  // a value of the wrong type the checks let through
+    throw Error(what + ": " + e.what());
+  }
+}
+
+namespace internal {
+inline ProblemSet parse_problem_set_json(const nlohmann::json& root, const std::string& what) {
   ProblemSet set;
   const nlohmann::json& robot = internal::json_field(root, "robot", what);
   if (!robot.is_string() || robot.get<std::string>().empty()) throw Error(what + ": field 'robot' must be a non-empty string");
@@ -198,6 +211,8 @@ inline ProblemSet parse_problem_set(const std::string& text, const std::string& 
   }
   return set;
 }
+
+}  // namespace internal
 
 /// Loads and validates the problem set at \p path (throws fabrics::Error naming the file, problem, field).
 inline ProblemSet load_problem_set(const std::string& path) {

@@ -30,6 +30,11 @@ struct SimParams {
   double friction_velocity = 0.01;  ///< v_s (rad/s): smoothing of the friction sign, avoids chatter.
   bool torque_limits = true;        ///< Clamp commanded torques to ±τ_max.
   bool collisions = true;           ///< Run the FCL collision monitor every step.
+  /// Hard joint end stops at the position limits, as on the hardware: a joint reaching its limit
+  /// stops there (inelastic: its velocity into the stop is removed). Without them a joint driven
+  /// past its limit keeps going, and a long random-torque run can spin the arm up until the
+  /// explicit integration blows up (then step() throws).
+  bool joint_stops = true;
   /// PD gains of the computed-torque tracker (1/s², 1/s): critically damped, ω = 40 rad/s, well
   /// below the 1 kHz rate and above the fabric's 60 Hz updates.
   Vec<N> kp = Vec<N>::Constant(1600.0);
@@ -121,6 +126,11 @@ class Simulator {
     time_ += h;
     if (!q_.allFinite() || !qd_.allFinite()) throw Error("Simulator::step: the state became non-finite");
     report_.position_limit = (q_.array() < model_->q_min.array()).any() || (q_.array() > model_->q_max.array()).any();
+    if (params_.joint_stops && report_.position_limit)
+      for (int i = 0; i < N; ++i) {
+        if (q_[i] > model_->q_max[i]) q_[i] = model_->q_max[i], qd_[i] = std::min(qd_[i], 0.0);
+        if (q_[i] < model_->q_min[i]) q_[i] = model_->q_min[i], qd_[i] = std::max(qd_[i], 0.0);
+      }
     if (world_) world_->advance(h);
     if (params_.collisions) {
       forward_kinematics(*model_, dyn_.kin, q_);
