@@ -15,10 +15,13 @@ bin=build/fuzz/test/fabrics_fuzz
 out=build/fuzz/runs
 rm -rf "$out"
 run() {
-  local t=$1 extra=()
-  [ "$t" = urdf ] && extra=(tools/models)
+  local t=$1 extra=() leaks=1
+  # urdfdom 3.0.1 leaks its partial model when a file's link tree fails to build ("Failed to build
+  # tree: child link ... not found", urdf_parser/src/model.cpp:252) before fabrics sees it; leak
+  # checking is off for that target only (test/fuzz/corpus/urdf/regress-urdfdom-leak.urdf).
+  [ "$t" = urdf ] && extra=(tools/models) && leaks=0
   mkdir -p "$out/$t/corpus"
-  if FABRICS_FUZZ_TARGET=$t ASAN_OPTIONS=detect_leaks=1 "$bin" "$out/$t/corpus" "test/fuzz/corpus/$t" "${extra[@]}" \
+  if FABRICS_FUZZ_TARGET=$t ASAN_OPTIONS=detect_leaks=$leaks "$bin" "$out/$t/corpus" "test/fuzz/corpus/$t" "${extra[@]}" \
       -seed="${FABRICS_FUZZ_SEED:-1}" -max_total_time="$secs" -max_len=16384 -timeout=10 -rss_limit_mb=2048 -artifact_prefix="$out/$t/" \
       -print_final_stats=1 >"$out/$t/log.txt" 2>&1; then
     echo "fuzz $t: ok, $(grep -o 'number_of_executed_units: [0-9]*' "$out/$t/log.txt" | grep -o '[0-9]*$') inputs in ${secs} s," \
