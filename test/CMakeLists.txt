@@ -1,13 +1,27 @@
 find_package(Catch2 2.13 REQUIRED)
 include(Catch)
 
+# FABRICS_SANITIZE: every test executable (the Catch2 suites and the fuzz-corpus replay, and with them
+# the header-only library they instantiate) is built with AddressSanitizer + UndefinedBehaviorSanitizer;
+# any report aborts the test. The command-line tools their end-to-end tests drive stay plain (they
+# are thin wrappers over the same headers, and sanitizing them would double the build). The test
+# preset turns it on: it is what tools/run_tests.sh and CI run.
+option(FABRICS_SANITIZE "Build the test executables with ASan + UBSan" OFF)
+function(fabrics_test_target target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra)
+  if(FABRICS_SANITIZE)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
+  endif()
+endfunction()
+
 # One executable for the core: heavy templates instantiated once per test binary.
 add_executable(fabrics_core_tests main.cpp test_core_spec.cpp test_core_terms.cpp test_core_fabric.cpp
                                   test_instantiations.cpp)
 target_link_libraries(fabrics_core_tests PRIVATE fabrics::core Catch2::Catch2)
 # Eigen's malloc guard armed and its assertions throwing, in every TU of the binary (see eigen_config.hpp).
-target_compile_options(fabrics_core_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp
-                                                  -Wall -Wextra)
+target_compile_options(fabrics_core_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
+fabrics_test_target(fabrics_core_tests)
 catch_discover_tests(fabrics_core_tests)
 
 # Packaging: install into a temporary prefix, then build and run a consumer project against it.
@@ -19,7 +33,8 @@ set_tests_properties(packaging.find_package_consumer PROPERTIES TIMEOUT 600)
 # Robot models, kinematics, dynamics, URDF loading (links FCL and urdfdom through fabrics::fabrics).
 add_executable(fabrics_robot_tests main.cpp test_robot_kinematics.cpp test_robot_dynamics.cpp test_robot_models.cpp)
 target_link_libraries(fabrics_robot_tests PRIVATE fabrics::fabrics Catch2::Catch2)
-target_compile_options(fabrics_robot_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
+target_compile_options(fabrics_robot_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
+fabrics_test_target(fabrics_robot_tests)
 # Third-party robot data is read from ../shared/data (never copied into the tree); tests tagged
 # [data] need it and are left out, with a warning, where it is absent.
 set(FABRICS_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the shared third-party robot data")
@@ -51,20 +66,22 @@ endforeach()
 # World, components, the controller and the simulator.
 add_executable(fabrics_controller_tests main.cpp test_world.cpp test_controller.cpp test_sim.cpp test_reliability.cpp)
 target_link_libraries(fabrics_controller_tests PRIVATE fabrics::fabrics Catch2::Catch2)
-target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
+target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
+fabrics_test_target(fabrics_controller_tests)
 catch_discover_tests(fabrics_controller_tests)
 
 # ppo: networks, losses, optimiser, checkpoints, the Pendulum learning test (Eigen only).
 add_executable(fabrics_ppo_tests main.cpp test_ppo_nn.cpp test_ppo_algo.cpp)
 target_link_libraries(fabrics_ppo_tests PRIVATE fabrics::ppo Catch2::Catch2)
-target_compile_options(fabrics_ppo_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp -Wall -Wextra)
+target_compile_options(fabrics_ppo_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
+fabrics_test_target(fabrics_ppo_tests)
 catch_discover_tests(fabrics_ppo_tests)
 
 # ppo over MPI: 2 ranks on loopback (Open MPI: --oversubscribe, and --allow-run-as-root for CI's root).
 if(TARGET fabrics::ppo_mpi AND MPIEXEC_EXECUTABLE)
   add_executable(fabrics_mpi_tests test_mpi.cpp)
   target_link_libraries(fabrics_mpi_tests PRIVATE fabrics::ppo_mpi Catch2::Catch2)
-  target_compile_options(fabrics_mpi_tests PRIVATE -Wall -Wextra)
+  fabrics_test_target(fabrics_mpi_tests)
   set(FABRICS_MPIEXEC_FLAGS "")
   execute_process(COMMAND ${MPIEXEC_EXECUTABLE} --version OUTPUT_VARIABLE FABRICS_MPIEXEC_VERSION ERROR_QUIET)
   if(FABRICS_MPIEXEC_VERSION MATCHES "Open MPI|OpenRTE")
@@ -91,14 +108,18 @@ add_test(NAME tools.eval_cli
 find_package(yaml-cpp REQUIRED)
 add_executable(fabrics_fuzz_replay fuzz/fuzz_targets.cpp fuzz/replay_main.cpp)
 target_link_libraries(fabrics_fuzz_replay PRIVATE fabrics::fabrics fabrics::ppo yaml-cpp)
-target_compile_options(fabrics_fuzz_replay PRIVATE -Wall -Wextra)
+fabrics_test_target(fabrics_fuzz_replay)
 foreach(t urdf problem_set mbm checkpoint fabric)
   set(extra "")
   if(t STREQUAL "urdf")
     set(extra ${PROJECT_SOURCE_DIR}/tools/models)
   endif()
   add_test(NAME fuzz.replay_${t} COMMAND fabrics_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${t} ${extra})
-  set_tests_properties(fuzz.replay_${t} PROPERTIES ENVIRONMENT FABRICS_FUZZ_TARGET=${t})
+  set(env FABRICS_FUZZ_TARGET=${t})
+  if(t STREQUAL "urdf")  # urdfdom 3.0.1 leaks its partial model on a failed tree build (a corpus input)
+    list(APPEND env ASAN_OPTIONS=detect_leaks=0:abort_on_error=1)
+  endif()
+  set_tests_properties(fuzz.replay_${t} PROPERTIES ENVIRONMENT "${env}")
 endforeach()
 option(FABRICS_BUILD_FUZZ "Build the libFuzzer binary fabrics_fuzz (clang)" OFF)
 if(FABRICS_BUILD_FUZZ)
@@ -138,7 +159,7 @@ endif()
 # The example trainer's environment, config and a short training run (fabrics + ppo).
 add_executable(fabrics_trainer_tests main.cpp test_trainer.cpp)
 target_link_libraries(fabrics_trainer_tests PRIVATE fabrics::fabrics fabrics::ppo Catch2::Catch2)
-target_compile_options(fabrics_trainer_tests PRIVATE -Wall -Wextra)
+fabrics_test_target(fabrics_trainer_tests)
 catch_discover_tests(fabrics_trainer_tests)
 if(FABRICS_BUILD_EXAMPLES)  # the trainer CLI, its --resume and fabrics-eval --policy end to end
   add_test(NAME tools.trainer_cli

@@ -71,28 +71,101 @@ TEST_CASE("free space: seeded random reachable goals reached to 1 cm / 15 deg wi
   const RobotModel<7>& m = bundled_panda();
   CollisionChecker<7> cc(m);
   KinematicsData<7> kin(m);
-  Rng rng(501);
-  const int goals = 500;
-  int reached = 0;
-  for (int g = 0; g < goals; ++g) {
-    random_free_configuration(rng, cc, kin);
-    FabricController<7> fabric(m);
-    const Eigen::Isometry3d G = frame_pose(m, kin, m.tip_frame);
-    fabric.set_goal(G);
-    FabricState<7> s;
-    s.q = m.q_neutral;
-    for (int k = 0; k < 600; ++k) {
-      s = fabric.step(s, kDt);
-      if (at_goal(ee_pose(m, s.q), G)) {
-        ++reached;
-        break;
+  // The same 500 goals twice: the fabric alone (set_goal), and with the IK posture
+  // (set_goal_with_posture: a joint-space forcing toward an IK solution of the goal pose).
+  for (const bool posture : {false, true}) {
+    Rng rng(501);
+    const int goals = 500;
+    int reached = 0, solved = 0, self_collided = 0;
+    for (int g = 0; g < goals; ++g) {
+      random_free_configuration(rng, cc, kin);
+      FabricController<7> fabric(m);
+      const Eigen::Isometry3d G = frame_pose(m, kin, m.tip_frame);
+      FabricState<7> s;
+      s.q = m.q_neutral;
+      if (posture) {
+        const IkResult<7> ik = fabric.set_goal_with_posture(G, s.q);
+        solved += ik.success;
+        if (ik.success) {  // the posture has the goal pose, inside the limits
+          KinematicsData<7> k2(m);
+          forward_kinematics(m, k2, ik.q);
+          CHECK((frame_pose(m, k2, m.tip_frame).translation() - G.translation()).norm() < 1e-3);
+          CHECK((ik.q - m.q_min).minCoeff() >= 0);
+          CHECK((m.q_max - ik.q).minCoeff() >= 0);
+        }
+      } else {
+        fabric.set_goal(G);
       }
+      bool collided = false;
+      for (int k = 0; k < 600; ++k) {
+        s = fabric.step(s, kDt);
+        forward_kinematics(m, kin, s.q);
+        sphere_kinematics(m, kin);
+        collided |= cc.check_self(kin).any();
+        if (at_goal(ee_pose(m, s.q), G)) {
+          ++reached;
+          break;
+        }
+      }
+      self_collided += collided;
     }
+    const double rate = static_cast<double>(reached) / goals;
+    std::printf("free-space reach rate (%s): %d / %d = %.1f %% (IK solved %d, self-collided %d)\n",
+                posture ? "set_goal_with_posture" : "set_goal", reached, goals, 100 * rate, solved, self_collided);
+    if (posture) {
+      CHECK(rate >= 0.95);  // the issue's target; measured 96.8 %
+      CHECK(solved >= 490);
+    } else {
+      CHECK(rate >= 0.75);  // the fabric alone: measured 79.6 % (local minima; see the README)
+    }
+    CHECK(self_collided <= 2);  // measured 2 (fabric alone) and 0 (with the posture)
   }
-  const double rate = static_cast<double>(reached) / goals;
-  std::printf("free-space reach rate: %d / %d = %.1f %%\n", reached, goals, 100 * rate);
-  // Regression floor under the measured 80.6 % (the issue's target is 95 %; see the README).
-  CHECK(rate >= 0.75);
+}
+
+TEST_CASE("solve_ik: converges inside the limits, deterministic, refuses bad input", "[controller][ik]") {
+  const RobotModel<7>& m = bundled_panda();
+  KinematicsData<7> kin(m);
+  Rng rng(503);
+  int solved = 0;
+  for (int t = 0; t < 50; ++t) {
+    Vec<7> q;
+    for (int i = 0; i < 7; ++i) q[i] = uniform(rng, m.q_min[i] + 0.1, m.q_max[i] - 0.1);
+    forward_kinematics(m, kin, q);
+    const Eigen::Isometry3d G = frame_pose(m, kin, m.tip_frame);
+    const IkResult<7> r = solve_ik(m, m.tip_frame, G, m.q_neutral);
+    solved += r.success;
+    forward_kinematics(m, kin, r.q);
+    const Eigen::Isometry3d X = frame_pose(m, kin, m.tip_frame);
+    if (r.success) {
+      CHECK((X.translation() - G.translation()).norm() <= 1e-4);
+      CHECK(Eigen::AngleAxisd(X.linear().transpose() * G.linear()).angle() <= 1e-3);
+    }
+    CHECK(r.position_error == Approx((X.translation() - G.translation()).norm()).margin(1e-12));
+    CHECK((r.q - m.q_min).minCoeff() >= 0.05 - 1e-12);  // limit_margin
+    CHECK((m.q_max - r.q).minCoeff() >= 0.05 - 1e-12);
+    const IkResult<7> again = solve_ik(m, m.tip_frame, G, m.q_neutral);
+    CHECK(again.q == r.q);  // same seed, same answer
+  }
+  CHECK(solved >= 48);
+  // The seed's own solution wins when it converges: a goal at the seed's pose returns the seed.
+  forward_kinematics(m, kin, m.q_neutral);
+  const IkResult<7> at_seed = solve_ik(m, m.tip_frame, frame_pose(m, kin, m.tip_frame), m.q_neutral);
+  CHECK(at_seed.success);
+  CHECK(at_seed.starts == 1);
+  CHECK((at_seed.q - m.q_neutral).norm() < 1e-9);
+  // An unreachable goal: no success, the best attempt reported with its (large) error.
+  Eigen::Isometry3d far = Eigen::Isometry3d::Identity();
+  far.translation() = Eigen::Vector3d(3, 0, 0);
+  const IkResult<7> miss = solve_ik(m, m.tip_frame, far, m.q_neutral);
+  CHECK_FALSE(miss.success);
+  CHECK(miss.position_error > 1.5);
+  // The accept callback can reject every solution.
+  CHECK_FALSE(solve_ik(m, m.tip_frame, frame_pose(m, kin, m.tip_frame), m.q_neutral, {}, [](const Vec<7>&) { return false; }).success);
+  CHECK_THROWS_WITH(solve_ik(m, 99, far, m.q_neutral), Catch::Contains("frame"));
+  CHECK_THROWS_WITH(solve_ik(m, m.tip_frame, far, Vec<7>(Vec<7>::Constant(std::nan("")))), Catch::Contains("seed"));
+  IkOptions bad;
+  bad.damping = 0;
+  CHECK_THROWS_WITH(solve_ik(m, m.tip_frame, far, m.q_neutral, bad), Catch::Contains("IkOptions"));
 }
 
 TEST_CASE("limits: position, velocity, acceleration and jerk are never exceeded", "[controller][limits]") {

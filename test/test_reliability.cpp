@@ -108,7 +108,7 @@ TEST_CASE("soak: 10^6 UR5e controller steps with random moving obstacles and goa
             if (d < best) best = d, which = sp;
           }
           int ob = -1;
-          w.distance(kin.sphere_centers.row(which).transpose(), &ob);
+          (void)w.distance(kin.sphere_centers.row(which).transpose(), &ob);
           const Obstacle& o = w.obstacles()[ob];
           std::printf("static episode %d step %d: clearance %.4f sphere %d (link %d r %.3f) obstacle %d type %d size %.2f %.2f %.2f r %.2f at %.2f %.2f %.2f; ctl min clearance %.4f\n",
                       ep, k, c, which, m.spheres[which].link, m.spheres[which].radius, ob, int(o.type), o.size.x(), o.size.y(), o.size.z(), o.radius,

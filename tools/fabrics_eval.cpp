@@ -34,7 +34,7 @@ struct Args {
   std::string problems, robot, urdf, base, tip, records, json, row, policy, record_dir, three, sim = "dynamics";
   int jobs = 1, limit = -1;
   double time_limit = 20.0;
-  bool quiet = false, without_obstacles = false;
+  bool quiet = false, without_obstacles = false, posture = false;
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -42,11 +42,12 @@ struct Args {
                "fabrics-eval: %s\n"
                "usage: fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]\n"
                "                    [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]\n"
-               "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]\n"
+               "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles] [--posture]\n"
                "                    [--policy FILE.safetensors] [--record DIR [--three FILE]]\n"
                "  --record DIR: writes DIR/viewer.html (replay, opens offline), rollouts.json, summary.svg, step_times.svg\n"
                "  --policy: a trainer policy export (with FILE.safetensors.json beside it) steers the fabric\n"
                "  --without-obstacles: the same starts and goals with every obstacle removed\n"
+               "  --posture: the fabric also pulls toward an IK solution of the goal (set_goal_with_posture)\n"
                "  --row LABEL: print one markdown table row (label, problems, successes, collisions, times) instead of the table\n",
                why.c_str());
   std::exit(2);
@@ -74,6 +75,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--quiet") a.quiet = true;
     else if (k == "--row") a.row = value();
     else if (k == "--without-obstacles") a.without_obstacles = true;
+    else if (k == "--posture") a.posture = true;
     else if (k == "--policy") a.policy = value();
     else if (k == "--record") a.record_dir = value();
     else if (k == "--three") a.three = value();
@@ -102,6 +104,7 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   opt.dynamics = a.sim == "dynamics";
   opt.time_limit = a.time_limit;
   opt.without_obstacles = a.without_obstacles;
+  opt.posture = a.posture;
   if (model.name == "panda") opt.keypoints = KeypointBox::panda_hand();
   const int n = a.limit >= 0 ? std::min<int>(a.limit, static_cast<int>(set.problems.size())) : static_cast<int>(set.problems.size());
   std::vector<ProblemResult> results(n);

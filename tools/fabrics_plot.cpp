@@ -31,13 +31,7 @@ namespace {
   std::exit(2);
 }
 
-std::string read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw fabrics::Error("cannot open '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string read(const std::string& path) { return fabrics::read_file(path); }
 
 nlohmann::json read_json(const std::string& path) {
   try {

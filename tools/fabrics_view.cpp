@@ -30,13 +30,10 @@ namespace {
 }
 
 nlohmann::ordered_json load(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw fabrics::Error("cannot open '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = fabrics::read_file(path, "recording");
   nlohmann::ordered_json j;
   try {
-    j = nlohmann::ordered_json::parse(ss.str());
+    j = nlohmann::ordered_json::parse(text);
   } catch (const std::exception& e) {
     throw fabrics::Error("'" + path + "': not JSON: " + e.what());
   }

@@ -39,11 +39,7 @@ inline YAML::Node parse_yaml(const std::string& text, const std::string& what) {
 
 /// Reads and parses the YAML file \p path.
 inline YAML::Node load_yaml(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw fabrics::Error("cannot open '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return parse_yaml(ss.str(), path);
+  return parse_yaml(fabrics::read_file(path, "YAML file"), path);
 }
 
 /// A number at \p n, or an Error naming \p at.

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <fabrics/core/types.hpp>
+#include <fabrics/io.hpp>
 
 #include <cstdlib>
 #include <fstream>
@@ -28,13 +29,10 @@ inline std::string load_three(const std::string& override_path = "") {
   std::string path = override_path;
   if (path.empty() && std::getenv("FABRICS_THREE_JS")) path = std::getenv("FABRICS_THREE_JS");
   if (path.empty()) path = FABRICS_THREE_JS;
-  std::ifstream in(path, std::ios::binary);
-  if (path.empty() || !in)
+  if (path.empty() || !std::ifstream(path, std::ios::binary))
     throw fabrics::Error("three.js not found" + (path.empty() ? std::string() : " at '" + path + "'") +
                          ": run `npm ci --prefix tools` (tools/install_deps.sh does) or pass --three FILE (three.min.js of three 0.149)");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return fabrics::read_file(path, "three.js");
 }
 
 /// The page: \p three (three.min.js source) and \p data (JSON {"title", "robot", "rollouts": [...]},

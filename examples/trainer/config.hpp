@@ -229,11 +229,7 @@ inline TrainerConfig config_from_json(const std::string& text, const std::string
 
 /// Reads a config file (see config_from_json). \throws Error naming the file.
 inline TrainerConfig load_config(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error("cannot read config file '" + path + "'");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return config_from_json(ss.str(), path);
+  return config_from_json(fabrics::read_file(path, "config file"), path);
 }
 
 /// Widths of the observation's blocks for a robot with \p joints joints and \p spheres spheres.
@@ -280,12 +276,9 @@ inline void save_policy_info(const std::string& path, const PolicyInfo& info) {
 
 /// Reads `<policy>.json`. \throws Error naming the file and field.
 inline PolicyInfo load_policy_info(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error("cannot read policy description '" + path + "' (written beside the policy by the trainer)");
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = fabrics::read_file(path, "policy description (written beside the policy by the trainer)");
   try {
-    const nlohmann::json j = nlohmann::json::parse(ss.str());
+    const nlohmann::json j = nlohmann::json::parse(text);
     if (j.value("format", "") != "fabrics-trainer-policy") throw Error("field 'format' is not \"fabrics-trainer-policy\"");
     PolicyInfo p;
     p.robot = j.at("robot").get<std::string>();

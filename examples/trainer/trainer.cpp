@@ -110,12 +110,7 @@ std::string to_csv(const Row& r) {
          fmt(r.eval_collision);
 }
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string read_text(const std::string& path) { return fabrics::read_file(path); }
 
 bool exists(const std::string& p) {
   struct stat st;

@@ -1,10 +1,13 @@
 /// \file
-/// File output shared by the library and its tools: every file is written atomically.
+/// File input and output shared by the library and its tools: whole-file reads with errors that
+/// name the file and the cause, and atomic writes.
 #pragma once
 
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include <unistd.h>
@@ -12,6 +15,18 @@
 #include <fabrics/core/types.hpp>
 
 namespace fabrics {
+
+/// The whole content of \p path (binary). \p what names the file's role in the error, e.g. "config
+/// file". \throws Error "cannot read <what> '<path>': <cause>" if it cannot be opened or read.
+inline std::string read_file(const std::string& path, const std::string& what = "file") {
+  errno = 0;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("cannot read " + what + " '" + path + "': " + (errno ? std::strerror(errno) : "cannot open"));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw Error("cannot read " + what + " '" + path + "': read error");
+  return ss.str();
+}
 
 /// Writes \p bytes to \p path atomically: a temporary file beside it (named after the process id),
 /// flushed and synced, then renamed over \p path. A failed write removes the temporary file and

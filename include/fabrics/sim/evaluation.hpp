@@ -62,6 +62,9 @@ struct EvalOptions {
   double angle_tolerance = 15.0 * M_PI / 180.0;  ///< Strict success: orientation error (rad).
   KeypointBox keypoints;         ///< Keypoint box in the goal frame.
   bool without_obstacles = false;  ///< Drop the obstacles: the same starts and goals in free space.
+  /// Set the goal with FabricController::set_goal_with_posture (a joint-space pull toward an IK
+  /// solution of the goal that is clear of the obstacles) instead of set_goal.
+  bool posture = false;
 };
 
 /// What one rollout gave.
@@ -112,9 +115,12 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
   FabricController<N> fabric(model, params);
   fabric.set_world(&world);
   const int frame = model.frame_index(problem.goal.frame);
-  fabric.set_goal(problem.goal.X_BG, frame);
   FabricState<N> s;
   s.q = Eigen::Map<const Vec<N>>(problem.start.data());
+  if (opt.posture)
+    (void)fabric.set_goal_with_posture(problem.goal.X_BG, s.q, frame);
+  else
+    fabric.set_goal(problem.goal.X_BG, frame);
   Simulator<N> sim(model);
   sim.set_world(opt.dynamics ? &world : nullptr);
   sim.reset(s.q, s.qd);
