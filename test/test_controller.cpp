@@ -248,6 +248,7 @@ TEST_CASE("stability: with the limiter off, H_e + psi never increases", "[contro
   FabricParams p;
   p.limit_acceleration = false;   // the theorem is about the fabric itself: no (Mₑ + αI) rule
   p.enforce_state_limits = false;  // and no velocity clamp (which would hold the arm at speed)
+  p.guard_clearance = false;       // nor the clearance guard
   FabricController<7> fabric(m, p);
   Eigen::Isometry3d G = ee_pose(m, m.q_neutral);
   G.translation() += Eigen::Vector3d(0.1, 0.15, -0.1);

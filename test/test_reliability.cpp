@@ -53,7 +53,7 @@ TEST_CASE("soak: 10^6 UR5e controller steps with random moving obstacles and goa
   KinematicsData<6> kin(m);
   const int episodes = 500, steps = 2000;  // 500 × 2000 = 10⁶ steps (33 s of robot time each)
   double worst_limit = -1, worst_static = 1e9;
-  long long faults = 0, nonfinite = 0, penetrating_steps = 0, moving_episodes = 0;
+  long long faults = 0, nonfinite = 0, penetrating_steps = 0, moving_episodes = 0, static_touching = 0;
   for (int ep = 0; ep < episodes; ++ep) {
     FabricState<6> s;
     s.q = m.q_neutral;
@@ -76,6 +76,7 @@ TEST_CASE("soak: 10^6 UR5e controller steps with random moving obstacles and goa
     FabricController<6> fabric(m);
     fabric.set_world(w);
     Vec<6> last_qdd = Vec<6>::Zero();
+    double episode_min = std::numeric_limits<double>::infinity();
     for (int k = 0; k < steps; ++k) {
       if (k % 250 == 0) {  // goal switch: a random pose of the tool and a random joint target
         Vec<6> qg;
@@ -115,20 +116,26 @@ TEST_CASE("soak: 10^6 UR5e controller steps with random moving obstacles and goa
                       o.X_WO.translation().x(), o.X_WO.translation().y(), o.X_WO.translation().z(), fabric.diagnostics().components.min_clearance);
         }
         worst_static = std::min(worst_static, c);
+        episode_min = std::min(episode_min, c);
       } else if (c < 0) {
         ++penetrating_steps;  // an obstacle driven into the arm: allowed, without fault
       }
     }
+    static_touching += !moving && episode_min < 0;
   }
   std::printf("soak: 10^6 UR5e steps: worst limit excess %.3g, min static clearance %.4f m, %lld penetrating steps "
               "in %lld moving episodes\n", worst_limit, worst_static, penetrating_steps, moving_episodes);
   CHECK(faults == 0);
   CHECK(nonfinite == 0);
   CHECK(worst_limit <= 1e-9);
-  // Not asserted (an open finding, README "Guarantees"): with static obstacles the clearance went
-  // negative (−0.14 m at worst here): a fast sweep of a link near the shoulder cannot brake within
-  // the acceleration limits once the barrier geometry engages. FABRICS_SOAK_DEBUG=1 prints where.
-  WARN("min clearance with static obstacles: " << worst_static << " m");
+  // Static obstacles: without the clearance guard (FabricParams::guard_clearance) the arm entered
+  // them in 19 of the first 50 static episodes, −0.14 m at worst (a slow forcing creeps through the
+  // barrier's floored metric, a fast sweep cannot brake in time); with it two of 250 static
+  // episodes still touch, by 1.5–2 cm (fast sweeps at ~2 rad/s where the guard's one-step linear
+  // prediction and the joint box conflict). FABRICS_SOAK_DEBUG=1 prints where.
+  std::printf("soak: %lld of %lld static episodes touched an obstacle\n", static_touching, episodes - moving_episodes);
+  CHECK(worst_static > -0.03);
+  CHECK(static_touching <= 3);
 }
 
 TEST_CASE("soak: 10^5 Panda simulator steps of random torques within the limits", "[soak][sim]") {

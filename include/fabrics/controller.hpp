@@ -119,6 +119,14 @@ struct FabricParams {
   /// Keep the integrated state inside the model's position and velocity limits (per-joint clamp
   /// with braking room). Only switch it off to study the raw fabric (e.g. its stability theorem).
   bool enforce_state_limits = true;
+  /// Clearance guard: the acceleration is corrected (least change, joint space) so that every
+  /// sphere–obstacle and self pair near contact can still stop clear of it braking at 0.3 of the
+  /// deceleration its joints can give; then the per-joint limits are applied again (they win). The
+  /// barrier metric alone lets a slow, steady forcing creep into an obstacle (its metric is floored
+  /// near contact), which the 10⁶-step soak found. Off only to study the raw fabric.
+  bool guard_clearance = true;
+  /// Distance (m) the clearance guard keeps between a sphere and an obstacle or another sphere.
+  double clearance_margin = 0.01;
 };
 
 /// Per-step diagnostics.
@@ -128,6 +136,7 @@ struct FabricDiagnostics {
   double alpha_energize = 0.0;  ///< energization coefficient
   double alpha_limit = 0.0;     ///< α of the (Mₑ + αI) limiter (0 when not limiting)
   int clamped_joints = 0;       ///< joints whose acceleration the position/velocity guard clamped
+  int guarded_pairs = 0;        ///< pairs whose acceleration the clearance guard corrected
   ComponentStats components;    ///< active barriers and minimum clearances
 };
 
@@ -420,7 +429,24 @@ class FabricController {
     }
     // Position guard with braking room, then the hard box.
     diag_.clamped_joints = 0;
+    diag_.guarded_pairs = 0;
     if (!impl_->params.enforce_state_limits) return a;
+    Vec<N> alo, ahi;
+    joint_box(st, dt, abound, lo, hi, alo, ahi);
+    if (impl_->params.guard_clearance) guard_clearance(dt, abound, alo, ahi, a);
+    for (int j = 0; j < N; ++j) {
+      const double c = std::clamp(a[j], alo[j], ahi[j]);
+      if (c != a[j]) ++diag_.clamped_joints;
+      a[j] = c;
+    }
+    return a;
+  }
+
+  /// Per-joint acceleration box [alo, ahi]: acceleration/jerk bound, velocity bound and the position
+  /// guard with braking room.
+  void joint_box(const FabricState<N>& st, double dt, const Vec<N>& abound, const Vec<N>& lo, const Vec<N>& hi, Vec<N>& alo_out,
+                 Vec<N>& ahi_out) const {
+    const RobotModel<N>& m = impl_->model;
     for (int j = 0; j < N; ++j) {
       double alo = -abound[j], ahi = abound[j];
       alo = std::max(alo, lo[j]);
@@ -431,11 +457,49 @@ class FabricController {
         alo = std::max(alo, -brake_limit(st.q[j] - m.q_min[j], -st.qd[j], dt, brake));
       }
       if (alo > ahi) alo = ahi = std::clamp(0.5 * (alo + ahi), -abound[j], abound[j]);
-      const double c = std::clamp(a[j], alo, ahi);
-      if (c != a[j]) ++diag_.clamped_joints;
-      a[j] = c;
+      alo_out[j] = alo;
+      ahi_out[j] = ahi;
     }
-    return a;
+  }
+
+  /// The clearance guard: pairs whose distance x (approaching at ẋ) could not stop by
+  /// FabricParams::clearance_margin braking at 0.3 of their deceleration capacity Σⱼ|Jⱼ|q̈′ⱼ get the
+  /// constraint ẍ = J q̈ + J̇q̇ ≥ −brake_limit(x − margin, −ẋ); q̈ is moved onto the violated
+  /// half-spaces by alternating projections (Euclidean, joint space) and clamps into the joint box,
+  /// up to six sweeps (0.5 of the capacity and four sweeps left −4.6 cm in the 10⁶-step soak, 0.3
+  /// and six −1.5 to −2 cm, ten sweeps little better). Constraints that cannot all be met (an obstacle driven into the arm) are met as
+  /// far as the box allows: the arm retreats as hard as it may.
+  void guard_clearance(double dt, const Vec<N>& abound, const Vec<N>& alo, const Vec<N>& ahi, Vec<N>& a) {
+    const ComponentKinematics<N>& c = impl_->comp;
+    const double margin = impl_->params.clearance_margin;
+    auto sweep = [&](const PrecomputedBatch<N>& batch, bool only_receding, bool count) {
+      bool changed = false;
+      for (const TaskState<1, N>& ts : batch.states) {
+        const double x = ts.x[0], xd = ts.xd[0];
+        if (only_receding && xd < 0) continue;  // already seen in the approaching batch
+        const double capacity = (ts.J.cwiseAbs().transpose().cwiseProduct(abound)).sum();
+        if (!(capacity > 1e-9)) continue;
+        const double brake = 0.3 * capacity;
+        // cheap rejection: far enough to stop from this speed with room for one more step
+        const double v_in = std::max(0.0, -xd);
+        if (x - margin > v_in * dt + 0.5 * v_in * v_in / brake + 0.5 * brake * dt * dt) continue;
+        const double need = -brake_limit(x - margin, -xd, dt, brake) - ts.Jdot_qdot[0];  // J q̈ ≥ need
+        const double have = (ts.J * a)(0, 0);
+        if (have >= need) continue;
+        a += ts.J.transpose() * ((need - have) / ts.J.squaredNorm());
+        changed = true;
+        if (count) ++diag_.guarded_pairs;
+      }
+      return changed;
+    };
+    for (int it = 0; it < 6; ++it) {
+      bool changed = sweep(c.obstacle_pairs, false, it == 0);
+      changed |= sweep(c.obstacle_close, true, it == 0);
+      changed |= sweep(c.self_pairs, false, it == 0);
+      changed |= sweep(c.self_close, true, it == 0);
+      if (!changed) break;
+      a = a.cwiseMax(alo).cwiseMin(ahi);
+    }
   }
 
   /// Largest acceleration toward a limit at distance \p s (moving at \p v toward it) such that after
