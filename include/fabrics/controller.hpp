@@ -478,7 +478,7 @@ class FabricController {
         const double x = ts.x[0], xd = ts.xd[0];
         if (only_receding && xd < 0) continue;  // already seen in the approaching batch
         const double capacity = (ts.J.cwiseAbs().transpose().cwiseProduct(abound)).sum();
-        if (!(capacity > 1e-9)) continue;
+        if (!(capacity > 1e-9) || !(ts.J.squaredNorm() > 1e-12)) continue;  // a pair no joint can move
         const double brake = 0.3 * capacity;
         // cheap rejection: far enough to stop from this speed with room for one more step
         const double v_in = std::max(0.0, -xd);
