@@ -4,8 +4,7 @@ include(Catch)
 # FABRICS_SANITIZE: every test executable (the Catch2 suites and the fuzz-corpus replay, and with them
 # the header-only library they instantiate) is built with AddressSanitizer + UndefinedBehaviorSanitizer;
 # any report aborts the test. The command-line tools their end-to-end tests drive stay plain (they
-# are thin wrappers over the same headers, and sanitizing them would double the build). The test
-# preset turns it on: it is what tools/run_tests.sh and CI run.
+# are thin wrappers over the same headers). The sanitize preset turns it on.
 option(FABRICS_SANITIZE "Build the test executables with ASan + UBSan" OFF)
 function(fabrics_test_target target)
   target_compile_options(${target} PRIVATE -Wall -Wextra)
@@ -15,8 +14,13 @@ function(fabrics_test_target target)
   endif()
 endfunction()
 
+# Catch2's main, compiled once for every suite (plain: it is Catch2's code, and under the sanitizers it
+# took 2–4 minutes per copy).
+add_library(fabrics_catch_main OBJECT main.cpp)
+target_link_libraries(fabrics_catch_main PRIVATE Catch2::Catch2)
+
 # One executable for the core: heavy templates instantiated once per test binary.
-add_executable(fabrics_core_tests main.cpp test_core_spec.cpp test_core_terms.cpp test_core_fabric.cpp
+add_executable(fabrics_core_tests $<TARGET_OBJECTS:fabrics_catch_main> test_core_spec.cpp test_core_terms.cpp test_core_fabric.cpp
                                   test_instantiations.cpp)
 target_link_libraries(fabrics_core_tests PRIVATE fabrics::core Catch2::Catch2)
 # Eigen's malloc guard armed and its assertions throwing, in every TU of the binary (see eigen_config.hpp).
@@ -31,7 +35,7 @@ add_test(NAME packaging.find_package_consumer
 set_tests_properties(packaging.find_package_consumer PROPERTIES TIMEOUT 600)
 
 # Robot models, kinematics, dynamics, URDF loading (links FCL and urdfdom through fabrics::fabrics).
-add_executable(fabrics_robot_tests main.cpp test_robot_kinematics.cpp test_robot_dynamics.cpp test_robot_models.cpp)
+add_executable(fabrics_robot_tests $<TARGET_OBJECTS:fabrics_catch_main> test_robot_kinematics.cpp test_robot_dynamics.cpp test_robot_models.cpp)
 target_link_libraries(fabrics_robot_tests PRIVATE fabrics::fabrics Catch2::Catch2)
 target_compile_options(fabrics_robot_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_robot_tests)
@@ -64,14 +68,14 @@ foreach(robot ${regenerated})
 endforeach()
 
 # World, components, the controller and the simulator.
-add_executable(fabrics_controller_tests main.cpp test_world.cpp test_controller.cpp test_sim.cpp test_reliability.cpp)
+add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> test_world.cpp test_controller.cpp test_sim.cpp test_reliability.cpp)
 target_link_libraries(fabrics_controller_tests PRIVATE fabrics::fabrics Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_controller_tests)
 catch_discover_tests(fabrics_controller_tests)
 
 # ppo: networks, losses, optimiser, checkpoints, the Pendulum learning test (Eigen only).
-add_executable(fabrics_ppo_tests main.cpp test_ppo_nn.cpp test_ppo_algo.cpp)
+add_executable(fabrics_ppo_tests $<TARGET_OBJECTS:fabrics_catch_main> test_ppo_nn.cpp test_ppo_algo.cpp)
 target_link_libraries(fabrics_ppo_tests PRIVATE fabrics::ppo Catch2::Catch2)
 target_compile_options(fabrics_ppo_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_ppo_tests)
@@ -157,7 +161,7 @@ else()
 endif()
 
 # The example trainer's environment, config and a short training run (fabrics + ppo).
-add_executable(fabrics_trainer_tests main.cpp test_trainer.cpp)
+add_executable(fabrics_trainer_tests $<TARGET_OBJECTS:fabrics_catch_main> test_trainer.cpp)
 target_link_libraries(fabrics_trainer_tests PRIVATE fabrics::fabrics fabrics::ppo Catch2::Catch2)
 fabrics_test_target(fabrics_trainer_tests)
 catch_discover_tests(fabrics_trainer_tests)
