@@ -130,8 +130,8 @@ TEST_CASE("soak: 10^6 UR5e controller steps with random moving obstacles and goa
   CHECK(worst_limit <= 1e-9);
   // Static obstacles: without the clearance guard (FabricParams::guard_clearance) the arm entered
   // them in 19 of the first 50 static episodes, −0.14 m at worst (a slow forcing creeps through the
-  // barrier's floored metric, a fast sweep cannot brake in time); with it two of 250 static
-  // episodes still touch, by 1.5–2 cm (fast sweeps at ~2 rad/s where the guard's one-step linear
+  // barrier's floored metric, a fast sweep cannot brake in time); with it one of 250 static
+  // episodes still touches, by 1.8 cm (a fast sweep at ~2 rad/s where the guard's one-step linear
   // prediction and the joint box conflict). FABRICS_SOAK_DEBUG=1 prints where.
   std::printf("soak: %lld of %lld static episodes touched an obstacle\n", static_touching, episodes - moving_episodes);
   CHECK(worst_static > -0.03);

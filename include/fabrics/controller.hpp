@@ -17,6 +17,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <memory>
+#include <vector>
 
 namespace fabrics {
 
@@ -235,6 +236,7 @@ class FabricController {
     KinematicsData<N> kin;
     forward_kinematics(model, kin, model.q_neutral);
     set_goal(frame_pose(model, kin, model.tip_frame));
+    reserve_guard();
   }
 
   /// Goal pose X_BG of the tip frame (base frame). \throws Error if not finite or not a rigid pose.
@@ -321,6 +323,7 @@ class FabricController {
   void set_world(const World* world) {
     world_ = world;
     if (world) impl_->comp.reserve_obstacles(world->size());
+    reserve_guard();
   }
   /// As set_world(const World*).
   void set_world(const World& world) { set_world(&world); }
@@ -472,8 +475,9 @@ class FabricController {
   void guard_clearance(double dt, const Vec<N>& abound, const Vec<N>& alo, const Vec<N>& ahi, Vec<N>& a) {
     const ComponentKinematics<N>& c = impl_->comp;
     const double margin = impl_->params.clearance_margin;
-    auto sweep = [&](const PrecomputedBatch<N>& batch, bool only_receding, bool count) {
-      bool changed = false;
+    // The pairs close enough to need braking, with their bound (neither depends on q̈): gathered once.
+    guard_.clear();
+    auto gather = [&](const PrecomputedBatch<N>& batch, bool only_receding) {
       for (const TaskState<1, N>& ts : batch.states) {
         const double x = ts.x[0], xd = ts.xd[0];
         if (only_receding && xd < 0) continue;  // already seen in the approaching batch
@@ -483,23 +487,32 @@ class FabricController {
         // cheap rejection: far enough to stop from this speed with room for one more step
         const double v_in = std::max(0.0, -xd);
         if (x - margin > v_in * dt + 0.5 * v_in * v_in / brake + 0.5 * brake * dt * dt) continue;
-        const double need = -brake_limit(x - margin, -xd, dt, brake) - ts.Jdot_qdot[0];  // J q̈ ≥ need
-        const double have = (ts.J * a)(0, 0);
-        if (have >= need) continue;
-        a += ts.J.transpose() * ((need - have) / ts.J.squaredNorm());
-        changed = true;
-        if (count) ++diag_.guarded_pairs;
+        guard_.push_back(GuardPair{&ts, -brake_limit(x - margin, -xd, dt, brake) - ts.Jdot_qdot[0]});  // J q̈ ≥ need
       }
-      return changed;
     };
-    for (int it = 0; it < 6; ++it) {
-      bool changed = sweep(c.obstacle_pairs, false, it == 0);
-      changed |= sweep(c.obstacle_close, true, it == 0);
-      changed |= sweep(c.self_pairs, false, it == 0);
-      changed |= sweep(c.self_close, true, it == 0);
+    gather(c.obstacle_pairs, false);
+    gather(c.obstacle_close, true);
+    gather(c.self_pairs, false);
+    gather(c.self_close, true);
+    for (int it = 0; it < 6 && !guard_.empty(); ++it) {
+      bool changed = false;
+      for (const GuardPair& g : guard_) {
+        const double have = (g.ts->J * a)(0, 0);
+        if (have >= g.need) continue;
+        a += g.ts->J.transpose() * ((g.need - have) / g.ts->J.squaredNorm());
+        changed = true;
+        if (it == 0) ++diag_.guarded_pairs;
+      }
       if (!changed) break;
       a = a.cwiseMax(alo).cwiseMin(ahi);
     }
+  }
+
+  /// Room for every pair the guard may gather, so steps do not allocate.
+  void reserve_guard() {
+    const ComponentKinematics<N>& c = impl_->comp;
+    guard_.reserve(c.obstacle_pairs.states.capacity() + c.obstacle_close.states.capacity() + c.self_pairs.states.capacity() +
+                   c.self_close.states.capacity());
   }
 
   /// Largest acceleration toward a limit at distance \p s (moving at \p v toward it) such that after
@@ -511,7 +524,14 @@ class FabricController {
     return (u - v) / dt;
   }
 
+  /// A pair the clearance guard constrains: J q̈ ≥ need.
+  struct GuardPair {
+    const TaskState<1, N>* ts;
+    double need;
+  };
+
   std::unique_ptr<internal::FabricImpl<N>> impl_;
+  std::vector<GuardPair> guard_;  // this step's guarded pairs (reserved by reserve_guard)
   const World* world_ = nullptr;
   Eigen::Isometry3d goal_ = Eigen::Isometry3d::Identity();
   FabricDiagnostics diag_;
