@@ -132,6 +132,29 @@ TEST_CASE("distance normals and Hessians agree with finite differences", "[world
   }
 }
 
+TEST_CASE("the barrier's surface query and the plain signed distance agree with the full distance", "[world][distance]") {
+  Rng rng(403);
+  for (const Obstacle& o : test_obstacles(rng)) {
+    for (int t = 0; t < 2000; ++t) {
+      // inside, outside, and on the planes of faces, edges and corners (one to three coordinates clamped)
+      Eigen::Vector3d local = random_mat<3, 1>(rng, -0.6, 0.6);
+      if (o.type == ShapeType::Box && t % 4 == 0) local[t % 3] = 0.5 * o.size[t % 3] * (t % 8 == 0 ? 1 : -1) * 0.999;
+      const Eigen::Vector3d p = o.X_WO * local;
+      const Eigen::Vector3d v = random_mat<3, 1>(rng, -2, 2);
+      const PointDistance pd = o.distance(p);
+      const SurfaceQuery sq = o.surface(p, v);
+      REQUIRE(sq.full);
+      CHECK(o.signed_distance(p) == Approx(pd.distance).margin(1e-12));
+      CHECK(sq.distance == Approx(pd.distance).margin(1e-12));
+      CHECK((sq.normal - pd.normal).norm() < 1e-12);
+      CHECK(sq.curvature == Approx(v.dot(pd.hessian * v)).margin(1e-9));
+      const SurfaceQuery cut = o.surface(p, v, pd.distance - 1e-9);  // beyond `within`: the distance only
+      CHECK_FALSE(cut.full);
+      CHECK(cut.distance == Approx(pd.distance).margin(1e-12));
+    }
+  }
+}
+
 TEST_CASE("moving obstacles advance with their twist", "[world]") {
   Obstacle o = Obstacle::box(Eigen::Vector3d(0.1, 0.1, 0.1), Eigen::Isometry3d::Identity());
   o.v_WO = Eigen::Vector3d(0.5, 0, 0);

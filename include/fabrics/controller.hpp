@@ -291,7 +291,7 @@ class FabricController {
       if (world_)
         for (const Obstacle& ob : world_->obstacles())
           for (int s = 0; s < static_cast<int>(m.spheres.size()); ++s)
-            if (ob.distance(kin.sphere_centers.row(s).transpose()).distance < m.spheres[s].radius + margin) return false;
+            if (ob.signed_distance(kin.sphere_centers.row(s).transpose()) < m.spheres[s].radius + margin) return false;
       return true;
     };
     const IkResult<N> r = solve_ik(m, frame, X_BG, q_current, impl_->params.posture_ik, clear);

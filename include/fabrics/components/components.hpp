@@ -206,19 +206,19 @@ class ComponentKinematics {
           const Eigen::Vector3d c = sphere_center(s);
           const double r = m.spheres[s].radius;
           if (box.squared_distance(c) > (r + activation) * (r + activation)) continue;  // broad phase: sphere
-          const PointDistance pd = ob.distance(c);
-          const double x = pd.distance - r;
-          stats.min_clearance = std::min(stats.min_clearance, x);
-          if (x >= activation) continue;
           const Eigen::Vector3d rel = sphere_velocity(s) - ob.velocity_at(c);
-          const double xd = pd.normal.dot(rel);
+          const SurfaceQuery sq = ob.surface(c, rel, r + activation);  // normal and curvature only in range
+          const double x = sq.distance - r;
+          stats.min_clearance = std::min(stats.min_clearance, x);
+          if (!sq.full || x >= activation) continue;
+          const double xd = sq.normal.dot(rel);
           const bool close = x < forcing_range_;
           if (!(xd < 0) && !close) continue;  // moving away: the barrier term is off
           TaskState<1, N> ts;
           ts.x[0] = x;
-          ts.J = project(pd.normal, s);
+          ts.J = project(sq.normal, s);
           ts.xd[0] = xd;
-          ts.Jdot_qdot[0] = pd.normal.dot(sphere_accel(s)) + rel.dot(pd.hessian * rel);
+          ts.Jdot_qdot[0] = sq.normal.dot(sphere_accel(s)) + sq.curvature;
           if (ts.xd[0] < 0) obstacle_pairs.states.push_back(ts);
           if (close) obstacle_close.states.push_back(ts);
         }

@@ -167,8 +167,13 @@ class BarrierPotential : public Potential<BarrierPotential, 1> {
   void raw(double x, double& psi, double& dpsi) const {
     const double xe = std::max(x, p_.floor);
     psi = p_.barrier_gain / xe;
-    if (p_.relu_gain != 0.0) psi += (p_.relu_gain / p_.sharpness) * internal::softplus(-p_.sharpness * (xe - p_.offset));
-    dpsi = raw_derivative(x);
+    dpsi = -p_.barrier_gain / (xe * xe);
+    if (p_.relu_gain != 0.0) {  // softplus(z) and sigmoid(z) from one exponential
+      const double z = -p_.sharpness * (xe - p_.offset);
+      const double e = std::exp(-std::abs(z));
+      psi += (p_.relu_gain / p_.sharpness) * (std::max(z, 0.0) + std::log1p(e));
+      dpsi -= p_.relu_gain * (z >= 0 ? 1.0 / (1.0 + e) : e / (1.0 + e));
+    }
     if (x < p_.floor) psi += dpsi * (x - p_.floor);  // tangent-line continuation
   }
   double raw_derivative(double x) const {

@@ -159,7 +159,7 @@ double sphere_clearance(const RobotModel<N>& model, const KinematicsData<N>& kin
   double best = 1e300;
   for (const Obstacle& o : world.obstacles())
     for (int s = 0; s < kin.sphere_centers.rows(); ++s)
-      best = std::min(best, o.distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())).distance - model.spheres[s].radius);
+      best = std::min(best, o.signed_distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())) - model.spheres[s].radius);
   return best;
 }
 

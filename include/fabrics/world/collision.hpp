@@ -67,7 +67,7 @@ class CollisionChecker {
           tf_s.translation() = c;
           hit = fcl::collide(spheres_[s].get(), tf_s, geom.get(), tf_o, req, res) > 0;
         } else {
-          hit = ob.distance(c).distance <= r;
+          hit = ob.signed_distance(c) <= r;
         }
         if (hit) {
           if (rep.world_contacts++ == 0) {

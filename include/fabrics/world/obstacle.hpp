@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 namespace fabrics {
@@ -38,6 +39,14 @@ struct PointDistance {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();   ///< ∇d: unit, pointing out of the obstacle
   Eigen::Vector3d closest = Eigen::Vector3d::Zero();   ///< closest surface point (m)
   Eigen::Matrix3d hessian = Eigen::Matrix3d::Zero();   ///< ∇²d (1/m), 0 where d is flat or inside a box
+};
+
+/// Signed distance of a moving point with the terms a distance barrier needs (Obstacle::surface).
+struct SurfaceQuery {
+  double distance = 0.0;                              ///< < 0 inside (m)
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  ///< ∇d (world); set only when distance < within
+  double curvature = 0.0;                             ///< vᵀ∇²d v (m/s²); set only when distance < within
+  bool full = false;                                  ///< true when normal and curvature were set
 };
 
 /// An obstacle: primitive, pose of its frame in the world, and constant linear velocity of its
@@ -132,6 +141,26 @@ struct Obstacle {
 
   /// Signed distance from world point \p p_W to the obstacle, with closest point, normal, Hessian.
   [[nodiscard]] PointDistance distance(const Eigen::Vector3d& p_W) const;
+
+  /// Signed distance alone from world point \p p_W (m, < 0 inside): the value distance() gives, at
+  /// a fraction of its cost for boxes and spheres.
+  [[nodiscard]] double signed_distance(const Eigen::Vector3d& p_W) const {
+    const Eigen::Vector3d p = X_WO.linear().transpose() * (p_W - X_WO.translation());
+    if (type == ShapeType::Box) {
+      const Eigen::Vector3d q = p.cwiseAbs() - 0.5 * size;
+      const double qmax = q.maxCoeff();
+      return qmax > 0 ? q.cwiseMax(0.0).norm() : qmax;
+    }
+    if (type == ShapeType::Sphere) return p.norm() - radius;
+    return distance(p_W).distance;
+  }
+
+  /// What a distance barrier needs of a moving point: the signed distance, and, where it is below
+  /// \p within, the outward normal and the curvature term vᵀ∇²d v of the world velocity \p v_W
+  /// (the same values distance() gives, without forming the closest point or the Hessian; boxes and
+  /// spheres take a short path).
+  [[nodiscard]] SurfaceQuery surface(const Eigen::Vector3d& p_W, const Eigen::Vector3d& v_W,
+                                     double within = std::numeric_limits<double>::infinity()) const;
 
  private:
   /// A shape of \p radius around a z segment of \p length (cylinder or capsule).
@@ -243,6 +272,63 @@ inline PointDistance Obstacle::distance(const Eigen::Vector3d& p_W) const {
   out.normal = R * n;
   out.closest = X_WO * c;
   out.hessian = R * H * R.transpose();
+  return out;
+}
+
+inline SurfaceQuery Obstacle::surface(const Eigen::Vector3d& p_W, const Eigen::Vector3d& v_W, double within) const {
+  SurfaceQuery out;
+  const Eigen::Matrix3d& R = X_WO.linear();
+  const Eigen::Vector3d p = R.transpose() * (p_W - X_WO.translation());  // obstacle frame
+  if (type == ShapeType::Box) {
+    const Eigen::Vector3d h = 0.5 * size;
+    const Eigen::Vector3d q = p.cwiseAbs() - h;
+    const double qmax = q.maxCoeff();
+    if (qmax > 0) {
+      const Eigen::Vector3d diff = p - p.cwiseMax(-h).cwiseMin(h);  // zero along the axes inside the slab
+      out.distance = diff.norm();
+      if (!(out.distance < within)) return out;
+      const Eigen::Vector3d n = diff / out.distance;
+      const Eigen::Vector3d v = R.transpose() * v_W;
+      double vv = 0;  // velocity along the axes outside the slab: ∇²d = (P_out − nnᵀ)/d at an edge or corner
+      int outside = 0;
+      for (int k = 0; k < 3; ++k)
+        if (q[k] > 0) {
+          ++outside;
+          vv += v[k] * v[k];
+        }
+      out.curvature = outside == 1 ? 0.0 : (vv - std::pow(n.dot(v), 2)) / out.distance;  // a face is flat
+      out.normal = R * n;
+    } else {
+      int k;
+      out.distance = q.maxCoeff(&k);
+      if (!(out.distance < within)) return out;
+      out.normal = R.col(k) * (p[k] >= 0 ? 1.0 : -1.0);
+      out.curvature = 0.0;
+    }
+    out.full = true;
+    return out;
+  }
+  if (type == ShapeType::Sphere) {
+    const double rho = p.norm();
+    out.distance = rho - radius;
+    if (!(out.distance < within)) return out;
+    if (rho > 1e-12) {
+      const Eigen::Vector3d n_W = (p_W - X_WO.translation()) / rho;
+      out.normal = n_W;
+      out.curvature = (v_W.squaredNorm() - std::pow(n_W.dot(v_W), 2)) / rho;
+    } else {
+      out.normal = R.col(2);
+      out.curvature = 0.0;
+    }
+    out.full = true;
+    return out;
+  }
+  const PointDistance pd = distance(p_W);
+  out.distance = pd.distance;
+  if (!(out.distance < within)) return out;
+  out.normal = pd.normal;
+  out.curvature = v_W.dot(pd.hessian * v_W);
+  out.full = true;
   return out;
 }
 

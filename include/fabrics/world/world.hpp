@@ -54,7 +54,7 @@ class World {
     int arg = -1;
     for (int i = 0; i < size(); ++i) {
       if (obstacles_[i].aabb().squared_distance(p) >= best * best && best > 0) continue;  // broad phase
-      const double d = obstacles_[i].distance(p).distance;
+      const double d = obstacles_[i].signed_distance(p);
       if (d < best) {
         best = d;
         arg = i;
