@@ -136,7 +136,8 @@ TEST_CASE("the barrier's surface query and the plain signed distance agree with 
   Rng rng(403);
   for (const Obstacle& o : test_obstacles(rng)) {
     for (int t = 0; t < 2000; ++t) {
-      // inside, outside, and on the planes of faces, edges and corners (one to three coordinates clamped)
+      // random points fall inside and in the face, edge and corner regions; every fourth box point
+      // lies just inside one face plane
       Eigen::Vector3d local = random_mat<3, 1>(rng, -0.6, 0.6);
       if (o.type == ShapeType::Box && t % 4 == 0) local[t % 3] = 0.5 * o.size[t % 3] * (t % 8 == 0 ? 1 : -1) * 0.999;
       const Eigen::Vector3d p = o.X_WO * local;
