@@ -11,6 +11,7 @@
 #include <fabrics/core/core.hpp>
 #include <fabrics/robot/ik.hpp>
 #include <fabrics/robot/model.hpp>
+#include <fabrics/world/clearance.hpp>
 #include <fabrics/world/world.hpp>
 
 #include <Eigen/Cholesky>
@@ -284,15 +285,7 @@ class FabricController {
     auto clear = [&](const Vec<N>& q) {
       forward_kinematics(m, kin, q);
       sphere_kinematics(m, kin);
-      for (const auto& [a, b] : m.self_pairs) {
-        const double rr = m.spheres[a].radius + m.spheres[b].radius;
-        if ((kin.sphere_centers.row(a) - kin.sphere_centers.row(b)).squaredNorm() < rr * rr) return false;
-      }
-      if (world_)
-        for (const Obstacle& ob : world_->obstacles())
-          for (int s = 0; s < static_cast<int>(m.spheres.size()); ++s)
-            if (ob.signed_distance(kin.sphere_centers.row(s).transpose()) < m.spheres[s].radius + margin) return false;
-      return true;
+      return !self_spheres_overlap(m, kin) && !(world_ && sphere_clearance(m, kin, *world_) < margin);
     };
     const IkResult<N> r = solve_ik(m, frame, X_BG, q_current, impl_->params.posture_ik, clear);
     if (r.success) {

@@ -19,6 +19,7 @@
 #include <fabrics/robot/kinematics.hpp>
 #include <fabrics/robot/model.hpp>
 #include <fabrics/sim/problem_set.hpp>
+#include <fabrics/world/clearance.hpp>
 #include <fabrics/world/collision.hpp>
 #include <fabrics/world/world.hpp>
 
@@ -151,16 +152,6 @@ inline World flying_cuboids(SceneRng& rng, const FlyingParams& p = {}) {
     w.add(o);
   }
   return w;
-}
-
-/// Smallest distance (m) between the robot's collision spheres placed by \p kin and the obstacles.
-template <int N>
-double sphere_clearance(const RobotModel<N>& model, const KinematicsData<N>& kin, const World& world) {
-  double best = 1e300;
-  for (const Obstacle& o : world.obstacles())
-    for (int s = 0; s < kin.sphere_centers.rows(); ++s)
-      best = std::min(best, o.signed_distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())) - model.spheres[s].radius);
-  return best;
 }
 
 /// Settings of start/goal rejection sampling.

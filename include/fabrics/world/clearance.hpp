@@ -1,0 +1,36 @@
+/// \file
+/// Clearances of the robot's collision spheres, placed by a kinematics pass, to the world's
+/// obstacles and to each other (analytic distances; FCL-free, see collision.hpp for the exact
+/// checks of URDF shapes). Units: m.
+#pragma once
+
+#include <fabrics/robot/kinematics.hpp>
+#include <fabrics/robot/model.hpp>
+#include <fabrics/world/world.hpp>
+
+#include <algorithm>
+
+namespace fabrics {
+
+/// Smallest distance (m) between the robot's collision spheres placed by \p kin (sphere_kinematics)
+/// and the obstacles of \p world; 1e300 for an empty world.
+template <int N>
+double sphere_clearance(const RobotModel<N>& model, const KinematicsData<N>& kin, const World& world) {
+  double best = 1e300;
+  for (const Obstacle& o : world.obstacles())
+    for (int s = 0; s < kin.sphere_centers.rows(); ++s)
+      best = std::min(best, o.signed_distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())) - model.spheres[s].radius);
+  return best;
+}
+
+/// True when the two spheres of any of the model's self-collision pairs overlap at \p kin.
+template <int N>
+bool self_spheres_overlap(const RobotModel<N>& model, const KinematicsData<N>& kin) {
+  for (const auto& [a, b] : model.self_pairs) {
+    const double rr = model.spheres[a].radius + model.spheres[b].radius;
+    if ((kin.sphere_centers.row(a) - kin.sphere_centers.row(b)).squaredNorm() < rr * rr) return true;
+  }
+  return false;
+}
+
+}  // namespace fabrics
