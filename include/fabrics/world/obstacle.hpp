@@ -144,25 +144,31 @@ struct Obstacle {
 
   /// Signed distance alone from world point \p p_W (m, < 0 inside): the value distance() gives, at
   /// a fraction of its cost for boxes and spheres.
-  [[nodiscard]] double signed_distance(const Eigen::Vector3d& p_W) const {
-    const Eigen::Vector3d p = X_WO.linear().transpose() * (p_W - X_WO.translation());
+  [[nodiscard]] double signed_distance(const Eigen::Vector3d& p_W) const { return local_value(to_local(p_W)); }
+
+  /// What a distance barrier needs of a moving point: the signed distance, and, where it is below
+  /// \p within, the outward normal and the curvature term vᵀ∇²d v of the world velocity \p v_W
+  /// (the same values distance() gives, without the world-frame closest point and Hessian; a point
+  /// beyond \p within costs only signed_distance()).
+  [[nodiscard]] SurfaceQuery surface(const Eigen::Vector3d& p_W, const Eigen::Vector3d& v_W,
+                                     double within = std::numeric_limits<double>::infinity()) const;
+
+ private:
+  /// World point \p p_W in the obstacle frame.
+  Eigen::Vector3d to_local(const Eigen::Vector3d& p_W) const { return X_WO.linear().transpose() * (p_W - X_WO.translation()); }
+  /// Signed distance of obstacle-frame point \p p (closed forms for boxes and spheres).
+  double local_value(const Eigen::Vector3d& p) const {
     if (type == ShapeType::Box) {
       const Eigen::Vector3d q = p.cwiseAbs() - 0.5 * size;
       const double qmax = q.maxCoeff();
       return qmax > 0 ? q.cwiseMax(0.0).norm() : qmax;
     }
     if (type == ShapeType::Sphere) return p.norm() - radius;
-    return distance(p_W).distance;
+    return local_distance(p).distance;
   }
+  /// Distance, normal, closest point and Hessian of obstacle-frame point \p p, in the obstacle frame.
+  PointDistance local_distance(const Eigen::Vector3d& p) const;
 
-  /// What a distance barrier needs of a moving point: the signed distance, and, where it is below
-  /// \p within, the outward normal and the curvature term vᵀ∇²d v of the world velocity \p v_W
-  /// (the same values distance() gives, without forming the closest point or the Hessian; boxes and
-  /// spheres take a short path).
-  [[nodiscard]] SurfaceQuery surface(const Eigen::Vector3d& p_W, const Eigen::Vector3d& v_W,
-                                     double within = std::numeric_limits<double>::infinity()) const;
-
- private:
   /// A shape of \p radius around a z segment of \p length (cylinder or capsule).
   static Obstacle swept(ShapeType type, double radius, double length, const Eigen::Isometry3d& X_WO) {
     Obstacle o;
@@ -180,7 +186,16 @@ inline Eigen::Matrix3d outer(const Eigen::Vector3d& a) { return a * a.transpose(
 
 inline PointDistance Obstacle::distance(const Eigen::Vector3d& p_W) const {
   const Eigen::Matrix3d& R = X_WO.linear();
-  const Eigen::Vector3d p = R.transpose() * (p_W - X_WO.translation());  // obstacle frame
+  const PointDistance l = local_distance(to_local(p_W));
+  PointDistance out;
+  out.distance = l.distance;
+  out.normal = R * l.normal;
+  out.closest = X_WO * l.closest;
+  out.hessian = R * l.hessian * R.transpose();
+  return out;
+}
+
+inline PointDistance Obstacle::local_distance(const Eigen::Vector3d& p) const {
   const Eigen::Matrix3d I = Eigen::Matrix3d::Identity();
   PointDistance out;
   Eigen::Vector3d n, c;
@@ -269,65 +284,24 @@ inline PointDistance Obstacle::distance(const Eigen::Vector3d& p_W) const {
     }
   }
   out.distance = d;
-  out.normal = R * n;
-  out.closest = X_WO * c;
-  out.hessian = R * H * R.transpose();
+  out.normal = n;
+  out.closest = c;
+  out.hessian = H;
   return out;
 }
 
 inline SurfaceQuery Obstacle::surface(const Eigen::Vector3d& p_W, const Eigen::Vector3d& v_W, double within) const {
   SurfaceQuery out;
-  const Eigen::Matrix3d& R = X_WO.linear();
-  const Eigen::Vector3d p = R.transpose() * (p_W - X_WO.translation());  // obstacle frame
-  if (type == ShapeType::Box) {
-    const Eigen::Vector3d h = 0.5 * size;
-    const Eigen::Vector3d q = p.cwiseAbs() - h;
-    const double qmax = q.maxCoeff();
-    if (qmax > 0) {
-      const Eigen::Vector3d diff = p - p.cwiseMax(-h).cwiseMin(h);  // zero along the axes inside the slab
-      out.distance = diff.norm();
-      if (!(out.distance < within)) return out;
-      const Eigen::Vector3d n = diff / out.distance;
-      const Eigen::Vector3d v = R.transpose() * v_W;
-      double vv = 0;  // velocity along the axes outside the slab: ∇²d = (P_out − nnᵀ)/d at an edge or corner
-      int outside = 0;
-      for (int k = 0; k < 3; ++k)
-        if (q[k] > 0) {
-          ++outside;
-          vv += v[k] * v[k];
-        }
-      out.curvature = outside == 1 ? 0.0 : (vv - std::pow(n.dot(v), 2)) / out.distance;  // a face is flat
-      out.normal = R * n;
-    } else {
-      int k;
-      out.distance = q.maxCoeff(&k);
-      if (!(out.distance < within)) return out;
-      out.normal = R.col(k) * (p[k] >= 0 ? 1.0 : -1.0);
-      out.curvature = 0.0;
-    }
-    out.full = true;
-    return out;
-  }
-  if (type == ShapeType::Sphere) {
-    const double rho = p.norm();
-    out.distance = rho - radius;
+  const Eigen::Vector3d p = to_local(p_W);
+  if (within < std::numeric_limits<double>::infinity()) {
+    out.distance = local_value(p);
     if (!(out.distance < within)) return out;
-    if (rho > 1e-12) {
-      const Eigen::Vector3d n_W = (p_W - X_WO.translation()) / rho;
-      out.normal = n_W;
-      out.curvature = (v_W.squaredNorm() - std::pow(n_W.dot(v_W), 2)) / rho;
-    } else {
-      out.normal = R.col(2);
-      out.curvature = 0.0;
-    }
-    out.full = true;
-    return out;
   }
-  const PointDistance pd = distance(p_W);
-  out.distance = pd.distance;
-  if (!(out.distance < within)) return out;
-  out.normal = pd.normal;
-  out.curvature = v_W.dot(pd.hessian * v_W);
+  const PointDistance l = local_distance(p);
+  const Eigen::Vector3d v = X_WO.linear().transpose() * v_W;
+  out.distance = l.distance;
+  out.normal = X_WO.linear() * l.normal;
+  out.curvature = v.dot(l.hessian * v);
   out.full = true;
   return out;
 }
