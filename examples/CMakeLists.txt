@@ -11,3 +11,6 @@ if(TARGET fabrics::ppo_mpi)  # mpirun -np K trainer …
   target_link_libraries(trainer PRIVATE fabrics::ppo_mpi)
   target_compile_definitions(trainer PRIVATE FABRICS_TRAINER_MPI)
 endif()
+# A user-written component added to the default controller (README "Your own term").
+add_executable(custom_term custom_term/custom_term.cpp)
+target_link_libraries(custom_term PRIVATE fabrics::fabrics)

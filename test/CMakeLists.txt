@@ -68,7 +68,7 @@ foreach(robot ${regenerated})
 endforeach()
 
 # World, components, the controller and the simulator.
-add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> test_world.cpp test_controller.cpp test_sim.cpp test_reliability.cpp)
+add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> test_world.cpp test_controller.cpp test_components.cpp test_sim.cpp test_reliability.cpp)
 target_link_libraries(fabrics_controller_tests PRIVATE fabrics::fabrics Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_controller_tests)
@@ -180,3 +180,13 @@ if(FABRICS_BUILD_EXAMPLES)  # the trainer CLI, its --resume and fabrics-eval --p
     set_tests_properties(tools.trainer_mpi PROPERTIES TIMEOUT 300 ENVIRONMENT "OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
   endif()
 endif()
+
+# The component concept speaks at the user's line: a type missing part of it fails to compile with
+# the concept's sentence (test/concept_fail.cpp).
+foreach(case IN ITEMS NO_UPDATE NO_TERM)
+  add_test(NAME components.concept_${case}
+           COMMAND ${CMAKE_CXX_COMPILER} -std=c++17 -fsyntax-only -DFABRICS_CONCEPT_${case} -I${PROJECT_SOURCE_DIR}/include
+                   -I${EIGEN3_INCLUDE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/concept_fail.cpp)
+endforeach()
+set_tests_properties(components.concept_NO_UPDATE PROPERTIES PASS_REGULAR_EXPRESSION "needs `void update\\(const TickKinematics<N>& tick\\)`")
+set_tests_properties(components.concept_NO_TERM PROPERTIES PASS_REGULAR_EXPRESSION "the type contributes nothing")

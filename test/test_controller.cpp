@@ -1,6 +1,6 @@
 // FabricController<7> on the bundled Panda: free-space reaching, limits never exceeded, collision-free
 // rollouts in hand-made scenes, stability, a moving obstacle, bad input, no allocation.
-#include "robot_common.hpp"
+#include "controller_common.hpp"
 
 #include <fabrics/controller.hpp>
 #include <fabrics/robots/robots.hpp>
@@ -16,25 +16,6 @@ using namespace fabrics::test;
 namespace {
 
 constexpr double kDt = 1.0 / 60.0;
-
-/// A random collision-free configuration (self) with the hand above the floor.
-Vec<7> random_free_configuration(Rng& rng, const CollisionChecker<7>& cc, KinematicsData<7>& kin) {
-  const RobotModel<7>& m = bundled_panda();
-  for (;;) {
-    Vec<7> q;
-    for (int i = 0; i < 7; ++i) q[i] = uniform(rng, m.q_min[i], m.q_max[i]);
-    forward_kinematics(m, kin, q);
-    sphere_kinematics(m, kin);
-    bool low = false;
-    for (int s = 0; s < kin.sphere_centers.rows(); ++s) low |= kin.sphere_centers(s, 2) < m.spheres[s].radius && m.spheres[s].link >= 1;
-    if (!low && !cc.check_self(kin).any()) return q;
-  }
-}
-
-bool at_goal(const Eigen::Isometry3d& X, const Eigen::Isometry3d& G) {
-  return (X.translation() - G.translation()).norm() <= 0.01 &&
-         Eigen::AngleAxisd(X.linear().transpose() * G.linear()).angle() <= 15.0 * M_PI / 180.0;
-}
 
 World scene(const std::string& name) {
   World w;
@@ -56,13 +37,6 @@ World scene(const std::string& name) {
     box({0.02, 0.6, 0.37}, {0.81, 0.0, 0.375});
   }
   return w;
-}
-
-Eigen::Isometry3d down(const Eigen::Vector3d& p) {
-  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
-  X.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  X.translation() = p;
-  return X;
 }
 
 }  // namespace
@@ -210,45 +184,66 @@ TEST_CASE("limits: position, velocity, acceleration and jerk are never exceeded"
   CHECK(worst_j <= 1e-6);
 }
 
-TEST_CASE("hand-made scenes: every visited state is collision-free", "[controller][collision]") {
+TEST_CASE("hand-made scenes: collision-free, and the goal reached where the fabric can reach it", "[controller][collision]") {
   const RobotModel<7>& m = bundled_panda();
   CollisionChecker<7> cc(m);
   KinematicsData<7> kin(m);
-  const std::vector<std::pair<std::string, Eigen::Isometry3d>> cases = {
-      {"wall", down({0.62, 0.0, 0.3})},
-      {"table", down({0.5, 0.1, 0.15})},
-      {"gap", down({0.5, 0.0, 0.25})},
-      {"shelf", down({0.62, 0.0, 0.4})},
+  struct Case {
+    std::string name;
+    Eigen::Isometry3d goal;
+    bool posture;  // set_goal_with_posture (else set_goal)
+    bool reach;    // must reach 1 cm / 15°; otherwise it must end at least 10 cm nearer the goal
   };
-  for (const auto& [name, goal] : cases) {
-    const World w = scene(name);
+  // The wall's goal is reachable over the wall. The table's goal lies under the table top, the gap's
+  // and the shelf's between boards narrower than the hand's approach allows: a reactive fabric stops
+  // at the obstacle there (a local minimum; 0.32 / 0.20 / 0.11 m off when measured), and IK finds no
+  // posture clear of the boards (set_goal_with_posture changes nothing), so those must make progress.
+  const std::vector<Case> cases = {
+      {"wall", down({0.62, 0.0, 0.3}), false, true},   {"wall", down({0.62, 0.0, 0.3}), true, true},
+      {"table", down({0.5, 0.1, 0.15}), false, false}, {"gap", down({0.5, 0.0, 0.25}), false, false},
+      {"shelf", down({0.62, 0.0, 0.4}), false, false},
+  };
+  for (const Case& c : cases) {
+    const World w = scene(c.name);
     FabricController<7> fabric(m);
     fabric.set_world(w);
-    fabric.set_goal(goal);
     FabricState<7> s;
     s.q = m.q_neutral;
+    if (c.posture) {
+      (void)fabric.set_goal_with_posture(c.goal, s.q);
+    } else {
+      fabric.set_goal(c.goal);
+    }
+    const double start_error = (ee_pose(m, s.q).translation() - c.goal.translation()).norm();
     int colliding = 0;
     double min_clearance = 1e9;
+    bool reached = false;
     for (int k = 0; k < 20 * 60; ++k) {
       s = fabric.step(s, kDt);
       forward_kinematics(m, kin, s.q);
       sphere_kinematics(m, kin);
       colliding += cc.check_world(kin, w).any();
       min_clearance = std::min(min_clearance, fabric.diagnostics().components.min_clearance);
+      reached |= at_goal(ee_pose(m, s.q), c.goal);
     }
-    const Eigen::Isometry3d X = ee_pose(m, s.q);
-    std::printf("scene %-5s: reached %s, final error %.3f m, min clearance %.3f m\n", name.c_str(), at_goal(X, goal) ? "yes" : "no",
-                (X.translation() - goal.translation()).norm(), min_clearance);
+    const double error = (ee_pose(m, s.q).translation() - c.goal.translation()).norm();
+    std::printf("scene %-5s (%s): reached %s, error %.3f -> %.3f m, min clearance %.3f m\n", c.name.c_str(),
+                c.posture ? "posture" : "set_goal", reached ? "yes" : "no", start_error, error, min_clearance);
     CHECK(colliding == 0);
+    if (c.reach) {
+      CHECK(reached);
+    } else {
+      CHECK(error < start_error - 0.1);
+    }
   }
 }
 
 TEST_CASE("stability: with the limiter off, H_e + psi never increases", "[controller][theorem]") {
   const RobotModel<7>& m = bundled_panda();
   FabricParams p;
-  p.limit_acceleration = false;   // the theorem is about the fabric itself: no (Mₑ + αI) rule
-  p.enforce_state_limits = false;  // and no velocity clamp (which would hold the arm at speed)
-  p.guard_clearance = false;       // nor the clearance guard
+  p.control.limit_acceleration = false;  // the theorem is about the fabric itself: no (Mₑ + αI) rule
+  p.control.enforce_state_limits = false;  // and no velocity clamp (which would hold the arm at speed)
+  p.control.guard.enabled = false;     // nor the clearance guard
   FabricController<7> fabric(m, p);
   Eigen::Isometry3d G = ee_pose(m, m.q_neutral);
   G.translation() += Eigen::Vector3d(0.1, 0.15, -0.1);
@@ -270,7 +265,8 @@ TEST_CASE("stability: with the limiter off, H_e + psi never increases", "[contro
   CHECK(worst <= 1e-3 * H0);
 }
 
-TEST_CASE("a moving obstacle approaching the arm: clearance stays positive", "[controller][moving]") {
+TEST_CASE("a moving obstacle approaching the arm: it comes within range, the arm moves away, clearance stays positive",
+          "[controller][moving]") {
   const RobotModel<7>& m = bundled_panda();
   const Eigen::Vector3d hand = ee_pose(m, m.q_neutral).translation();
   World w;
@@ -281,14 +277,23 @@ TEST_CASE("a moving obstacle approaching the arm: clearance stays positive", "[c
   FabricState<7> s;
   s.q = m.q_neutral;
   double min_clearance = 1e9;
+  int max_pairs = 0;
   for (int k = 0; k < 6 * 60; ++k) {
     if (k == 2 * 60) w.obstacle(id).v_WO.setZero();
     s = fabric.step(s, kDt);
     w.advance(kDt);
     min_clearance = std::min(min_clearance, fabric.diagnostics().components.min_clearance);
+    max_pairs = std::max(max_pairs, fabric.diagnostics().components.obstacle_pairs);
   }
-  std::printf("moving obstacle: min clearance %.3f m\n", min_clearance);
-  CHECK(min_clearance > 0);
+  const double moved = (ee_pose(m, s.q).translation() - hand).norm();
+  const double final_gap = (ee_pose(m, s.q).translation() - w.obstacles()[0].X_WO.translation()).norm();
+  std::printf("moving obstacle: min clearance %.3f m, up to %d approaching pairs, hand moved %.3f m, ends %.3f m from the "
+              "obstacle's centre\n", min_clearance, max_pairs, moved, final_gap);
+  CHECK(max_pairs > 0);                                   // the obstacle came within the barriers' activation range
+  CHECK(min_clearance < 0.5 * fabric.params().obstacle.activation);  // and close
+  CHECK(min_clearance > 0);                                // but never touched
+  CHECK(moved > 0.06);                                     // the hand left the point the obstacle drove to
+  CHECK(final_gap > 0.06);
 }
 
 TEST_CASE("bad input gives fabrics::Error, an unreachable goal settles without fault", "[controller][errors]") {
@@ -308,7 +313,7 @@ TEST_CASE("bad input gives fabrics::Error, an unreachable goal settles without f
   World w;
   CHECK_THROWS_AS(w.add(Obstacle::sphere(0.1, Eigen::Vector3d(std::nan(""), 0, 0))), Error);
   FabricParams p;
-  p.damping = -1;
+  p.control.damping = -1;
   CHECK_THROWS_WITH(FabricController<7>(m, p), Catch::Contains("damping"));
   // unreachable: 3 m away
   Eigen::Isometry3d far = ee_pose(m, m.q_neutral);

@@ -128,7 +128,7 @@ TEST_CASE("soak: 10^6 UR5e controller steps with random moving obstacles and goa
   CHECK(faults == 0);
   CHECK(nonfinite == 0);
   CHECK(worst_limit <= 1e-9);
-  // Static obstacles: without the clearance guard (FabricParams::guard_clearance) the arm entered
+  // Static obstacles: without the clearance guard (FabricParams::control.guard) the arm entered
   // them in 19 of the first 50 static episodes, −0.14 m at worst (a slow forcing creeps through the
   // barrier's floored metric, a fast sweep cannot brake in time); with it one of 250 static
   // episodes still touches, by 1.8 cm (a fast sweep at ~2 rad/s where the guard's one-step linear

@@ -280,7 +280,7 @@ TEST_CASE("trainer env: a collision terminates the episode; bad actions are refu
 TEST_CASE("trainer env: switch on from the first step is pure fabrics (evaluate_problem)", "[trainer]") {
   const fabrics::Problem p = fabrics::family_problem(*panda(), "shelves", "panda_hand", 5, 0, "shelves-0");
   EnvConfig c = small_config();
-  c.fabric.joint_geometry_gain = 0.0;  // the switch turns the joint attractor off; pure fabrics without it
+  c.fabric.joint.geometry_gain = 0.0;  // the switch turns the joint attractor off; pure fabrics without it
   FabricEnv<7> env(panda(), c);
   env.set_stage(2);
   env.reset_to(p);

@@ -208,42 +208,67 @@ TEST_CASE("obstacle, self and limit distance maps agree with finite differences"
   w.add(Obstacle::cylinder(0.05, 0.3, X * Eigen::Translation3d(0, 0.3, 0)));
   w.add(Obstacle::capsule(0.05, 0.2, X * Eigen::Translation3d(0, -0.3, 0)));
   w.add(Obstacle::sphere(0.08, Eigen::Vector3d(0.3, -0.3, 0.5)));
-  ActivationParams act;
-  act.obstacle = 5.0;  // every pair active, so the pair lists match at ±h
-  act.self = 5.0;
-  act.joint_limit = 10.0;
-  act.forcing = 10.0;  // every pair also in the forcing lists, which keep moving-away pairs
+  ObstacleRepulsionParams op;
+  op.activation = 5.0;  // every pair active, so the pair lists match at ±h
+  op.forcing_range = 10.0;  // every pair also in the forcing range, which keeps moving-away pairs
+  SelfRepulsionParams sp;
+  sp.activation = 5.0;
+  sp.forcing_range = 10.0;
+  LimitRepulsionParams lp;
+  lp.activation = 10.0;
+  lp.forcing_range = 10.0;
+  EeAttractorParams ep;
+  ep.point_offset = 0.1;
+  struct Maps {  // the components' task maps over one shared kinematics pass
+    TickKinematics<7> tick;
+    ObstacleRepulsion<7> obstacles;
+    SelfRepulsion<7> self;
+    LimitRepulsion<7> limits;
+    EeAttractor<7> ee;
+    Maps(const RobotModel<7>& m, const World& w, const ObstacleRepulsionParams& o, const SelfRepulsionParams& s,
+         const LimitRepulsionParams& l, const EeAttractorParams& e)
+        : tick(m), obstacles(m, o), self(m, s), limits(m, l), ee(m, e) {
+      tick.set_world(&w);
+    }
+    void update(const Vec<7>& q, const Vec<7>& qd) {
+      tick.update(q, qd);
+      obstacles.update(tick);
+      self.update(tick);
+      limits.update(tick);
+      ee.update(tick);
+    }
+  };
   Rng rng(404);
   for (int t = 0; t < 5; ++t) {
     const Vec<7> q = panda.q_neutral + random_mat<7, 1>(rng, -0.3, 0.3), qd = random_mat<7, 1>(rng);
-    ComponentKinematics<7> c(panda, panda.tip_frame, 0.1), cp(panda, panda.tip_frame, 0.1), cm(panda, panda.tip_frame, 0.1);
-    c.update(q, qd, &w, act);
+    Maps c(panda, w, op, sp, lp, ep), cp(panda, w, op, sp, lp, ep), cm(panda, w, op, sp, lp, ep);
+    c.update(q, qd);
     const double h = kFdStep;
-    cp.update(q + h * qd, qd, &w, act);
-    cm.update(q - h * qd, qd, &w, act);
-    auto check_batch = [&](const PrecomputedBatch<7>& b, const PrecomputedBatch<7>& bp, const PrecomputedBatch<7>& bm) {
+    cp.update(q + h * qd, qd);
+    cm.update(q - h * qd, qd);
+    auto check_batch = [&](const PairBatch<7>& b, const PairBatch<7>& bp, const PairBatch<7>& bm) {
       REQUIRE(b.size() == bp.size());
       REQUIRE(b.size() == bm.size());
       REQUIRE(b.size() > 0);
       int ok = 0;
       for (int k = 0; k < b.size(); ++k) {
-        const double v_fd = (bp.states[k].x[0] - bm.states[k].x[0]) / (2 * h);
-        const double a_fd = (bp.states[k].J.dot(qd) - bm.states[k].J.dot(qd)) / (2 * h);
+        const double v_fd = (bp.x(k) - bm.x(k)) / (2 * h);
+        const double a_fd = (bp.row(k).dot(qd) - bm.row(k).dot(qd)) / (2 * h);
         // a box's closest feature can switch between samples; count agreements
-        if (std::abs(v_fd - b.states[k].xd[0]) < 1e-6 * (1 + std::abs(v_fd)) &&
-            std::abs(a_fd - b.states[k].Jdot_qdot[0]) < 1e-5 * (1 + std::abs(a_fd)))
+        if (std::abs(v_fd - b.xd(k)) < 1e-6 * (1 + std::abs(v_fd)) && std::abs(b.row(k).dot(qd) - b.xd(k)) < 1e-12 * (1 + std::abs(v_fd)) &&
+            std::abs(a_fd - b.jdot_qdot(k)) < 1e-5 * (1 + std::abs(a_fd)))
           ++ok;
       }
       CHECK(ok >= b.size() * 95 / 100);
     };
-    check_batch(c.obstacle_close, cp.obstacle_close, cm.obstacle_close);
-    check_batch(c.self_close, cp.self_close, cm.self_close);
-    check_batch(c.limits_close, cp.limits_close, cm.limits_close);
+    check_batch(c.obstacles.pairs(), cp.obstacles.pairs(), cm.obstacles.pairs());
+    check_batch(c.self.pairs(), cp.self.pairs(), cm.self.pairs());
+    check_batch(c.limits.pairs(), cp.limits.pairs(), cm.limits.pairs());
     for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3d v_fd = (cp.ee_points[k].state.x - cm.ee_points[k].state.x) / (2 * h);
-      const Eigen::Vector3d a_fd = (cp.ee_points[k].state.J - cm.ee_points[k].state.J) * qd / (2 * h);
-      CHECK(rel_err(v_fd, c.ee_points[k].state.xd) < 1e-7);
-      CHECK(rel_err(a_fd, c.ee_points[k].state.Jdot_qdot) < 1e-7);
+      const Eigen::Vector3d v_fd = (cp.ee.points()[k].state.x - cm.ee.points()[k].state.x) / (2 * h);
+      const Eigen::Vector3d a_fd = (cp.ee.points()[k].state.J - cm.ee.points()[k].state.J) * qd / (2 * h);
+      CHECK(rel_err(v_fd, c.ee.points()[k].state.xd) < 1e-7);
+      CHECK(rel_err(a_fd, c.ee.points()[k].state.Jdot_qdot) < 1e-7);
     }
   }
 }

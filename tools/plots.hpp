@@ -28,7 +28,7 @@ struct Axes {
   bool percent = false;  ///< y in [0, 1] shown as 0–100 %.
 };
 
-namespace detail {
+namespace internal {
 inline std::string f(double x) {
   char b[48];
   std::snprintf(b, sizeof b, "%.6g", x);
@@ -100,11 +100,11 @@ inline std::string legend(const Frame& fr, const std::vector<std::pair<std::stri
   }
   return s;
 }
-}  // namespace detail
+}  // namespace internal
 
 /// A line chart of \p series (x from 0; y from 0, or 0–100 % with Axes::percent).
 inline std::string line_chart(const Axes& ax, const std::vector<Series>& series) {
-  detail::Frame fr;
+  internal::Frame fr;
   fr.x1 = 1e-12, fr.y1 = ax.percent ? 1.0 : 1e-12;
   double ymin = 0;
   for (const Series& s : series)
@@ -114,27 +114,27 @@ inline std::string line_chart(const Axes& ax, const std::vector<Series>& series)
       if (!ax.percent) fr.y1 = std::max(fr.y1, s.y[i]), ymin = std::min(ymin, s.y[i]);
     }
   if (!ax.percent) {
-    const double step = detail::tick_step(fr.y1 - ymin, 4);
+    const double step = internal::tick_step(fr.y1 - ymin, 4);
     fr.y0 = std::floor(ymin / step) * step, fr.y1 = std::ceil(fr.y1 / step) * step;
   }
-  std::string svg = detail::open(fr, ax) + detail::y_grid(fr, ax.percent);
-  const double xs = detail::tick_step(fr.x1, 5);
+  std::string svg = internal::open(fr, ax) + internal::y_grid(fr, ax.percent);
+  const double xs = internal::tick_step(fr.x1, 5);
   for (double v = 0; v <= fr.x1 * (1 + 1e-9); v += xs)
-    svg += "<text x=\"" + detail::f(fr.px(v)) + "\" y=\"" + detail::f(fr.H - fr.B + 18) + "\" text-anchor=\"middle\">" + detail::label(v, false) + "</text>\n";
+    svg += "<text x=\"" + internal::f(fr.px(v)) + "\" y=\"" + internal::f(fr.H - fr.B + 18) + "\" text-anchor=\"middle\">" + internal::label(v, false) + "</text>\n";
   std::vector<std::pair<std::string, std::string>> entries;
   for (const Series& s : series) {
     std::string pts;
     for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
-      if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) pts += detail::f(fr.px(s.x[i])) + "," + detail::f(fr.py(s.y[i])) + " ";
+      if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) pts += internal::f(fr.px(s.x[i])) + "," + internal::f(fr.py(s.y[i])) + " ";
     if (pts.empty()) continue;
-    svg += "<polyline fill=\"none\" stroke=\"" + s.colour + "\" stroke-width=\"" + detail::f(s.width) + "\" points=\"" + pts + "\"/>\n";
+    svg += "<polyline fill=\"none\" stroke=\"" + s.colour + "\" stroke-width=\"" + internal::f(s.width) + "\" points=\"" + pts + "\"/>\n";
     if (s.markers)
       for (std::size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
         if (std::isfinite(s.x[i]) && std::isfinite(s.y[i]))
-          svg += "<circle cx=\"" + detail::f(fr.px(s.x[i])) + "\" cy=\"" + detail::f(fr.py(s.y[i])) + "\" r=\"3\" fill=\"" + s.colour + "\"/>\n";
+          svg += "<circle cx=\"" + internal::f(fr.px(s.x[i])) + "\" cy=\"" + internal::f(fr.py(s.y[i])) + "\" r=\"3\" fill=\"" + s.colour + "\"/>\n";
     entries.emplace_back(s.name, s.colour);
   }
-  return svg + detail::axes_lines(fr) + detail::legend(fr, entries) + "</svg>\n";
+  return svg + internal::axes_lines(fr) + internal::legend(fr, entries) + "</svg>\n";
 }
 
 /// Grouped bars: one group per category, one bar per series (values[series][category]); y in % with
@@ -142,7 +142,7 @@ inline std::string line_chart(const Axes& ax, const std::vector<Series>& series)
 inline std::string bar_chart(const Axes& ax, const std::vector<std::string>& categories,
                              const std::vector<std::pair<std::string, std::string>>& series,  // name, colour
                              const std::vector<std::vector<double>>& values) {
-  detail::Frame fr;
+  internal::Frame fr;
   fr.W = std::max(640.0, 110.0 * static_cast<double>(categories.size()) + 90);
   std::size_t longest = 0;
   for (const std::string& c : categories) longest = std::max(longest, c.size());
@@ -155,10 +155,10 @@ inline std::string bar_chart(const Axes& ax, const std::vector<std::string>& cat
     for (const auto& v : values)
       for (double x : v)
         if (std::isfinite(x)) hi = std::max(hi, x);
-    const double step = detail::tick_step(hi, 4);
+    const double step = internal::tick_step(hi, 4);
     fr.y1 = std::ceil(hi / step) * step;
   }
-  std::string svg = detail::open(fr, ax) + detail::y_grid(fr, ax.percent);
+  std::string svg = internal::open(fr, ax) + internal::y_grid(fr, ax.percent);
   const double group = (fr.W - fr.L - fr.R) / std::max<std::size_t>(1, categories.size());
   const double bar = 0.8 * group / std::max<std::size_t>(1, series.size());
   for (std::size_t c = 0; c < categories.size(); ++c) {
@@ -167,27 +167,27 @@ inline std::string bar_chart(const Axes& ax, const std::vector<std::string>& cat
       const double v = c < values[s].size() ? values[s][c] : NAN;
       if (!std::isfinite(v)) continue;
       const double x = g0 + bar * static_cast<double>(s), y = fr.py(v);
-      svg += "<rect x=\"" + detail::f(x) + "\" y=\"" + detail::f(y) + "\" width=\"" + detail::f(bar - 2) + "\" height=\"" +
-             detail::f(fr.py(fr.y0) - y) + "\" fill=\"" + series[s].second + "\"/>\n";
-      svg += "<text x=\"" + detail::f(x + bar / 2 - 1) + "\" y=\"" + detail::f(y - 3) + "\" text-anchor=\"middle\" font-size=\"10\">" +
-             detail::label(v, ax.percent) + "</text>\n";
+      svg += "<rect x=\"" + internal::f(x) + "\" y=\"" + internal::f(y) + "\" width=\"" + internal::f(bar - 2) + "\" height=\"" +
+             internal::f(fr.py(fr.y0) - y) + "\" fill=\"" + series[s].second + "\"/>\n";
+      svg += "<text x=\"" + internal::f(x + bar / 2 - 1) + "\" y=\"" + internal::f(y - 3) + "\" text-anchor=\"middle\" font-size=\"10\">" +
+             internal::label(v, ax.percent) + "</text>\n";
     }
     const double lx = g0 + 0.4 * group, ly = fr.H - fr.B + 16;
-    svg += "<text x=\"" + detail::f(lx) + "\" y=\"" + detail::f(ly) + "\" text-anchor=\"" + (slanted ? "end" : "middle") + "\"" +
-           (slanted ? " transform=\"rotate(-30 " + detail::f(lx) + " " + detail::f(ly) + ")\"" : "") + ">" + detail::esc(categories[c]) + "</text>\n";
+    svg += "<text x=\"" + internal::f(lx) + "\" y=\"" + internal::f(ly) + "\" text-anchor=\"" + (slanted ? "end" : "middle") + "\"" +
+           (slanted ? " transform=\"rotate(-30 " + internal::f(lx) + " " + internal::f(ly) + ")\"" : "") + ">" + internal::esc(categories[c]) + "</text>\n";
   }
-  return svg + detail::axes_lines(fr) + detail::legend(fr, series) + "</svg>\n";
+  return svg + internal::axes_lines(fr) + internal::legend(fr, series) + "</svg>\n";
 }
 
 /// Histogram of \p values (e.g. step times in µs) in \p bins equal bins from the minimum to the
 /// 99th percentile (values beyond go in the last bin); the median is marked.
 inline std::string histogram(const Axes& ax, std::vector<double> values, int bins = 40) {
   values.erase(std::remove_if(values.begin(), values.end(), [](double v) { return !std::isfinite(v); }), values.end());
-  detail::Frame fr;
+  internal::Frame fr;
   std::string svg;
   if (values.empty()) {
-    svg = detail::open(fr, ax) + detail::axes_lines(fr);
-    return svg + "<text x=\"" + detail::f(fr.W / 2) + "\" y=\"" + detail::f(fr.H / 2) + "\" text-anchor=\"middle\">no data</text></svg>\n";
+    svg = internal::open(fr, ax) + internal::axes_lines(fr);
+    return svg + "<text x=\"" + internal::f(fr.W / 2) + "\" y=\"" + internal::f(fr.H / 2) + "\" text-anchor=\"middle\">no data</text></svg>\n";
   }
   std::sort(values.begin(), values.end());
   const double lo = values.front(), median = values[values.size() / 2];
@@ -197,24 +197,24 @@ inline std::string histogram(const Axes& ax, std::vector<double> values, int bin
   for (double v : values) count[static_cast<std::size_t>(std::clamp(static_cast<int>((v - lo) / (hi - lo) * bins), 0, bins - 1))] += 1;
   fr.x0 = lo, fr.x1 = hi;
   const double peak = *std::max_element(count.begin(), count.end());
-  const double step = detail::tick_step(peak, 4);
+  const double step = internal::tick_step(peak, 4);
   fr.y1 = std::ceil(peak / step) * step;
-  svg = detail::open(fr, ax) + detail::y_grid(fr, false);
+  svg = internal::open(fr, ax) + internal::y_grid(fr, false);
   const double w = (hi - lo) / bins;
   for (int b = 0; b < bins; ++b) {
     const double x = fr.px(lo + b * w), y = fr.py(count[static_cast<std::size_t>(b)]);
-    svg += "<rect x=\"" + detail::f(x) + "\" y=\"" + detail::f(y) + "\" width=\"" + detail::f(std::max(1.0, fr.px(lo + (b + 1) * w) - x - 1)) +
-           "\" height=\"" + detail::f(fr.py(0) - y) + "\" fill=\"#1f5fbf\"/>\n";
+    svg += "<rect x=\"" + internal::f(x) + "\" y=\"" + internal::f(y) + "\" width=\"" + internal::f(std::max(1.0, fr.px(lo + (b + 1) * w) - x - 1)) +
+           "\" height=\"" + internal::f(fr.py(0) - y) + "\" fill=\"#1f5fbf\"/>\n";
   }
   for (int k = 0; k <= 4; ++k) {
     const double v = lo + (hi - lo) * k / 4;
-    svg += "<text x=\"" + detail::f(fr.px(v)) + "\" y=\"" + detail::f(fr.H - fr.B + 18) + "\" text-anchor=\"middle\">" + detail::label(v, false) + "</text>\n";
+    svg += "<text x=\"" + internal::f(fr.px(v)) + "\" y=\"" + internal::f(fr.H - fr.B + 18) + "\" text-anchor=\"middle\">" + internal::label(v, false) + "</text>\n";
   }
-  svg += "<line x1=\"" + detail::f(fr.px(median)) + "\" x2=\"" + detail::f(fr.px(median)) + "\" y1=\"" + detail::f(fr.T) + "\" y2=\"" +
-         detail::f(fr.H - fr.B) + "\" stroke=\"#d0452f\" stroke-width=\"2\"/><text x=\"" + detail::f(fr.px(median) + 4) + "\" y=\"" +
-         detail::f(fr.T + 12) + "\" fill=\"#d0452f\">median " + detail::label(median, false) + " (" + std::to_string(values.size()) +
+  svg += "<line x1=\"" + internal::f(fr.px(median)) + "\" x2=\"" + internal::f(fr.px(median)) + "\" y1=\"" + internal::f(fr.T) + "\" y2=\"" +
+         internal::f(fr.H - fr.B) + "\" stroke=\"#d0452f\" stroke-width=\"2\"/><text x=\"" + internal::f(fr.px(median) + 4) + "\" y=\"" +
+         internal::f(fr.T + 12) + "\" fill=\"#d0452f\">median " + internal::label(median, false) + " (" + std::to_string(values.size()) +
          " steps)</text>\n";
-  return svg + detail::axes_lines(fr) + "</svg>\n";
+  return svg + internal::axes_lines(fr) + "</svg>\n";
 }
 
 /// The learning curve of a trainer log (log.csv text: header + one row per update): training

@@ -62,7 +62,7 @@ struct TrainerConfig {
   std::int64_t curriculum_max_steps = 0;
 };
 
-namespace detail {
+namespace internal {
 inline void check_keys(const nlohmann::json& j, const std::string& where, std::initializer_list<const char*> keys) {
   if (!j.is_object()) throw Error("config: '" + where + "' must be an object");
   for (auto it = j.begin(); it != j.end(); ++it) {
@@ -96,12 +96,12 @@ inline void grid_from_json(const nlohmann::json& j, Grid& g, const std::string& 
 inline nlohmann::json grid_to_json(const Grid& g) {
   return {{"lo", {g.lo.x(), g.lo.y(), g.lo.z()}}, {"hi", {g.hi.x(), g.hi.y(), g.hi.z()}}, {"resolution", g.resolution}};
 }
-}  // namespace detail
+}  // namespace internal
 
 /// Reads an EnvConfig from \p j over the defaults of \p cfg. \throws Error naming an unknown or mistyped field.
 inline void env_from_json(const nlohmann::json& j, EnvConfig& c) {
-  using detail::get;
-  detail::check_keys(j, "env", {"policy_rate", "control_rate", "episode_time", "dynamics", "translation_scale", "rotation_scale",
+  using internal::get;
+  internal::check_keys(j, "env", {"policy_rate", "control_rate", "episode_time", "dynamics", "translation_scale", "rotation_scale",
                                 "joint_action", "switch_threshold", "switch_deadline", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
                                 "success_reward", "dense_reward", "dense_weight", "intrinsic_reward", "intrinsic_weight",
                                 "intrinsic_offset", "intrinsic_decay", "collision_penalty"});
@@ -114,10 +114,10 @@ inline void env_from_json(const nlohmann::json& j, EnvConfig& c) {
   get(j, "joint_action", c.joint_action, "env");
   get(j, "switch_threshold", c.switch_threshold, "env");
   get(j, "switch_deadline", c.switch_deadline, "env");
-  if (j.contains("bps")) detail::grid_from_json(j["bps"], c.bps, "env.bps");
+  if (j.contains("bps")) internal::grid_from_json(j["bps"], c.bps, "env.bps");
   get(j, "bps_cap", c.bps_cap, "env");
   get(j, "exploration_map", c.exploration_map, "env");
-  if (j.contains("explore")) detail::grid_from_json(j["explore"], c.explore, "env.explore");
+  if (j.contains("explore")) internal::grid_from_json(j["explore"], c.explore, "env.explore");
   get(j, "success_threshold", c.success_threshold, "env");
   get(j, "success_reward", c.success_reward, "env");
   get(j, "dense_reward", c.dense_reward, "env");
@@ -136,9 +136,9 @@ inline nlohmann::json env_to_json(const EnvConfig& c) {
           {"translation_scale", c.translation_scale}, {"rotation_scale", c.rotation_scale},
           {"joint_action", c.joint_action},     {"switch_threshold", c.switch_threshold},
           {"switch_deadline", c.switch_deadline},
-          {"bps", detail::grid_to_json(c.bps)},
+          {"bps", internal::grid_to_json(c.bps)},
           {"bps_cap", c.bps_cap},               {"exploration_map", c.exploration_map},
-          {"explore", detail::grid_to_json(c.explore)}, {"success_threshold", c.success_threshold},
+          {"explore", internal::grid_to_json(c.explore)}, {"success_threshold", c.success_threshold},
           {"success_reward", c.success_reward}, {"dense_reward", c.dense_reward},
           {"dense_weight", c.dense_weight},     {"intrinsic_reward", c.intrinsic_reward},
           {"intrinsic_weight", c.intrinsic_weight}, {"intrinsic_offset", c.intrinsic_offset},
@@ -148,7 +148,7 @@ inline nlohmann::json env_to_json(const EnvConfig& c) {
 /// Reads a TrainerConfig from JSON text \p text (\p source names it in errors).
 /// \throws Error naming the source and the field at fault.
 inline TrainerConfig config_from_json(const std::string& text, const std::string& source) {
-  using detail::get;
+  using internal::get;
   TrainerConfig c;
   nlohmann::json j;
   try {
@@ -157,7 +157,7 @@ inline TrainerConfig config_from_json(const std::string& text, const std::string
     throw Error("'" + source + "': not JSON: " + e.what());
   }
   try {
-    detail::check_keys(j, "", {"robot", "envs", "threads", "total_steps", "seed", "network", "mlp_hidden", "ppo", "env", "mix",
+    internal::check_keys(j, "", {"robot", "envs", "threads", "total_steps", "seed", "network", "mlp_hidden", "ppo", "env", "mix",
                                "dataset", "pool_size", "eval_problems", "eval_limit", "eval_every", "checkpoint_every",
                                "curriculum", "curriculum_threshold", "curriculum_max_steps"});
     get(j, "robot", c.robot, "");
@@ -172,7 +172,7 @@ inline TrainerConfig config_from_json(const std::string& text, const std::string
     get(j, "mlp_hidden", c.mlp_hidden, "");
     if (j.contains("ppo")) {
       const auto& p = j["ppo"];
-      detail::check_keys(p, "ppo", {"horizon", "epochs", "minibatch_size", "lr", "gamma", "lambda", "entropy", "kl_target",
+      internal::check_keys(p, "ppo", {"horizon", "epochs", "minibatch_size", "lr", "gamma", "lambda", "entropy", "kl_target",
                                     "schedule", "log_std_init", "scale_rewards"});
       get(p, "horizon", c.ppo.horizon, "ppo");
       get(p, "epochs", c.ppo.epochs, "ppo");

@@ -288,7 +288,7 @@ class FabricEnv {
     fabric_.set_world(world_.get());
     fabric_.set_goal(goal_, frame_);
     fabric_.set_joint_target(model_->q_neutral);
-    fabric_.set_joint_attractor_gains(cfg_.fabric.joint_geometry_gain, cfg_.fabric.joint_forcing_gain);
+    fabric_.set_joint_attractor_gains(cfg_.fabric.joint.geometry_gain, cfg_.fabric.joint.forcing_gain);
     state_ = {};
     state_.q = Eigen::Map<const fabrics::Vec<N>>(problem.start.data());
     q_robot_ = state_.q;

@@ -26,7 +26,7 @@
 
 namespace ppo {
 
-namespace detail {
+namespace internal {
 inline void mpi_check(int code, const char* what) {
   if (code == MPI_SUCCESS) return;
   char text[MPI_MAX_ERROR_STRING];
@@ -34,7 +34,7 @@ inline void mpi_check(int code, const char* what) {
   MPI_Error_string(code, text, &len);
   throw Error(std::string("MPI: ") + what + " failed: " + std::string(text, static_cast<std::size_t>(len)));
 }
-}  // namespace detail
+}  // namespace internal
 
 /// MPI_Init on construction (unless MPI is initialised already), MPI_Finalize on destruction (if it
 /// initialised). Errors of MPI calls are returned, not fatal, and become ppo::Error.
@@ -45,7 +45,7 @@ class MpiSession {
     int done = 0;
     MPI_Initialized(&done);
     if (!done) {
-      detail::mpi_check(MPI_Init(&argc, &argv), "MPI_Init");
+      internal::mpi_check(MPI_Init(&argc, &argv), "MPI_Init");
       owner_ = true;
     }
     MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
@@ -73,8 +73,8 @@ class MpiCollective final : public Collective {
  public:
   /// Uses \p comm (not duplicated; it must outlive this object).
   explicit MpiCollective(MPI_Comm comm = MPI_COMM_WORLD) : comm_(comm) {
-    detail::mpi_check(MPI_Comm_rank(comm_, &rank_), "MPI_Comm_rank");
-    detail::mpi_check(MPI_Comm_size(comm_, &size_), "MPI_Comm_size");
+    internal::mpi_check(MPI_Comm_rank(comm_, &rank_), "MPI_Comm_rank");
+    internal::mpi_check(MPI_Comm_size(comm_, &size_), "MPI_Comm_size");
   }
   int rank() const override { return rank_; }
   int size() const override { return size_; }
@@ -83,11 +83,11 @@ class MpiCollective final : public Collective {
   std::vector<std::uint64_t> allgather(const std::vector<std::uint64_t>& send) override {
     int mine = count(send.size());
     std::vector<int> counts(static_cast<std::size_t>(size_)), displs(counts.size());
-    detail::mpi_check(MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, comm_), "MPI_Allgather");
+    internal::mpi_check(MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, comm_), "MPI_Allgather");
     std::size_t total = 0;
     for (std::size_t r = 0; r < counts.size(); ++r) displs[r] = count(total), total += static_cast<std::size_t>(counts[r]);
     std::vector<std::uint64_t> out(total);
-    detail::mpi_check(MPI_Allgatherv(send.data(), mine, MPI_UINT64_T, out.data(), counts.data(), displs.data(),
+    internal::mpi_check(MPI_Allgatherv(send.data(), mine, MPI_UINT64_T, out.data(), counts.data(), displs.data(),
                                      MPI_UINT64_T, comm_),
                       "MPI_Allgatherv");
     return out;
@@ -95,7 +95,7 @@ class MpiCollective final : public Collective {
   void broadcast(void* data, std::size_t n, int root) override {
     for (std::size_t at = 0; at < n; at += kChunk) {
       const std::size_t len = std::min(kChunk, n - at);
-      detail::mpi_check(MPI_Bcast(static_cast<char*>(data) + at, count(len), MPI_BYTE, root, comm_), "MPI_Bcast");
+      internal::mpi_check(MPI_Bcast(static_cast<char*>(data) + at, count(len), MPI_BYTE, root, comm_), "MPI_Bcast");
     }
   }
   /// The communicator.
@@ -111,7 +111,7 @@ class MpiCollective final : public Collective {
     const std::size_t elem = type == MPI_FLOAT ? sizeof(float) : sizeof(double);
     for (std::size_t at = 0; at < n; at += kChunk) {
       const std::size_t len = std::min(kChunk, n - at);
-      detail::mpi_check(MPI_Allreduce(MPI_IN_PLACE, static_cast<char*>(data) + at * elem, count(len), type, MPI_SUM, comm_),
+      internal::mpi_check(MPI_Allreduce(MPI_IN_PLACE, static_cast<char*>(data) + at * elem, count(len), type, MPI_SUM, comm_),
                         "MPI_Allreduce");
     }
   }

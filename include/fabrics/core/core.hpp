@@ -4,6 +4,8 @@
 
 #include <fabrics/core/energies.hpp>
 #include <fabrics/core/expressions.hpp>
+#include <fabrics/core/pair_batch.hpp>
+#include <fabrics/core/random.hpp>
 #include <fabrics/core/geometries.hpp>
 #include <fabrics/core/potentials.hpp>
 #include <fabrics/core/spec.hpp>

@@ -167,6 +167,10 @@ class BarrierEnergy : public Energy<BarrierEnergy, 1> {
   }
   /// The gain k.
   [[nodiscard]] double gain() const { return k_; }
+  /// The floor x_min.
+  [[nodiscard]] double floor() const { return floor_; }
+  /// 1 / x_c (0 for an infinite cutoff).
+  [[nodiscard]] double inv_cutoff() const { return inv_cutoff_; }
 
  private:
   double k_, floor_, inv_cutoff_;

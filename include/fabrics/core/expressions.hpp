@@ -117,12 +117,6 @@ class Term : public TermTag {
   E energy_;
 };
 
-/// Makes a Term from a geometry and an energy.
-template <class G, class E>
-[[nodiscard]] Term<G, E> make_term(const G& geometry, const E& energy) {
-  return Term<G, E>(geometry, energy);
-}
-
 /// The identity map of an N-dimensional joint space: x = q, J = I, J̇q̇ = 0.
 template <int N>
 struct IdentityMap {
@@ -157,6 +151,10 @@ struct is_potential_impl<T, std::void_t<decltype(T::dim)>>
     : std::is_base_of<Potential<T, T::dim>, T> {};
 template <class T>
 inline constexpr bool is_potential = is_potential_impl<std::decay_t<T>>::value;
+/// Customisation point: a specialisation with `value = true` and a static `make<MapS, LeafS>(map,
+/// leaf)` gives pull(map, leaf) a node of its own (core/pair_batch.hpp: barriers over a PairBatch).
+template <class Map, class Leaf, class = void>
+struct batched_pull : std::false_type {};
 
 /// Adds one pulled term to the workspace (thesis eq. 2.54).
 template <class TermT, int D, int N>
@@ -200,14 +198,6 @@ class GeometryExpr {
     derived().accumulate(ctx, ws);
     return Spec<N>{ws.M, ws.g};
   }
-  /// Combined energy spec in Q, (Mₑ, fₑ).
-  template <class Ctx, int N = internal::ctx_dof<Ctx>>
-  [[nodiscard]] Spec<N> eval_energy(const Ctx& ctx) const {
-    Workspace<N> ws;
-    ws.reset();
-    derived().accumulate(ctx, ws);
-    return Spec<N>{ws.M, ws.f_e};
-  }
 };
 
 /// CRTP base of potential-level expressions (pulled potentials and their sums).
@@ -223,14 +213,6 @@ class PotentialExpr {
     ws.reset();
     derived().accumulate(ctx, ws);
     return ws.psi;
-  }
-  /// ∂_qψ of the whole expression.
-  template <class Ctx, int N = internal::ctx_dof<Ctx>>
-  [[nodiscard]] Vec<N> eval_gradient(const Ctx& ctx) const {
-    Workspace<N> ws;
-    ws.reset();
-    derived().accumulate(ctx, ws);
-    return ws.dpsi;
   }
 };
 
@@ -472,7 +454,10 @@ template <class Map, class T>
 [[nodiscard]] auto pull(Map&& map, T&& leaf) {
   using MapS = internal::stored_t<Map&&>;
   using LeafS = internal::stored_t<T&&>;
-  if constexpr (internal::is_term<T>) {
+  if constexpr (internal::batched_pull<std::decay_t<Map>, std::decay_t<T>>::value) {
+    return internal::batched_pull<std::decay_t<Map>, std::decay_t<T>>::template make<MapS, LeafS>(std::forward<Map>(map),
+                                                                                               std::forward<T>(leaf));
+  } else if constexpr (internal::is_term<T>) {
     if constexpr (internal::is_batch_map<Map>) {
       return PullEachTermExpr<MapS, LeafS>(std::forward<Map>(map), std::forward<T>(leaf));
     } else {

@@ -17,8 +17,6 @@ inline double log_cosh(double y) {
   const double a = std::abs(y);
   return a + std::log1p(std::exp(-2.0 * a)) - std::log(2.0);
 }
-/// log(1 + eᶻ) without overflow.
-inline double softplus(double z) { return std::max(z, 0.0) + std::log1p(std::exp(-std::abs(z))); }
 /// 1/(1 + e⁻ᶻ) without overflow.
 inline double sigmoid(double z) {
   if (z >= 0) return 1.0 / (1.0 + std::exp(-z));
@@ -162,6 +160,8 @@ class BarrierPotential : public Potential<BarrierPotential, 1> {
   [[nodiscard]] double derivative(double x) const { return x < p_.cutoff ? raw_derivative(x) : 0.0; }
   /// The parameters.
   [[nodiscard]] const BarrierParams& params() const { return p_; }
+  /// ψ of the unshifted barrier at the cutoff (subtracted so ψ(x_c) = 0; 0 for an infinite cutoff).
+  [[nodiscard]] double cutoff_value() const { return psi_cutoff_; }
 
  private:
   void raw(double x, double& psi, double& dpsi) const {

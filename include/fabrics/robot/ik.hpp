@@ -59,12 +59,6 @@ struct IkResult {
 };
 
 namespace internal {
-/// Keeps a parameter out of template argument deduction (std::type_identity before C++20).
-template <class T>
-struct NonDeduced {
-  using type = T;  ///< T itself
-};
-
 /// 6-vector [p_goal − p; log(R_goal Rᵀ)] (base frame) of frame pose \p X against \p goal.
 inline Vec<6> pose_error(const Eigen::Isometry3d& X, const Eigen::Isometry3d& goal) {
   Vec<6> e;
@@ -84,7 +78,7 @@ inline Vec<6> pose_error(const Eigen::Isometry3d& X, const Eigen::Isometry3d& go
 template <int N>
 [[nodiscard]] IkResult<N> solve_ik(const RobotModel<N>& model, int frame, const Eigen::Isometry3d& goal, const Vec<N>& q_seed,
                                    const IkOptions& options = {},
-                                   const typename internal::NonDeduced<std::function<bool(const Vec<N>&)>>::type& accept = nullptr) {
+                                   const typename internal::identity<std::function<bool(const Vec<N>&)>>::type& accept = nullptr) {
   if (frame < 0 || frame >= static_cast<int>(model.frames.size())) throw Error("solve_ik: no frame " + std::to_string(frame));
   if (!goal.matrix().allFinite()) throw Error("solve_ik: goal pose is not finite");
   if (!q_seed.allFinite()) throw Error("solve_ik: seed configuration is not finite");

@@ -6,6 +6,7 @@
 /// preallocated for the model; nothing allocates after construction. Units: SI, base frame.
 #pragma once
 
+#include <fabrics/core/random.hpp>
 #include <fabrics/robot/model.hpp>
 
 #include <cmath>
@@ -286,15 +287,8 @@ template <int N>
 void prune_unreachable_self_pairs(RobotModel<N>& model, int samples, double reach, unsigned long long seed) {
   std::vector<char> keep(model.self_pairs.size(), 0);
   KinematicsData<N> kin(model);
-  unsigned long long state = seed ? seed : 1;
-  auto uniform01 = [&]() {  // splitmix64: portable, so the generated headers are identical everywhere
-    state += 0x9E3779B97F4A7C15ull;
-    unsigned long long z = state;
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    z ^= z >> 31;
-    return static_cast<double>(z >> 11) * (1.0 / 9007199254740992.0);
-  };
+  SplitMix64 rng(seed ? seed : 1);  // portable, so the generated headers are identical everywhere
+  auto uniform01 = [&]() { return rng.uniform(); };
   for (int k = 0; k < samples; ++k) {
     Vec<N> q;
     for (int i = 0; i < N; ++i) {

@@ -135,7 +135,7 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
   if (static_cast<int>(problem.goal.configuration.size()) == N) {
     forward_kinematics(model, kin, Vec<N>(Eigen::Map<const Vec<N>>(problem.goal.configuration.data())));
     sphere_kinematics(model, kin);
-    r.goal_clearance = world.size() ? sphere_clearance(model, kin, world) : static_cast<double>(INFINITY);
+    r.goal_clearance = sphere_clearance(model, kin, world);
   }
   forward_kinematics(model, kin, q_robot);
   Eigen::Vector3d p_prev = frame_pose(model, kin, frame).translation();

@@ -51,7 +51,7 @@ struct Recording {
   }
 };
 
-namespace detail {
+namespace internal {
 inline std::string json_number(double x, int digits = 5) {
   if (!std::isfinite(x)) return "null";
   char b[48];
@@ -76,17 +76,17 @@ inline std::string json_string(const std::string& x) {
   }
   return s + "\"";
 }
-}  // namespace detail
+}  // namespace internal
 
 /// The robot's collision geometry as the viewer reads it: {"name", "dof", "spheres": [{"link", "c", "r"}]}
 /// (link −1: the base; centres in the link frame, m).
 template <int N>
 std::string robot_geometry_json(const RobotModel<N>& model) {
-  std::string s = "{\"name\":" + detail::json_string(model.name) + ",\"dof\":" + std::to_string(N) + ",\"spheres\":[";
+  std::string s = "{\"name\":" + internal::json_string(model.name) + ",\"dof\":" + std::to_string(N) + ",\"spheres\":[";
   for (std::size_t k = 0; k < model.spheres.size(); ++k) {
     const CollisionSphere& c = model.spheres[k];
     s += (k ? "," : "") + std::string("{\"link\":") + std::to_string(c.link) + ",\"c\":" +
-         detail::json_array(std::vector<double>{c.center.x(), c.center.y(), c.center.z()}) + ",\"r\":" + detail::json_number(c.radius) + "}";
+         internal::json_array(std::vector<double>{c.center.x(), c.center.y(), c.center.z()}) + ",\"r\":" + internal::json_number(c.radius) + "}";
   }
   return s + "]}";
 }
@@ -96,21 +96,21 @@ std::string robot_geometry_json(const RobotModel<N>& model) {
 inline std::string recording_json(const Problem& problem, const World& world, const std::string& metrics, const Recording& rec) {
   const Eigen::Isometry3d& G = problem.goal.X_BG;
   const Eigen::Quaterniond qg(G.linear());
-  std::string s = "{\"name\":" + detail::json_string(problem.name) + ",\"metrics\":" + metrics + ",\"goal\":" +
-                  detail::json_array(std::vector<double>{G.translation().x(), G.translation().y(), G.translation().z(), qg.x(), qg.y(),
+  std::string s = "{\"name\":" + internal::json_string(problem.name) + ",\"metrics\":" + metrics + ",\"goal\":" +
+                  internal::json_array(std::vector<double>{G.translation().x(), G.translation().y(), G.translation().z(), qg.x(), qg.y(),
                                                           qg.z(), qg.w()}) +
                   ",\"obstacles\":[";
   for (int i = 0; i < world.size(); ++i) {
     const Obstacle& o = world.obstacles()[static_cast<std::size_t>(i)];
     const char* type = o.type == ShapeType::Box ? "box" : o.type == ShapeType::Sphere ? "sphere" : o.type == ShapeType::Cylinder ? "cylinder" : "capsule";
     s += (i ? "," : "") + std::string("{\"type\":\"") + type + "\",\"size\":" +
-         detail::json_array(std::vector<double>{o.size.x(), o.size.y(), o.size.z()}) + ",\"radius\":" + detail::json_number(o.radius) +
-         ",\"length\":" + detail::json_number(o.length) + ",\"moving\":" + (o.is_moving() ? "true" : "false") + "}";
+         internal::json_array(std::vector<double>{o.size.x(), o.size.y(), o.size.z()}) + ",\"radius\":" + internal::json_number(o.radius) +
+         ",\"length\":" + internal::json_number(o.length) + ",\"moving\":" + (o.is_moving() ? "true" : "false") + "}";
   }
-  s += "],\"dt\":" + detail::json_number(rec.dt) + ",\"frames\":" + std::to_string(rec.frames) + ",\"links\":" + std::to_string(rec.links) +
-       ",\"time\":" + detail::json_array(rec.time, 4) + ",\"link_poses\":" + detail::json_array(rec.link_poses, 4) +
-       ",\"obstacle_poses\":" + detail::json_array(rec.obstacle_poses, 4) + ",\"ee\":" + detail::json_array(rec.ee, 4) +
-       ",\"step_times\":" + detail::json_array(rec.step_times, 3) + "}";
+  s += "],\"dt\":" + internal::json_number(rec.dt) + ",\"frames\":" + std::to_string(rec.frames) + ",\"links\":" + std::to_string(rec.links) +
+       ",\"time\":" + internal::json_array(rec.time, 4) + ",\"link_poses\":" + internal::json_array(rec.link_poses, 4) +
+       ",\"obstacle_poses\":" + internal::json_array(rec.obstacle_poses, 4) + ",\"ee\":" + internal::json_array(rec.ee, 4) +
+       ",\"step_times\":" + internal::json_array(rec.step_times, 3) + "}";
   return s;
 }
 

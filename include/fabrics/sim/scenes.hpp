@@ -23,26 +23,14 @@
 #include <fabrics/world/collision.hpp>
 #include <fabrics/world/world.hpp>
 
+#include <fabrics/core/random.hpp>
+
 namespace fabrics {
 
-/// A portable seeded generator for scenes (splitmix64).
-class SceneRng {
+/// The scenes' seeded generator: SplitMix64 plus random rotations.
+class SceneRng : public SplitMix64 {
  public:
-  /// Stream for \p seed.
-  explicit SceneRng(std::uint64_t seed) : s_(seed) {}
-  /// Next 64 random bits.
-  std::uint64_t next() {
-    std::uint64_t z = (s_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-  }
-  /// Uniform in [0, 1).
-  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-  /// Uniform in [lo, hi).
-  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  /// Uniform integer in [lo, hi].
-  int integer(int lo, int hi) { return lo + static_cast<int>(uniform() * (hi - lo + 1)); }
+  using SplitMix64::SplitMix64;
   /// A uniformly distributed rotation (Shoemake's method).
   Eigen::Matrix3d rotation() {
     const double u1 = uniform(), u2 = 2 * M_PI * uniform(), u3 = 2 * M_PI * uniform();
@@ -55,9 +43,6 @@ class SceneRng {
     const double z = uniform(-1, 1), a = 2 * M_PI * uniform(), r = std::sqrt(std::max(0.0, 1 - z * z));
     return {r * std::cos(a), r * std::sin(a), z};
   }
-
- private:
-  std::uint64_t s_;
 };
 
 /// Cuboid forest: vertically stretched cuboids on a perturbed grid, random yaw, none near the base.

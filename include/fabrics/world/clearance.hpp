@@ -9,14 +9,15 @@
 #include <fabrics/world/world.hpp>
 
 #include <algorithm>
+#include <limits>
 
 namespace fabrics {
 
 /// Smallest distance (m) between the robot's collision spheres placed by \p kin (sphere_kinematics)
-/// and the obstacles of \p world; 1e300 for an empty world.
+/// and the obstacles of \p world; +∞ for an empty world (as ComponentStats::min_clearance).
 template <int N>
 double sphere_clearance(const RobotModel<N>& model, const KinematicsData<N>& kin, const World& world) {
-  double best = 1e300;
+  double best = std::numeric_limits<double>::infinity();
   for (const Obstacle& o : world.obstacles())
     for (int s = 0; s < kin.sphere_centers.rows(); ++s)
       best = std::min(best, o.signed_distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())) - model.spheres[s].radius);

@@ -1,0 +1,225 @@
+/// \file
+/// What a fabric component is: one small type that owns its parameters, fills its task states from
+/// the tick's shared kinematics (TickKinematics: one forward-kinematics pass per control tick serves
+/// every component) and contributes a geometry term and/or a forcing potential to the controller's
+/// tree. The thesis's five are in attractors.hpp and repulsion.hpp; examples/custom_term.cpp writes
+/// a sixth outside the library.
+///
+/// A component `C` for DOF N has
+/// \code
+///   struct C {
+///     struct Params { ... };                              // defaults; validated by the constructor
+///     C(const RobotModel<N>& model, const Params& p);     // throws fabrics::Error on a bad value
+///     void update(const TickKinematics<N>& tick);         // this tick's task states
+///     auto geometry() const;  // and/or                   // pull(map, Term) and sums of them
+///     auto forcing() const;                               // pull(map, Potential) and sums of them
+///     // optional:
+///     const PairBatch<N>& guard_pairs() const;            // distance pairs the clearance guard watches
+///     void report(ComponentStats& stats) const;           // diagnostics of the tick
+///     void reserve(const World& world);                   // grow buffers outside the control loop
+///   };
+/// \endcode
+/// geometry() and forcing() return expressions that reference the component's own leaves (built
+/// once, when the controller assembles its tree; a component never moves afterwards). check_component
+/// states each requirement in a sentence at the user's line. Units: SI.
+#pragma once
+
+#include <fabrics/core/expressions.hpp>
+#include <fabrics/core/pair_batch.hpp>
+#include <fabrics/robot/kinematics.hpp>
+#include <fabrics/world/world.hpp>
+
+#include <limits>
+#include <type_traits>
+
+namespace fabrics {
+
+/// The tick's shared kinematics: one forward-kinematics pass at (q, q̇) with every collision
+/// sphere's centre, Jacobian, J̇q̇ and velocity, the links' bounding spheres and the world.
+template <int N>
+class TickKinematics {
+ public:
+  /// Buffers for \p model (referenced; must outlive this object).
+  explicit TickKinematics(const RobotModel<N>& model) : kin(model), model_(&model) {
+    sphere_vel_.setZero(static_cast<Eigen::Index>(model.spheres.size()), 3);
+    for (int k = -1; k < N; ++k) {  // link bounding spheres in link frames: centroid + farthest surface
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      int n = 0;
+      for (const CollisionSphere& s : model.spheres)
+        if (s.link == k) {
+          c += s.center;
+          ++n;
+        }
+      if (n > 0) c /= n;
+      double r = 0;
+      for (const CollisionSphere& s : model.spheres)
+        if (s.link == k) r = std::max(r, (s.center - c).norm() + s.radius);
+      link_center_[k + 1] = c;
+      link_radius_[k + 1] = n > 0 ? r : -1.0;
+    }
+  }
+
+  /// The kinematics pass of the tick: link poses, sphere centres, Jacobians, J̇q̇ and velocities.
+  void update(const Vec<N>& q, const Vec<N>& qd) {
+    forward_kinematics(*model_, kin, q, qd);
+    sphere_kinematics(*model_, kin);
+    sphere_jdot_qdot(*model_, kin);
+    for (int c = 0; c < 3; ++c) sphere_vel_.col(c).noalias() = kin.sphere_J[c] * qd;
+  }
+  /// Sets the world the repulsion components read (referenced; nullptr for none).
+  void set_world(const World* world) { world_ = world; }
+
+  /// The model.
+  [[nodiscard]] const RobotModel<N>& model() const { return *model_; }
+  /// The world (nullptr for none).
+  [[nodiscard]] const World* world() const { return world_; }
+  /// Joint position of the tick.
+  [[nodiscard]] const Vec<N>& q() const { return kin.q; }
+  /// Joint velocity of the tick.
+  [[nodiscard]] const Vec<N>& qd() const { return kin.qd; }
+  /// Centre of sphere \p s (base frame, m).
+  [[nodiscard]] Eigen::Vector3d sphere_center(int s) const { return kin.sphere_centers.row(s).transpose(); }
+  /// Velocity J_s q̇ of sphere \p s's centre (m/s).
+  [[nodiscard]] Eigen::Vector3d sphere_velocity(int s) const { return sphere_vel_.row(s).transpose(); }
+  /// J̇_s q̇ of sphere \p s's centre (m/s²).
+  [[nodiscard]] Eigen::Vector3d sphere_accel(int s) const { return kin.sphere_jdot_qdot.row(s).transpose(); }
+  /// nᵀ J_s: the Jacobian of sphere \p s's centre along the unit vector \p n, written into \p row.
+  template <class Row>
+  void project(const Eigen::Vector3d& n, int s, Row&& row) const {
+    row = n.x() * kin.sphere_J[0].row(s) + n.y() * kin.sphere_J[1].row(s) + n.z() * kin.sphere_J[2].row(s);
+  }
+  /// Centre of link \p k's bounding sphere (base frame; k = −1 is the base).
+  [[nodiscard]] Eigen::Vector3d link_center(int k) const {
+    return k < 0 ? link_center_[0] : Eigen::Vector3d(kin.X_BL[k] * link_center_[k + 1]);
+  }
+  /// Radius of link \p k's bounding sphere (m); negative for a link without spheres.
+  [[nodiscard]] double link_radius(int k) const { return link_radius_[k + 1]; }
+
+  KinematicsData<N> kin;  ///< the pass itself (frames, sphere centres, sphere Jacobians)
+
+ private:
+  const RobotModel<N>* model_;
+  const World* world_ = nullptr;
+  std::array<Eigen::Vector3d, N + 1> link_center_;
+  std::array<double, N + 1> link_radius_;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> sphere_vel_;
+};
+
+/// What the repulsion components saw in a tick (the controller's diagnostics).
+struct ComponentStats {
+  int obstacle_pairs = 0;  ///< sphere–obstacle pairs within activation and approaching
+  int self_pairs = 0;      ///< self sphere pairs within activation and approaching
+  int limit_barriers = 0;  ///< joint-limit barriers within activation and approaching
+  double min_clearance = std::numeric_limits<double>::infinity();       ///< min sphere–obstacle distance seen (m)
+  double min_self_clearance = std::numeric_limits<double>::infinity();  ///< min self pair distance seen (m)
+};
+
+/// A geometry expression that adds nothing (the sum's neutral element).
+struct NoGeometry : GeometryExpr<NoGeometry> {
+  /// Adds nothing.
+  template <class Ctx, int N>
+  void accumulate(const Ctx& /*ctx*/, Workspace<N>& /*ws*/) const {}
+};
+/// A potential expression that adds nothing.
+struct NoPotential : PotentialExpr<NoPotential> {
+  /// Adds nothing.
+  template <class Ctx, int N>
+  void accumulate(const Ctx& /*ctx*/, Workspace<N>& /*ws*/) const {}
+};
+
+namespace internal {
+template <class C, class = void>
+struct has_params : std::false_type {};
+template <class C>
+struct has_params<C, std::void_t<typename C::Params>> : std::is_default_constructible<typename C::Params> {};
+template <class C, int N, class = void>
+struct has_update : std::false_type {};
+template <class C, int N>
+struct has_update<C, N, std::void_t<decltype(std::declval<C&>().update(std::declval<const TickKinematics<N>&>()))>>
+    : std::true_type {};
+template <class C, class = void>
+struct has_geometry : std::false_type {};
+template <class C>
+struct has_geometry<C, std::void_t<decltype(std::declval<const C&>().geometry())>> : std::true_type {};
+template <class C, class = void>
+struct has_forcing : std::false_type {};
+template <class C>
+struct has_forcing<C, std::void_t<decltype(std::declval<const C&>().forcing())>> : std::true_type {};
+template <class C, int N, class = void>
+struct has_guard_pairs : std::false_type {};
+template <class C, int N>
+struct has_guard_pairs<C, N, std::void_t<decltype(std::declval<const C&>().guard_pairs())>>
+    : std::is_convertible<decltype(std::declval<const C&>().guard_pairs()), const PairBatch<N>&> {};
+template <class C, class = void>
+struct has_report : std::false_type {};
+template <class C>
+struct has_report<C, std::void_t<decltype(std::declval<const C&>().report(std::declval<ComponentStats&>()))>> : std::true_type {};
+template <class C, class = void>
+struct has_reserve : std::false_type {};
+template <class C>
+struct has_reserve<C, std::void_t<decltype(std::declval<C&>().reserve(std::declval<const World&>()))>> : std::true_type {};
+template <class E, template <class> class Base, class = void>
+struct is_expr_of : std::false_type {};
+template <class E, template <class> class Base>
+struct is_expr_of<E, Base, std::void_t<decltype(static_cast<const Base<std::decay_t<E>>*>(std::declval<const std::decay_t<E>*>()))>>
+    : std::true_type {};
+
+template <class C, class = void>
+struct geometry_ok : std::true_type {};
+template <class C>
+struct geometry_ok<C, std::enable_if_t<has_geometry<C>::value>>
+    : is_expr_of<decltype(std::declval<const C&>().geometry()), GeometryExpr> {};
+template <class C, class = void>
+struct forcing_ok : std::true_type {};
+template <class C>
+struct forcing_ok<C, std::enable_if_t<has_forcing<C>::value>>
+    : is_expr_of<decltype(std::declval<const C&>().forcing()), PotentialExpr> {};
+}  // namespace internal
+
+/// Checks that \p C is a fabric component for DOF \p N (see the file comment); each unmet
+/// requirement is a static_assert naming it. The controller calls it for every component.
+template <class C, int N>
+constexpr bool check_component() {
+  static_assert(internal::has_params<C>::value,
+                "fabrics component: the type must declare `struct Params` (or `using Params = ...;`), default-constructible, "
+                "holding its parameters with their defaults");
+  if constexpr (internal::has_params<C>::value) {
+    static_assert(std::is_constructible<C, const RobotModel<N>&, const typename C::Params&>::value,
+                  "fabrics component: the type must be constructible from (const RobotModel<N>& model, const Params& params)");
+  }
+  static_assert(internal::has_update<C, N>::value,
+                "fabrics component: the type needs `void update(const TickKinematics<N>& tick)`, which fills its task states "
+                "from the tick's shared kinematics");
+  static_assert(internal::has_geometry<C>::value || internal::has_forcing<C>::value,
+                "fabrics component: the type contributes nothing; give it `auto geometry() const` (pull(map, Term) and sums) "
+                "and/or `auto forcing() const` (pull(map, Potential) and sums)");
+  static_assert(internal::geometry_ok<C>::value,
+                "fabrics component: geometry() must return a geometry expression: pull(map, Term), a sum of them, or NoGeometry{}");
+  static_assert(internal::forcing_ok<C>::value,
+                "fabrics component: forcing() must return a potential expression: pull(map, Potential), a sum of them, or "
+                "NoPotential{}");
+  return true;
+}
+
+namespace internal {
+/// The component's geometry expression, or NoGeometry.
+template <class C>
+auto geometry_of(const C& c) {
+  if constexpr (has_geometry<C>::value) {
+    return c.geometry();
+  } else {
+    return NoGeometry{};
+  }
+}
+/// The component's forcing expression, or NoPotential.
+template <class C>
+auto forcing_of(const C& c) {
+  if constexpr (has_forcing<C>::value) {
+    return c.forcing();
+  } else {
+    return NoPotential{};
+  }
+}
+}  // namespace internal
+
+}  // namespace fabrics

@@ -1,0 +1,315 @@
+/// \file
+/// The thesis's distance-space repulsion (section 3.3.3) as three components: every robot sphere ×
+/// nearby obstacle, every self-collision sphere pair, and the joint limits. Each fills one PairBatch
+/// per tick straight from the sphere kinematics (distances, rates, J̇q̇ and the Jacobian rows), and
+/// pulls back a barrier term and its weaker forcing copy over the whole batch at once (both read the
+/// same distances). Pairs moving away outside the forcing range are not in the batch. Units: SI.
+#pragma once
+
+#include <fabrics/components/component.hpp>
+
+#include <algorithm>
+#include <vector>
+
+namespace fabrics {
+
+/// Parameters of one repulsion component: barrier geometry and energy, forcing copy, ranges.
+struct RepulsionParams {
+  /// Barrier geometry ψ = k_b/x + (k_r/α)log(1 + e^{−α(x − x₀)}); acts with ẋ², so it is strong while
+  /// approaching and vanishes at rest.
+  BarrierParams barrier;
+  /// Barrier energy gain k in Lₑ = (k/2)(1/x − 1/x_a)s(ẋ)ẋ² (x_a: the activation distance).
+  double metric = 1.0;
+  /// Forcing copy of the barrier: much weaker than the geometry and short-ranged, so the pairs in
+  /// range do not hold the arm off its goal at rest.
+  BarrierParams forcing;
+  /// Pairs closer than this (m or rad) and approaching carry the barrier term.
+  double activation = 0.5;
+  /// Pairs closer than this carry the forcing copy (approaching or not); it is also the forcing
+  /// potential's cutoff, so ψ is continuous where a pair enters or leaves the batch.
+  double forcing_range = 0.25;
+
+  /// \throws Error naming the field (prefixed by \p who) that is out of range.
+  void validate(const char* who) const {
+    auto pos = [&](double v, const char* name) {
+      if (!(v > 0 && std::isfinite(v))) throw Error(std::string(who) + "::" + name + " must be positive");
+    };
+    pos(metric, "metric");
+    pos(activation, "activation");
+    pos(forcing_range, "forcing_range");
+  }
+};
+
+/// Obstacle repulsion defaults: NVIDIA/UW's Franka values for the barrier (franka_fabric_config.yaml:
+/// k_b 10, k_r 800, α 20, x₀ 0.25, energy gain 1); a ramp of at most 2 N per pair fading within ~5 cm
+/// for the forcing; 0.5 m activation (NVIDIA's FABRICS: beyond it the barrier is small next to the
+/// attractors).
+struct ObstacleRepulsionParams : RepulsionParams {
+  ObstacleRepulsionParams() {
+    barrier = BarrierParams{10.0, 800.0, 20.0, 0.25, 1e-3};
+    metric = 1.0;
+    forcing = BarrierParams{0.0, 2.0, 50.0, 0.05, 1e-3};
+    activation = 0.5;
+    forcing_range = 0.25;
+  }
+};
+/// Self-collision defaults: as for obstacles, weaker and shorter-ranged; 0.3 m activation leaves
+/// enough ticks to brake when the hand sweeps past the shoulder at 1–2 m/s.
+struct SelfRepulsionParams : RepulsionParams {
+  SelfRepulsionParams() {
+    barrier = BarrierParams{1.0, 100.0, 30.0, 0.05, 1e-3};
+    metric = 0.5;
+    forcing = BarrierParams{0.0, 1.0, 50.0, 0.02, 1e-3};
+    activation = 0.3;
+    forcing_range = 0.25;
+  }
+};
+/// Joint-limit defaults on q − q_min and q_max − q (rad): the ramp starts 0.2 rad into the range
+/// (franka_fabric_config's 1 rad cost many reachable goals), energy gain 1.5, 0.5 rad activation.
+struct LimitRepulsionParams : RepulsionParams {
+  LimitRepulsionParams() {
+    barrier = BarrierParams{1.0, 100.0, 20.0, 0.2, 1e-3};
+    metric = 1.5;
+    forcing = BarrierParams{0.0, 1.0, 50.0, 0.05, 1e-3};
+    activation = 0.5;
+    forcing_range = 0.25;
+  }
+};
+
+namespace internal {
+/// What the three repulsion components share: a pair batch, its barrier term and forcing copy.
+template <int N>
+class BarrierBatchComponent {
+ public:
+  /// The batch of the last update.
+  [[nodiscard]] const PairBatch<N>& pairs() const { return batch_; }
+  /// pull(batch, barrier term).
+  [[nodiscard]] auto geometry() const { return pull(batch_, term_); }
+  /// pull(batch, forcing copy).
+  [[nodiscard]] auto forcing() const { return pull(batch_, forcing_); }
+  /// The barrier term.
+  [[nodiscard]] const BarrierTerm& term() const { return term_; }
+  /// The forcing potential.
+  [[nodiscard]] const BarrierPotential& forcing_potential() const { return forcing_; }
+
+ protected:
+  BarrierBatchComponent(const RepulsionParams& p, const char* who)
+      : term_((p.validate(who), BarrierGeometry(BarrierPotential(p.barrier))), BarrierEnergy(p.metric, p.barrier.floor, p.activation)),
+        forcing_(with_cutoff(p.forcing, p.forcing_range)),
+        activation_(p.activation),
+        forcing_range_(p.forcing_range) {}
+  BarrierBatchComponent(const BarrierBatchComponent&) = delete;  // the controller's tree references it
+  BarrierBatchComponent& operator=(const BarrierBatchComponent&) = delete;
+
+  /// Appends a pair inside the activation range: kept when approaching or within the forcing range.
+  /// Returns its row index, or −1 when the pair carries no term.
+  int add(double x, double xd, double jdot_qdot) {
+    if (!(x < activation_)) return -1;
+    if (!(xd < 0) && !(x < forcing_range_)) return -1;  // moving away outside the forcing range: off
+    if (xd < 0) ++approaching_;
+    return batch_.push(x, xd, jdot_qdot);
+  }
+
+  static BarrierParams with_cutoff(BarrierParams b, double cutoff) {
+    b.cutoff = std::min(b.cutoff, cutoff);
+    return b;
+  }
+
+  PairBatch<N> batch_;
+  BarrierTerm term_;
+  BarrierPotential forcing_;
+  double activation_, forcing_range_;
+  int approaching_ = 0;
+};
+}  // namespace internal
+
+/// Repulsion from the world's obstacles: every collision sphere × obstacle pair whose signed
+/// distance x = d(c) − r is within the activation range (link and sphere bounding boxes screen the
+/// pairs first; the normal and curvature are computed only in range). Moving obstacles: ẋ is the
+/// rate relative to the obstacle's surface velocity.
+template <int N>
+class ObstacleRepulsion : public internal::BarrierBatchComponent<N> {
+  using Base = internal::BarrierBatchComponent<N>;
+
+ public:
+  using Params = ObstacleRepulsionParams;  ///< its parameters
+
+  /// \throws Error on a bad parameter.
+  ObstacleRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "ObstacleRepulsionParams"), model_(&model) {
+    this->batch_.reserve(static_cast<int>(model.spheres.size()) * 16);
+  }
+  /// Room for every pair of \p world, so updates do not allocate.
+  void reserve(const World& world) {
+    this->batch_.reserve(static_cast<int>(model_->spheres.size()) * std::max<int>(1, static_cast<int>(world.size())));
+  }
+
+  /// This tick's sphere–obstacle pairs.
+  void update(const TickKinematics<N>& tick) {
+    PairBatch<N>& b = this->batch_;
+    b.clear();
+    this->approaching_ = 0;
+    min_clearance_ = std::numeric_limits<double>::infinity();
+    const World* world = tick.world();
+    if (!world) return;
+    const RobotModel<N>& m = *model_;
+    const double act = this->activation_;
+    for (const Obstacle& ob : world->obstacles()) {
+      const Aabb box = ob.aabb();
+      for (int k = -1; k < N; ++k) {
+        if (tick.link_radius(k) < 0) continue;
+        const double reach = tick.link_radius(k) + act;
+        if (box.squared_distance(tick.link_center(k)) > reach * reach) continue;  // broad phase: link
+        const int s_begin = tick.kin.link_begin[k + 1], s_end = tick.kin.link_begin[k + 2];
+        for (int s = s_begin; s < s_end; ++s) {
+          const Eigen::Vector3d c = tick.sphere_center(s);
+          const double r = m.spheres[s].radius;
+          if (box.squared_distance(c) > (r + act) * (r + act)) continue;  // broad phase: sphere
+          const Eigen::Vector3d rel = tick.sphere_velocity(s) - ob.velocity_at(c);
+          const SurfaceQuery sq = ob.surface(c, rel, r + act);  // normal and curvature only in range
+          const double x = sq.distance - r;
+          min_clearance_ = std::min(min_clearance_, x);
+          if (!sq.full) continue;
+          const int row = this->add(x, sq.normal.dot(rel), sq.normal.dot(tick.sphere_accel(s)) + sq.curvature);
+          if (row >= 0) tick.project(sq.normal, s, b.row(row));
+        }
+      }
+    }
+  }
+  /// The clearance guard watches every pair of the batch.
+  [[nodiscard]] const PairBatch<N>& guard_pairs() const { return this->batch_; }
+  /// Approaching pairs and the smallest clearance seen.
+  void report(ComponentStats& s) const {
+    s.obstacle_pairs = this->approaching_;
+    s.min_clearance = min_clearance_;
+  }
+  /// Smallest sphere–obstacle distance seen in the last update (m; +∞ without obstacles in range).
+  [[nodiscard]] double min_clearance() const { return min_clearance_; }
+
+ private:
+  const RobotModel<N>* model_;
+  double min_clearance_ = std::numeric_limits<double>::infinity();
+};
+
+/// Repulsion between the model's self-collision sphere pairs (RobotModel::self_pairs): x = ‖c_a − c_b‖
+/// − r_a − r_b, screened by the links' bounding spheres, rejected before the square root.
+template <int N>
+class SelfRepulsion : public internal::BarrierBatchComponent<N> {
+  using Base = internal::BarrierBatchComponent<N>;
+
+ public:
+  using Params = SelfRepulsionParams;  ///< its parameters
+
+  /// \throws Error on a bad parameter.
+  SelfRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "SelfRepulsionParams"), model_(&model) {
+    std::vector<std::pair<int, int>> sorted = model.self_pairs;  // grouped by link pair
+    auto key = [&](const std::pair<int, int>& q) {
+      const int a = model.spheres[q.first].link, b = model.spheres[q.second].link;
+      return std::make_pair(std::min(a, b), std::max(a, b));
+    };
+    std::stable_sort(sorted.begin(), sorted.end(), [&](const auto& x, const auto& y) { return key(x) < key(y); });
+    for (size_t i = 0; i < sorted.size(); ++i) {
+      if (i == 0 || key(sorted[i]) != key(sorted[i - 1]))
+        groups_.push_back(Group{key(sorted[i]).first, key(sorted[i]).second, static_cast<int>(i), static_cast<int>(i)});
+      groups_.back().end = static_cast<int>(i) + 1;
+    }
+    pairs_ = std::move(sorted);
+    this->batch_.reserve(static_cast<int>(pairs_.size()));
+  }
+
+  /// This tick's self pairs.
+  void update(const TickKinematics<N>& tick) {
+    PairBatch<N>& b = this->batch_;
+    b.clear();
+    this->approaching_ = 0;
+    double best = std::numeric_limits<double>::infinity();
+    const RobotModel<N>& m = *model_;
+    const double act = this->activation_;
+    for (const Group& g : groups_) {
+      const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
+      if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
+      for (int i = g.begin; i < g.end; ++i) {
+        const int a = pairs_[i].first, c = pairs_[i].second;
+        const Eigen::Vector3d delta = tick.sphere_center(a) - tick.sphere_center(c);
+        const double rr = m.spheres[a].radius + m.spheres[c].radius;
+        const double d2 = delta.squaredNorm();
+        if (d2 >= (rr + act) * (rr + act)) {  // cheap rejection before the square root
+          if (d2 < (rr + best) * (rr + best)) best = std::sqrt(d2) - rr;
+          continue;
+        }
+        const double rho = std::sqrt(d2);
+        const double x = rho - rr;
+        best = std::min(best, x);
+        if (rho < 1e-9) continue;  // coincident centres: no direction
+        const Eigen::Vector3d n = delta / rho;
+        const Eigen::Vector3d dv = tick.sphere_velocity(a) - tick.sphere_velocity(c);
+        const double xd = n.dot(dv);
+        const double jdq = n.dot(tick.sphere_accel(a) - tick.sphere_accel(c)) + (dv.squaredNorm() - xd * xd) / rho;
+        const int row = this->add(x, xd, jdq);
+        if (row < 0) continue;
+        auto r = b.row(row);
+        tick.project(n, a, r);
+        r -= n.x() * tick.kin.sphere_J[0].row(c) + n.y() * tick.kin.sphere_J[1].row(c) + n.z() * tick.kin.sphere_J[2].row(c);
+      }
+    }
+    min_clearance_ = best;
+  }
+  /// The clearance guard watches every pair of the batch.
+  [[nodiscard]] const PairBatch<N>& guard_pairs() const { return this->batch_; }
+  /// Approaching pairs and the smallest clearance seen.
+  void report(ComponentStats& s) const {
+    s.self_pairs = this->approaching_;
+    s.min_self_clearance = min_clearance_;
+  }
+  /// Smallest self-pair distance seen in the last update (m; +∞ when no pair was near).
+  [[nodiscard]] double min_clearance() const { return min_clearance_; }
+
+ private:
+  struct Group {
+    int link_a, link_b, begin, end;
+  };
+  const RobotModel<N>* model_;
+  std::vector<std::pair<int, int>> pairs_;
+  std::vector<Group> groups_;
+  double min_clearance_ = std::numeric_limits<double>::infinity();
+};
+
+/// Joint-limit barriers on x = q − q_min and x = q_max − q of every joint with limits (rows ±eⱼ).
+template <int N>
+class LimitRepulsion : public internal::BarrierBatchComponent<N> {
+  using Base = internal::BarrierBatchComponent<N>;
+
+ public:
+  using Params = LimitRepulsionParams;  ///< its parameters
+
+  /// \throws Error on a bad parameter.
+  LimitRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "LimitRepulsionParams"), model_(&model) {
+    this->batch_.reserve(2 * N);
+  }
+  /// This tick's limits in range.
+  void update(const TickKinematics<N>& tick) {
+    PairBatch<N>& b = this->batch_;
+    b.clear();
+    this->approaching_ = 0;
+    const RobotModel<N>& m = *model_;
+    const Vec<N>& q = tick.q();
+    const Vec<N>& qd = tick.qd();
+    for (int j = 0; j < N; ++j) {
+      if (m.joint_types[j] == JointType::Continuous) continue;
+      for (int side = 0; side < 2; ++side) {
+        const double sign = side == 0 ? 1.0 : -1.0;
+        const double x = side == 0 ? q[j] - m.q_min[j] : m.q_max[j] - q[j];
+        const int row = this->add(x, sign * qd[j], 0.0);
+        if (row < 0) continue;
+        b.row(row).setZero();
+        b.row(row)[j] = sign;
+      }
+    }
+  }
+  /// Approaching limits.
+  void report(ComponentStats& s) const { s.limit_barriers = this->approaching_; }
+
+ private:
+  const RobotModel<N>* model_;
+};
+
+}  // namespace fabrics
