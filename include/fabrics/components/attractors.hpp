@@ -191,6 +191,8 @@ class JointAttractor {
   /// The user's gains of the geometry and the forcing (0 and 0 switch the attractor off); ends any
   /// posture. \throws Error if either is negative or not finite.
   void set_gains(double geometry, double forcing) {
+    if (!(geometry >= 0 && std::isfinite(geometry)) || !(forcing >= 0 && std::isfinite(forcing)))
+      throw Error("JointAttractor::set_gains: gains must be >= 0 and finite");  // checked first: nothing half-set
     term_.geometry().potential().set_gain(geometry);
     forcing_.set_gain(forcing);
     geometry_gain_ = geometry;
