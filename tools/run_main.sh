@@ -9,6 +9,7 @@ cd "$(dirname "$0")/.."
 tools/install_deps.sh
 cmake --workflow --preset release
 ./build/release/examples/reach build/release/reach_trajectory.csv
+./build/release/examples/custom_term  # a user-written component (examples/custom_term) in the default controller
 ./build/release/examples/fabric_2link
 (cd build/release && ./examples/ppo_point_mass)
 for b in bench_controller bench_robot bench_core; do
