@@ -147,7 +147,7 @@ TEST_CASE("limits: position, velocity, acceleration and jerk are never exceeded"
   Rng rng(502);
   CollisionChecker<7> cc(m);
   KinematicsData<7> kin(m);
-  const Vec<7> abound = m.qdd_max.cwiseMin(0.5 * kDt * m.qddd_max);
+  const Vec<7> abound = acceleration_bound(m, kDt);
   double worst_q = 0, worst_v = 0, worst_a = 0, worst_j = 0;
   for (int r = 0; r < 100; ++r) {
     World w;
@@ -195,22 +195,25 @@ TEST_CASE("hand-made scenes: collision-free, and the goal reached where the fabr
     bool reach;    // must reach 1 cm / 15°; otherwise it must end at least 10 cm nearer the goal
   };
   // The wall's goal is reachable over the wall. The table's goal lies under the table top, the gap's
-  // and the shelf's between boards narrower than the hand's approach allows: a reactive fabric stops
-  // at the obstacle there (a local minimum; 0.32 / 0.20 / 0.11 m off when measured), and IK finds no
-  // posture clear of the boards (set_goal_with_posture changes nothing), so those must make progress.
-  const std::vector<Case> cases = {
-      {"wall", down({0.62, 0.0, 0.3}), false, true},   {"wall", down({0.62, 0.0, 0.3}), true, true},
-      {"table", down({0.5, 0.1, 0.15}), false, false}, {"gap", down({0.5, 0.0, 0.25}), false, false},
-      {"shelf", down({0.62, 0.0, 0.4}), false, false},
-  };
+  // and the shelf's between boards: a reactive fabric stops at the obstacle there (a local minimum,
+  // 0.12–0.32 m off in the runs so far), with or without a posture (the output says whether IK found
+  // one), so those must make progress.
+  std::vector<Case> cases;
+  for (bool posture : {false, true}) {
+    cases.push_back({"wall", down({0.62, 0.0, 0.3}), posture, true});
+    cases.push_back({"table", down({0.5, 0.1, 0.15}), posture, false});
+    cases.push_back({"gap", down({0.5, 0.0, 0.25}), posture, false});
+    cases.push_back({"shelf", down({0.62, 0.0, 0.4}), posture, false});
+  }
   for (const Case& c : cases) {
     const World w = scene(c.name);
     FabricController<7> fabric(m);
     fabric.set_world(w);
     FabricState<7> s;
     s.q = m.q_neutral;
+    bool ik = false;
     if (c.posture) {
-      (void)fabric.set_goal_with_posture(c.goal, s.q);
+      ik = fabric.set_goal_with_posture(c.goal, s.q).success;
     } else {
       fabric.set_goal(c.goal);
     }
@@ -228,7 +231,8 @@ TEST_CASE("hand-made scenes: collision-free, and the goal reached where the fabr
     }
     const double error = (ee_pose(m, s.q).translation() - c.goal.translation()).norm();
     std::printf("scene %-5s (%s): reached %s, error %.3f -> %.3f m, min clearance %.3f m\n", c.name.c_str(),
-                c.posture ? "posture" : "set_goal", reached ? "yes" : "no", start_error, error, min_clearance);
+                c.posture ? (ik ? "posture, IK solved" : "posture, no IK solution") : "set_goal", reached ? "yes" : "no", start_error,
+                error, min_clearance);
     CHECK(colliding == 0);
     if (c.reach) {
       CHECK(reached);

@@ -104,11 +104,7 @@ constexpr std::size_t index_of() {
     if (same[i]) return i;
   return sizeof...(Cs);
 }
-template <int N>
-const RobotModel<N>& validated(const RobotModel<N>& model) {
-  model.validate();
-  return model;
-}
+/// \p p after p.validate() (a model, ControlParams, FabricParams): lets constructors check first.
 template <class P>
 const P& validated(const P& p) {
   p.validate();
@@ -136,11 +132,13 @@ class ComposedController {
   /// The component of type \p C (the first of that type in the list).
   template <class C>
   [[nodiscard]] C& component() {
+    static_assert(internal::index_of<C, Components...>() < sizeof...(Components), "component<C>(): C is not one of the components");
     return slot<internal::index_of<C, Components...>()>();
   }
   /// As component().
   template <class C>
   [[nodiscard]] const C& component() const {
+    static_assert(internal::index_of<C, Components...>() < sizeof...(Components), "component<C>(): C is not one of the components");
     return slot<internal::index_of<C, Components...>()>();
   }
   /// The \p I-th component.
@@ -334,7 +332,6 @@ struct FabricParams {
   /// \throws Error naming the field that is out of range.
   void validate() const {
     ee.validate();
-    joint.validate();
     posture.validate();
     obstacle.validate("FabricParams::obstacle");
     self.validate("FabricParams::self");

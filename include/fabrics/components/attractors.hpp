@@ -153,11 +153,7 @@ struct JointAttractorParams {
   /// Forcing toward the joint target: 0 by default (the thesis's joint attractor is a geometry only,
   /// so at rest it never pulls the hand away from its goal); sharpness in 1/rad.
   double forcing_gain = 0.0, forcing_sharpness = 1.0;
-
-  /// \throws Error naming the field that is out of range.
-  void validate() const {
-    // the term's and potentials' constructors check every value and name it
-  }
+  // (no validate(): the term's and the potential's constructors check every value and name it)
 };
 
 /// Joint-space attractor: a geometry (and optional forcing) toward a joint target, plus an optional
@@ -172,12 +168,11 @@ class JointAttractor {
 
   /// Attractor toward model.q_neutral. \throws Error on a bad parameter.
   JointAttractor(const RobotModel<N>& model, const Params& p)
-      : p_((p.validate(), p)),
+      : p_(p),
         term_(AttractorGeometry<N>(LogCoshPotential<N>(p.geometry_gain, p.geometry_sharpness, model.q_neutral)),
               IsotropicEnergy<N>(p.mass)),
         forcing_(p.forcing_gain, p.forcing_sharpness, model.q_neutral),
         target_(model.q_neutral),
-        geometry_gain_(p.geometry_gain),
         forcing_gain_(p.forcing_gain) {}
   JointAttractor(const JointAttractor&) = delete;  // the controller's tree references it
   JointAttractor& operator=(const JointAttractor&) = delete;
@@ -194,8 +189,6 @@ class JointAttractor {
     if (!(geometry >= 0 && std::isfinite(geometry)) || !(forcing >= 0 && std::isfinite(forcing)))
       throw Error("JointAttractor::set_gains: gains must be >= 0 and finite");  // checked first: nothing half-set
     term_.geometry().potential().set_gain(geometry);
-    forcing_.set_gain(forcing);
-    geometry_gain_ = geometry;
     forcing_gain_ = forcing;
     clear_posture();
   }
@@ -240,7 +233,7 @@ class JointAttractor {
   JointTerm term_;
   LogCoshPotential<N> forcing_;
   Vec<N> target_;
-  double geometry_gain_, forcing_gain_;
+  double forcing_gain_;  // the user's (a posture overrides the potential's gain)
   bool posture_ = false;
 };
 

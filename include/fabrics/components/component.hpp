@@ -2,8 +2,9 @@
 /// What a fabric component is: one small type that owns its parameters, fills its task states from
 /// the tick's shared kinematics (TickKinematics: one forward-kinematics pass per control tick serves
 /// every component) and contributes a geometry term and/or a forcing potential to the controller's
-/// tree. The thesis's five are in attractors.hpp and repulsion.hpp; examples/custom_term.cpp writes
-/// a sixth outside the library.
+/// tree. The thesis's five are in attractors.hpp and repulsion.hpp (whose BarrierPairs is the
+/// building block of any distance term); examples/custom_term/plane_barrier.hpp writes a sixth
+/// outside the library.
 ///
 /// A component `C` for DOF N has
 /// \code
@@ -55,6 +56,7 @@ class TickKinematics {
       for (const CollisionSphere& s : model.spheres)
         if (s.link == k) r = std::max(r, (s.center - c).norm() + s.radius);
       link_center_[k + 1] = c;
+      link_center_world_[k + 1] = c;
       link_radius_[k + 1] = n > 0 ? r : -1.0;
     }
   }
@@ -65,6 +67,8 @@ class TickKinematics {
     sphere_kinematics(*model_, kin);
     sphere_jdot_qdot(*model_, kin);
     for (int c = 0; c < 3; ++c) sphere_vel_.col(c).noalias() = kin.sphere_J[c] * qd;
+    link_center_world_[0] = link_center_[0];
+    for (int k = 0; k < N; ++k) link_center_world_[k + 1] = kin.X_BL[k] * link_center_[k + 1];
   }
   /// Sets the world the repulsion components read (referenced; nullptr for none).
   void set_world(const World* world) { world_ = world; }
@@ -88,10 +92,14 @@ class TickKinematics {
   void project(const Eigen::Vector3d& n, int s, Row&& row) const {
     row = n.x() * kin.sphere_J[0].row(s) + n.y() * kin.sphere_J[1].row(s) + n.z() * kin.sphere_J[2].row(s);
   }
-  /// Centre of link \p k's bounding sphere (base frame; k = −1 is the base).
-  [[nodiscard]] Eigen::Vector3d link_center(int k) const {
-    return k < 0 ? link_center_[0] : Eigen::Vector3d(kin.X_BL[k] * link_center_[k + 1]);
+  /// nᵀ (J_a − J_b): the Jacobian of the distance between spheres \p a and \p b along \p n, into \p row.
+  template <class Row>
+  void project(const Eigen::Vector3d& n, int a, int b, Row&& row) const {
+    row = n.x() * (kin.sphere_J[0].row(a) - kin.sphere_J[0].row(b)) + n.y() * (kin.sphere_J[1].row(a) - kin.sphere_J[1].row(b)) +
+          n.z() * (kin.sphere_J[2].row(a) - kin.sphere_J[2].row(b));
   }
+  /// Centre of link \p k's bounding sphere at the tick (base frame; k = −1 is the base).
+  [[nodiscard]] const Eigen::Vector3d& link_center(int k) const { return link_center_world_[k + 1]; }
   /// Radius of link \p k's bounding sphere (m); negative for a link without spheres.
   [[nodiscard]] double link_radius(int k) const { return link_radius_[k + 1]; }
 
@@ -100,7 +108,8 @@ class TickKinematics {
  private:
   const RobotModel<N>* model_;
   const World* world_ = nullptr;
-  std::array<Eigen::Vector3d, N + 1> link_center_;
+  std::array<Eigen::Vector3d, N + 1> link_center_;        // in link frames
+  std::array<Eigen::Vector3d, N + 1> link_center_world_;  // this tick, base frame
   std::array<double, N + 1> link_radius_;
   Eigen::Matrix<double, Eigen::Dynamic, 3> sphere_vel_;
 };
@@ -158,22 +167,18 @@ template <class C, class = void>
 struct has_reserve : std::false_type {};
 template <class C>
 struct has_reserve<C, std::void_t<decltype(std::declval<C&>().reserve(std::declval<const World&>()))>> : std::true_type {};
-template <class E, template <class> class Base, class = void>
-struct is_expr_of : std::false_type {};
-template <class E, template <class> class Base>
-struct is_expr_of<E, Base, std::void_t<decltype(static_cast<const Base<std::decay_t<E>>*>(std::declval<const std::decay_t<E>*>()))>>
-    : std::true_type {};
-
 template <class C, class = void>
 struct geometry_ok : std::true_type {};
 template <class C>
 struct geometry_ok<C, std::enable_if_t<has_geometry<C>::value>>
-    : is_expr_of<decltype(std::declval<const C&>().geometry()), GeometryExpr> {};
+    : std::is_base_of<GeometryExpr<std::decay_t<decltype(std::declval<const C&>().geometry())>>,
+                      std::decay_t<decltype(std::declval<const C&>().geometry())>> {};
 template <class C, class = void>
 struct forcing_ok : std::true_type {};
 template <class C>
 struct forcing_ok<C, std::enable_if_t<has_forcing<C>::value>>
-    : is_expr_of<decltype(std::declval<const C&>().forcing()), PotentialExpr> {};
+    : std::is_base_of<PotentialExpr<std::decay_t<decltype(std::declval<const C&>().forcing())>>,
+                      std::decay_t<decltype(std::declval<const C&>().forcing())>> {};
 }  // namespace internal
 
 /// Checks that \p C is a fabric component for DOF \p N (see the file comment); each unmet

@@ -29,6 +29,11 @@ struct RepulsionParams {
   /// potential's cutoff, so ψ is continuous where a pair enters or leaves the batch.
   double forcing_range = 0.25;
 
+  RepulsionParams() = default;
+  /// All five values at once (the defaults of the three built-in repulsions below).
+  RepulsionParams(const BarrierParams& b, double k, const BarrierParams& f, double act, double range)
+      : barrier(b), metric(k), forcing(f), activation(act), forcing_range(range) {}
+
   /// \throws Error naming the field (prefixed by \p who) that is out of range.
   void validate(const char* who) const {
     auto pos = [&](double v, const char* name) {
@@ -45,44 +50,59 @@ struct RepulsionParams {
 /// for the forcing; 0.5 m activation (NVIDIA's FABRICS: beyond it the barrier is small next to the
 /// attractors).
 struct ObstacleRepulsionParams : RepulsionParams {
-  ObstacleRepulsionParams() {
-    barrier = BarrierParams{10.0, 800.0, 20.0, 0.25, 1e-3};
-    metric = 1.0;
-    forcing = BarrierParams{0.0, 2.0, 50.0, 0.05, 1e-3};
-    activation = 0.5;
-    forcing_range = 0.25;
-  }
+  ObstacleRepulsionParams() : RepulsionParams({10.0, 800.0, 20.0, 0.25, 1e-3}, 1.0, {0.0, 2.0, 50.0, 0.05, 1e-3}, 0.5, 0.25) {}
 };
 /// Self-collision defaults: as for obstacles, weaker and shorter-ranged; 0.3 m activation leaves
 /// enough ticks to brake when the hand sweeps past the shoulder at 1–2 m/s.
 struct SelfRepulsionParams : RepulsionParams {
-  SelfRepulsionParams() {
-    barrier = BarrierParams{1.0, 100.0, 30.0, 0.05, 1e-3};
-    metric = 0.5;
-    forcing = BarrierParams{0.0, 1.0, 50.0, 0.02, 1e-3};
-    activation = 0.3;
-    forcing_range = 0.25;
-  }
+  SelfRepulsionParams() : RepulsionParams({1.0, 100.0, 30.0, 0.05, 1e-3}, 0.5, {0.0, 1.0, 50.0, 0.02, 1e-3}, 0.3, 0.25) {}
 };
 /// Joint-limit defaults on q − q_min and q_max − q (rad): the ramp starts 0.2 rad into the range
 /// (franka_fabric_config's 1 rad cost many reachable goals), energy gain 1.5, 0.5 rad activation.
 struct LimitRepulsionParams : RepulsionParams {
-  LimitRepulsionParams() {
-    barrier = BarrierParams{1.0, 100.0, 20.0, 0.2, 1e-3};
-    metric = 1.5;
-    forcing = BarrierParams{0.0, 1.0, 50.0, 0.05, 1e-3};
-    activation = 0.5;
-    forcing_range = 0.25;
-  }
+  LimitRepulsionParams() : RepulsionParams({1.0, 100.0, 20.0, 0.2, 1e-3}, 1.5, {0.0, 1.0, 50.0, 0.05, 1e-3}, 0.5, 0.25) {}
 };
 
-namespace internal {
-/// What the three repulsion components share: a pair batch, its barrier term and forcing copy.
+/// The building block of a repulsion component: one PairBatch of distances, the barrier term and its
+/// forcing copy pulled back over it (batched), and the rule of which pairs carry a term. The three
+/// built-in repulsions derive from it, and so can a user's (examples/custom_term/plane_barrier.hpp):
+/// clear() at the start of update(), add() each candidate pair, fill the returned row with ∂x/∂q.
 template <int N>
-class BarrierBatchComponent {
+class BarrierPairs {
  public:
+  /// Term and forcing from \p p (validated; errors are prefixed by \p who), room for \p capacity pairs.
+  BarrierPairs(const RepulsionParams& p, const char* who, int capacity = 0)
+      : term_((p.validate(who), BarrierGeometry(BarrierPotential(p.barrier))), BarrierEnergy(p.metric, p.barrier.floor, p.activation)),
+        forcing_(with_cutoff(p.forcing, p.forcing_range)),
+        batch_(capacity),
+        activation_(p.activation),
+        forcing_range_(p.forcing_range) {}
+  BarrierPairs(const BarrierPairs&) = delete;  // the controller's tree references it
+  BarrierPairs& operator=(const BarrierPairs&) = delete;
+
+  /// Drops the last tick's pairs.
+  void clear() {
+    batch_.clear();
+    approaching_ = 0;
+  }
+  /// Offers a pair at distance \p x with rate \p xd and curvature term \p jdot_qdot. It is kept when
+  /// inside the activation range and approaching, or inside the forcing range; returns the index of
+  /// its Jacobian row (to be filled by the caller through row()), or −1 when it carries no term.
+  int add(double x, double xd, double jdot_qdot) {
+    if (!(x < activation_)) return -1;
+    if (!(xd < 0) && !(x < forcing_range_)) return -1;  // moving away outside the forcing range: off
+    if (xd < 0) ++approaching_;
+    return batch_.push(x, xd, jdot_qdot);
+  }
+  /// Jacobian row \p k of the batch, writable.
+  [[nodiscard]] auto row(int k) { return batch_.row(k); }
+  /// Room for \p capacity pairs, so updates do not allocate.
+  void reserve_pairs(int capacity) { batch_.reserve(capacity); }
+
   /// The batch of the last update.
   [[nodiscard]] const PairBatch<N>& pairs() const { return batch_; }
+  /// Pairs of the last update that are approaching (they carry the barrier term).
+  [[nodiscard]] int approaching() const { return approaching_; }
   /// pull(batch, barrier term).
   [[nodiscard]] auto geometry() const { return pull(batch_, term_); }
   /// pull(batch, forcing copy).
@@ -91,68 +111,49 @@ class BarrierBatchComponent {
   [[nodiscard]] const BarrierTerm& term() const { return term_; }
   /// The forcing potential.
   [[nodiscard]] const BarrierPotential& forcing_potential() const { return forcing_; }
+  /// The activation range.
+  [[nodiscard]] double activation() const { return activation_; }
 
- protected:
-  BarrierBatchComponent(const RepulsionParams& p, const char* who)
-      : term_((p.validate(who), BarrierGeometry(BarrierPotential(p.barrier))), BarrierEnergy(p.metric, p.barrier.floor, p.activation)),
-        forcing_(with_cutoff(p.forcing, p.forcing_range)),
-        activation_(p.activation),
-        forcing_range_(p.forcing_range) {}
-  BarrierBatchComponent(const BarrierBatchComponent&) = delete;  // the controller's tree references it
-  BarrierBatchComponent& operator=(const BarrierBatchComponent&) = delete;
-
-  /// Appends a pair inside the activation range: kept when approaching or within the forcing range.
-  /// Returns its row index, or −1 when the pair carries no term.
-  int add(double x, double xd, double jdot_qdot) {
-    if (!(x < activation_)) return -1;
-    if (!(xd < 0) && !(x < forcing_range_)) return -1;  // moving away outside the forcing range: off
-    if (xd < 0) ++approaching_;
-    return batch_.push(x, xd, jdot_qdot);
-  }
-
+ private:
   static BarrierParams with_cutoff(BarrierParams b, double cutoff) {
     b.cutoff = std::min(b.cutoff, cutoff);
     return b;
   }
 
-  PairBatch<N> batch_;
   BarrierTerm term_;
   BarrierPotential forcing_;
+  PairBatch<N> batch_;
   double activation_, forcing_range_;
   int approaching_ = 0;
 };
-}  // namespace internal
 
 /// Repulsion from the world's obstacles: every collision sphere × obstacle pair whose signed
 /// distance x = d(c) − r is within the activation range (link and sphere bounding boxes screen the
 /// pairs first; the normal and curvature are computed only in range). Moving obstacles: ẋ is the
 /// rate relative to the obstacle's surface velocity.
 template <int N>
-class ObstacleRepulsion : public internal::BarrierBatchComponent<N> {
-  using Base = internal::BarrierBatchComponent<N>;
+class ObstacleRepulsion : public BarrierPairs<N> {
+  using Base = BarrierPairs<N>;
 
  public:
   using Params = ObstacleRepulsionParams;  ///< its parameters
 
   /// \throws Error on a bad parameter.
-  ObstacleRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "ObstacleRepulsionParams"), model_(&model) {
-    this->batch_.reserve(static_cast<int>(model.spheres.size()) * 16);
-  }
+  ObstacleRepulsion(const RobotModel<N>& model, const Params& p)
+      : Base(p, "ObstacleRepulsionParams", static_cast<int>(model.spheres.size()) * 16), model_(&model) {}
   /// Room for every pair of \p world, so updates do not allocate.
   void reserve(const World& world) {
-    this->batch_.reserve(static_cast<int>(model_->spheres.size()) * std::max<int>(1, static_cast<int>(world.size())));
+    this->reserve_pairs(static_cast<int>(model_->spheres.size()) * std::max<int>(1, static_cast<int>(world.size())));
   }
 
   /// This tick's sphere–obstacle pairs.
   void update(const TickKinematics<N>& tick) {
-    PairBatch<N>& b = this->batch_;
-    b.clear();
-    this->approaching_ = 0;
+    this->clear();
     min_clearance_ = std::numeric_limits<double>::infinity();
     const World* world = tick.world();
     if (!world) return;
     const RobotModel<N>& m = *model_;
-    const double act = this->activation_;
+    const double act = this->activation();
     for (const Obstacle& ob : world->obstacles()) {
       const Aabb box = ob.aabb();
       for (int k = -1; k < N; ++k) {
@@ -170,16 +171,16 @@ class ObstacleRepulsion : public internal::BarrierBatchComponent<N> {
           min_clearance_ = std::min(min_clearance_, x);
           if (!sq.full) continue;
           const int row = this->add(x, sq.normal.dot(rel), sq.normal.dot(tick.sphere_accel(s)) + sq.curvature);
-          if (row >= 0) tick.project(sq.normal, s, b.row(row));
+          if (row >= 0) tick.project(sq.normal, s, this->row(row));
         }
       }
     }
   }
   /// The clearance guard watches every pair of the batch.
-  [[nodiscard]] const PairBatch<N>& guard_pairs() const { return this->batch_; }
+  [[nodiscard]] const PairBatch<N>& guard_pairs() const { return this->pairs(); }
   /// Approaching pairs and the smallest clearance seen.
   void report(ComponentStats& s) const {
-    s.obstacle_pairs = this->approaching_;
+    s.obstacle_pairs = this->approaching();
     s.min_clearance = min_clearance_;
   }
   /// Smallest sphere–obstacle distance seen in the last update (m; +∞ without obstacles in range).
@@ -193,14 +194,15 @@ class ObstacleRepulsion : public internal::BarrierBatchComponent<N> {
 /// Repulsion between the model's self-collision sphere pairs (RobotModel::self_pairs): x = ‖c_a − c_b‖
 /// − r_a − r_b, screened by the links' bounding spheres, rejected before the square root.
 template <int N>
-class SelfRepulsion : public internal::BarrierBatchComponent<N> {
-  using Base = internal::BarrierBatchComponent<N>;
+class SelfRepulsion : public BarrierPairs<N> {
+  using Base = BarrierPairs<N>;
 
  public:
   using Params = SelfRepulsionParams;  ///< its parameters
 
   /// \throws Error on a bad parameter.
-  SelfRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "SelfRepulsionParams"), model_(&model) {
+  SelfRepulsion(const RobotModel<N>& model, const Params& p)
+      : Base(p, "SelfRepulsionParams", static_cast<int>(model.self_pairs.size())), model_(&model) {
     std::vector<std::pair<int, int>> sorted = model.self_pairs;  // grouped by link pair
     auto key = [&](const std::pair<int, int>& q) {
       const int a = model.spheres[q.first].link, b = model.spheres[q.second].link;
@@ -213,17 +215,14 @@ class SelfRepulsion : public internal::BarrierBatchComponent<N> {
       groups_.back().end = static_cast<int>(i) + 1;
     }
     pairs_ = std::move(sorted);
-    this->batch_.reserve(static_cast<int>(pairs_.size()));
   }
 
   /// This tick's self pairs.
   void update(const TickKinematics<N>& tick) {
-    PairBatch<N>& b = this->batch_;
-    b.clear();
-    this->approaching_ = 0;
+    this->clear();
     double best = std::numeric_limits<double>::infinity();
     const RobotModel<N>& m = *model_;
-    const double act = this->activation_;
+    const double act = this->activation();
     for (const Group& g : groups_) {
       const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
       if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
@@ -245,19 +244,16 @@ class SelfRepulsion : public internal::BarrierBatchComponent<N> {
         const double xd = n.dot(dv);
         const double jdq = n.dot(tick.sphere_accel(a) - tick.sphere_accel(c)) + (dv.squaredNorm() - xd * xd) / rho;
         const int row = this->add(x, xd, jdq);
-        if (row < 0) continue;
-        auto r = b.row(row);
-        tick.project(n, a, r);
-        r -= n.x() * tick.kin.sphere_J[0].row(c) + n.y() * tick.kin.sphere_J[1].row(c) + n.z() * tick.kin.sphere_J[2].row(c);
+        if (row >= 0) tick.project(n, a, c, this->row(row));
       }
     }
     min_clearance_ = best;
   }
   /// The clearance guard watches every pair of the batch.
-  [[nodiscard]] const PairBatch<N>& guard_pairs() const { return this->batch_; }
+  [[nodiscard]] const PairBatch<N>& guard_pairs() const { return this->pairs(); }
   /// Approaching pairs and the smallest clearance seen.
   void report(ComponentStats& s) const {
-    s.self_pairs = this->approaching_;
+    s.self_pairs = this->approaching();
     s.min_self_clearance = min_clearance_;
   }
   /// Smallest self-pair distance seen in the last update (m; +∞ when no pair was near).
@@ -275,21 +271,17 @@ class SelfRepulsion : public internal::BarrierBatchComponent<N> {
 
 /// Joint-limit barriers on x = q − q_min and x = q_max − q of every joint with limits (rows ±eⱼ).
 template <int N>
-class LimitRepulsion : public internal::BarrierBatchComponent<N> {
-  using Base = internal::BarrierBatchComponent<N>;
+class LimitRepulsion : public BarrierPairs<N> {
+  using Base = BarrierPairs<N>;
 
  public:
   using Params = LimitRepulsionParams;  ///< its parameters
 
   /// \throws Error on a bad parameter.
-  LimitRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "LimitRepulsionParams"), model_(&model) {
-    this->batch_.reserve(2 * N);
-  }
+  LimitRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "LimitRepulsionParams", 2 * N), model_(&model) {}
   /// This tick's limits in range.
   void update(const TickKinematics<N>& tick) {
-    PairBatch<N>& b = this->batch_;
-    b.clear();
-    this->approaching_ = 0;
+    this->clear();
     const RobotModel<N>& m = *model_;
     const Vec<N>& q = tick.q();
     const Vec<N>& qd = tick.qd();
@@ -300,13 +292,13 @@ class LimitRepulsion : public internal::BarrierBatchComponent<N> {
         const double x = side == 0 ? q[j] - m.q_min[j] : m.q_max[j] - q[j];
         const int row = this->add(x, sign * qd[j], 0.0);
         if (row < 0) continue;
-        b.row(row).setZero();
-        b.row(row)[j] = sign;
+        this->row(row).setZero();
+        this->row(row)[j] = sign;
       }
     }
   }
   /// Approaching limits.
-  void report(ComponentStats& s) const { s.limit_barriers = this->approaching_; }
+  void report(ComponentStats& s) const { s.limit_barriers = this->approaching(); }
 
  private:
   const RobotModel<N>* model_;

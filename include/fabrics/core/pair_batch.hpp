@@ -62,10 +62,6 @@ class PairBatch : public SoaBatchTag {
     jdq_[size_] = jdot_qdot;
     return size_++;
   }
-  /// Drops the last pair (e.g. one whose row turned out to be zero).
-  void pop() {
-    if (size_ > 0) --size_;
-  }
 
   /// Number of pairs.
   [[nodiscard]] int size() const { return size_; }
@@ -99,7 +95,7 @@ class PairBatch : public SoaBatchTag {
     out.Jdot_qdot[0] = jdq_[k];
   }
 
-  /// Adds Aᵀ diag(w) A, Aᵀ a and Aᵀ b (a, b, w over the batch; a or b may be null) into M, va, vb.
+  /// Adds Aᵀ diag(w) A, Aᵀ a and Aᵀ b (w, a, b: arrays over the batch) into M, va and vb.
   /// The metric is accumulated as N(N+1)/2 column dot products (the columns are contiguous).
   template <class WArr, class AArr, class BArr>
   void pull_back(const WArr& w, const AArr& a, const BArr& b, Mat<N, N>& M, Vec<N>& va, Vec<N>& vb) const {
