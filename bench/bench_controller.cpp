@@ -7,6 +7,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "isa.hpp"
+
 #include <random>
 
 namespace {
@@ -29,20 +31,33 @@ World boxes(int n, unsigned seed) {
   return w;
 }
 
+/// The benchmarks' goal: 10 cm forward, 25 cm right and 15 cm down of the ready pose's tip.
 template <int N>
-void run(benchmark::State& st, const RobotModel<N>& model, const World& world) {
-  FabricController<N> fabric(model);
-  fabric.set_world(world);
+Eigen::Isometry3d bench_goal(const RobotModel<N>& model) {
   Eigen::Isometry3d goal = ee_pose(model, model.q_neutral);
   goal.translation() += Eigen::Vector3d(0.1, -0.25, -0.15);
-  fabric.set_goal(goal);
+  return goal;
+}
+
+/// 4 s of the controller's own motion toward bench_goal in \p world, the states the benchmarks replay.
+template <int N>
+std::vector<FabricState<N>> rollout(FabricController<N>& fabric, const RobotModel<N>& model, const World& world) {
+  fabric.set_world(world);
+  fabric.set_goal(bench_goal(model));
   std::vector<FabricState<N>> states;
   FabricState<N> s;
   s.q = model.q_neutral;
-  for (int k = 0; k < 240; ++k) {  // 4 s of motion, replayed
+  for (int k = 0; k < 240; ++k) {
     states.push_back(s);
     s = fabric.step(s, 1.0 / 60.0);
   }
+  return states;
+}
+
+template <int N>
+void run(benchmark::State& st, const RobotModel<N>& model, const World& world) {
+  FabricController<N> fabric(model);
+  const std::vector<FabricState<N>> states = rollout(fabric, model, world);
   size_t i = 0;
   double pairs = 0, self = 0, limited = 0;
   for (auto _ : st) {
@@ -70,6 +85,48 @@ void BM_UR5eStep(benchmark::State& st) {
   run<6>(st, ur5e, w);
 }
 BENCHMARK(BM_UR5eStep)->Arg(0)->Arg(10)->ArgName("obstacles");
+
+// Where a Panda step's time goes, 10 boxes, the same replayed states, stages cumulative:
+// part 0 the kinematics pass (TickKinematics::update: FK, sphere positions, Jacobians, J̇q̇,
+// velocities), part 1 + every component's task states (attractor points, the obstacle, self and
+// limit pair batches), part 2 + the tree (pullbacks, batched barriers, energize, force, damp). The
+// step (BM_PandaStep/obstacles:10) minus part 2 is the limiter, joint box, guard and integration.
+void BM_PandaStepParts(benchmark::State& st) {
+  static const RobotModel<7> panda = robots::panda();
+  const World w = boxes(10, 11);
+  FabricController<7> fabric(panda);
+  const std::vector<FabricState<7>> states = rollout(fabric, panda, w);
+  const FabricParams p;
+  TickKinematics<7> tick(panda);
+  tick.set_world(&w);
+  EeAttractor<7> ee(panda, p.ee);
+  JointAttractor<7> joint(panda, p.joint);
+  ObstacleRepulsion<7> obstacles(panda, p.obstacle);
+  obstacles.reserve(w);
+  SelfRepulsion<7> self(panda, p.self);
+  LimitRepulsion<7> limits(panda, p.limits);
+  ee.set_goal(bench_goal(panda), panda.tip_frame);
+  const auto tree = damp(force(energize(ee.geometry() + joint.geometry() + obstacles.geometry() + self.geometry() + limits.geometry()),
+                               ee.forcing() + joint.forcing() + obstacles.forcing() + self.forcing() + limits.forcing()),
+                         MetricDamping{p.control.damping, p.control.metric_damping});
+  Workspace<7> ws;
+  const int part = static_cast<int>(st.range(0));
+  size_t i = 0;
+  for (auto _ : st) {
+    const FabricState<7>& s = states[i];
+    tick.update(s.q, s.qd);
+    if (part >= 1) {
+      ee.update(tick);
+      obstacles.update(tick);
+      self.update(tick);
+      limits.update(tick);
+    }
+    if (part >= 2) benchmark::DoNotOptimize(tree.evaluate(JointState<7>{s.q, s.qd}, ws).f.data());
+    benchmark::DoNotOptimize(tick.kin.sphere_centers.data());
+    if (++i == states.size()) i = 0;
+  }
+}
+BENCHMARK(BM_PandaStepParts)->Arg(0)->Arg(1)->Arg(2)->ArgName("part");
 
 // Simulator step of the Panda at 1 kHz: computed-torque tracking (RNEA) + ABA + integration, without
 // the collision monitor.

@@ -4,6 +4,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "isa.hpp"
+
 #include <random>
 #include <vector>
 

@@ -3,6 +3,8 @@
 // 1 and 2 threads), with the fraction of the measured fp32 FMA peak of one core.
 #include <benchmark/benchmark.h>
 
+#include "isa.hpp"
+
 #include <ppo/envs/pendulum.hpp>
 #include <ppo/ppo.hpp>
 

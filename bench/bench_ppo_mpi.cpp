@@ -9,6 +9,8 @@
 // per second of it; the environment is a cheap synthetic one, so the figure is the network update's.
 #include <benchmark/benchmark.h>
 
+#include "isa.hpp"
+
 #include <ppo/mpi.hpp>
 #include <ppo/ppo.hpp>
 

@@ -7,6 +7,8 @@
 
 #include <benchmark/benchmark.h>
 
+#include "isa.hpp"
+
 namespace {
 
 using namespace fabrics;
