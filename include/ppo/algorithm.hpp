@@ -146,8 +146,8 @@ class PPO {
     value_norm_.reset(1);
     ret_norm_.reset(1);
     obs_.resize(D, N), act_.resize(A, N);
-    logp_.resize(N), val_.resize(N), rew_.resize(N), nval_.resize(N), adv_.resize(N), ret_.resize(N);
-    val_l_.resize(N), ret_l_.resize(N);
+    logp_.resize(N), val_.resize(N), rew_.resize(N), next_value_.resize(N), adv_.resize(N), ret_.resize(N);
+    value_scaled_.resize(N), return_scaled_.resize(N);
     term_.assign(N, 0), trunc_.assign(N, 0);
     raw_.resize(D, E_), cur_.resize(D, E_), final_raw_.resize(D, E_), step_act_.resize(A, E_);
     ep_return_.assign(E_, 0.0), ep_length_.assign(E_, 0), ep_count_.assign(E_, 0), disc_ret_.assign(E_, 0.0);
@@ -164,7 +164,7 @@ class PPO {
     for (auto& r : shard_work_) r.resize(1, cap);
     grad_.setZero(model_.params().size());
     mb_obs_.resize(D, std::min(cfg_.minibatch_size, N)), mb_act_.resize(A, mb_obs_.cols());
-    mb_.resize(4, mb_obs_.cols());
+    mb_scalars_.resize(4, mb_obs_.cols());
     perm_.resize(N);
     // Rank 0's initial parameters everywhere (they agree already when every rank seeds alike).
     comm_->broadcast(model_.params().data(), sizeof(float) * static_cast<std::size_t>(model_.params().size()), 0);
@@ -457,97 +457,127 @@ class PPO {
     });
   }
 
-  void collect(UpdateStats& st) {
-    const auto& dist = model_.distribution();
-    const Eigen::VectorXf raw_log_std = model_.log_std();
-    double ret_sum = 0, len_sum = 0;
+  /// Episode statistics gathered while collecting.
+  struct EpisodeSums {
+    double ret = 0, len = 0;
     std::int64_t episodes = 0;
+  };
+
+  /// Rolls every environment out for one horizon (the rollout buffers), then bootstraps V(s') of
+  /// every step (next_value_).
+  void collect(UpdateStats& st) {
+    EpisodeSums sums;
     std::vector<Index> truncated;
+    const Eigen::VectorXf raw_log_std = model_.log_std();  // fixed while collecting
     for (Index t = 0; t < cfg_.horizon; ++t) {
       const Index k0 = t * E_;
-      obs_.middleCols(k0, E_) = cur_;
-      infer(cur_, E_, [&](Index e, typename ActorCritic<float>::Work& w, Index j) {
-        auto mean = model_.mean(w, j + 1).col(j);
-        auto a = step_act_.col(e);
-        dist.sample(mean, raw_log_std, env_rng_[e], a);
-        act_.col(k0 + e) = a;
-        Eigen::Matrix<float, 1, 1> lp;
-        dist.log_prob(mean, raw_log_std, a, lp);
-        logp_(k0 + e) = lp(0);
-        val_(k0 + e) = denormalize_value(model_.value(w, j + 1)(0, j));
-      });
-      pool_.run(E_, [&](std::int64_t e, int) {
-        StepResult r = envs_[e].step(step_act_.col(e));
-        check_obs(r.observation, e, "step");
-        if (!std::isfinite(r.reward))
-          throw Error("PPO: environment " + std::to_string(e) + rank_suffix() + " returned a non-finite reward");
-        const Index k = k0 + e;
-        term_[k] = r.terminated, trunc_[k] = r.truncated && !r.terminated;
-        rew_(k) = r.reward;
-        ep_return_[e] += r.reward, ep_length_[e] += 1;
-        raw_.col(e) = r.observation;
-        if (r.terminated || r.truncated) final_raw_.col(e) = r.observation;
-      });
-      steps_ += E_global_;
-      if (cfg_.scale_rewards) {
-        Eigen::Matrix<double, 1, Eigen::Dynamic> rets(1, E_);
-        for (Index e = 0; e < E_; ++e) rets(e) = disc_ret_[e] = disc_ret_[e] * cfg_.gamma + rew_(k0 + e);
-        update_global(ret_norm_, rets, *comm_);
-        const float scale = static_cast<float>(1.0 / std::sqrt(ret_norm_.var()(0) + 1e-8));
-        rew_.segment(k0, E_) *= scale;
-      }
-      truncated.clear();
-      for (Index e = 0; e < E_; ++e) {
-        const Index k = k0 + e;
-        if (term_[k] || trunc_[k]) {
-          ret_sum += ep_return_[e], len_sum += ep_length_[e], ++episodes;
-          if (trunc_[k]) truncated.push_back(e);
-          start_episode(e);
-        }
-      }
-      // Bootstrap values of truncated episodes' final observations (normalised with current statistics).
-      if (!truncated.empty()) {
-        Mat fx(model_.obs_dim(), static_cast<Index>(truncated.size()));
-        for (std::size_t i = 0; i < truncated.size(); ++i) {
-          auto col = fx.col(static_cast<Index>(i));
-          auto src = final_raw_.col(truncated[i]);
-          if (cfg_.normalize_obs) obs_norm_.normalize(src, col, cfg_.obs_clip);
-          else col = src;
-        }
-        infer(fx, fx.cols(), [&](Index i, typename ActorCritic<float>::Work& w, Index j) {
-          nval_(k0 + truncated[i]) = denormalize_value(model_.value(w, j + 1)(0, j));
-        });
-      }
+      act(k0, raw_log_std);
+      step_envs(k0);
+      if (cfg_.scale_rewards) scale_rewards(k0);
+      end_episodes(k0, sums, truncated);
+      bootstrap_truncated(k0, truncated);
       if (cfg_.normalize_obs) update_global(obs_norm_, raw_, *comm_);
       normalize_obs(raw_, cur_);
     }
-    // V of the state after every step that did not end its episode: the next step's value, and
-    // for the last step the value of the current observations.
+    bootstrap_next_values();
+    double s[3] = {sums.ret, sums.len, static_cast<double>(sums.episodes)};
+    comm_->allreduce_sum(s, 3);
+    st.episodes = static_cast<std::int64_t>(s[2]);
+    st.mean_return = st.episodes ? s[0] / s[2] : std::nan("");
+    st.mean_length = st.episodes ? s[1] / s[2] : std::nan("");
+  }
+
+  /// Samples every environment's action at the current observations; stores a, log π(a), V (step k0).
+  void act(Index k0, const Eigen::VectorXf& raw_log_std) {
+    const auto& dist = model_.distribution();
+    obs_.middleCols(k0, E_) = cur_;
+    infer(cur_, E_, [&](Index e, typename ActorCritic<float>::Work& w, Index j) {
+      auto mean = model_.mean(w, j + 1).col(j);
+      auto a = step_act_.col(e);
+      dist.sample(mean, raw_log_std, env_rng_[e], a);
+      act_.col(k0 + e) = a;
+      Eigen::Matrix<float, 1, 1> lp;
+      dist.log_prob(mean, raw_log_std, a, lp);
+      logp_(k0 + e) = lp(0);
+      val_(k0 + e) = denormalize_value(model_.value(w, j + 1)(0, j));
+    });
+  }
+
+  /// Steps every environment with its action (in parallel); stores reward, ends and raw observations.
+  void step_envs(Index k0) {
+    pool_.run(E_, [&](std::int64_t e, int) {
+      StepResult r = envs_[e].step(step_act_.col(e));
+      check_obs(r.observation, e, "step");
+      if (!std::isfinite(r.reward)) throw Error("PPO: environment " + std::to_string(e) + rank_suffix() + " returned a non-finite reward");
+      const Index k = k0 + e;
+      term_[k] = r.terminated, trunc_[k] = r.truncated && !r.terminated;
+      rew_(k) = r.reward;
+      ep_return_[e] += r.reward, ep_length_[e] += 1;
+      raw_.col(e) = r.observation;
+      if (r.terminated || r.truncated) final_raw_.col(e) = r.observation;
+    });
+    steps_ += E_global_;
+  }
+
+  /// Divides step k0's rewards by the running standard deviation of the discounted return.
+  void scale_rewards(Index k0) {
+    Eigen::Matrix<double, 1, Eigen::Dynamic> rets(1, E_);
+    for (Index e = 0; e < E_; ++e) rets(e) = disc_ret_[e] = disc_ret_[e] * cfg_.gamma + rew_(k0 + e);
+    update_global(ret_norm_, rets, *comm_);
+    const float scale = static_cast<float>(1.0 / std::sqrt(ret_norm_.var()(0) + 1e-8));
+    rew_.segment(k0, E_) *= scale;
+  }
+
+  /// Counts and restarts the episodes that ended at step k0; \p truncated gets the truncated ones.
+  void end_episodes(Index k0, EpisodeSums& sums, std::vector<Index>& truncated) {
+    truncated.clear();
+    for (Index e = 0; e < E_; ++e) {
+      const Index k = k0 + e;
+      if (term_[k] || trunc_[k]) {
+        sums.ret += ep_return_[e], sums.len += ep_length_[e], ++sums.episodes;
+        if (trunc_[k]) truncated.push_back(e);
+        start_episode(e);
+      }
+    }
+  }
+
+  /// V of the final observations of episodes truncated at step k0 (normalised with current statistics).
+  void bootstrap_truncated(Index k0, const std::vector<Index>& truncated) {
+    if (truncated.empty()) return;
+    Mat fx(model_.obs_dim(), static_cast<Index>(truncated.size()));
+    for (std::size_t i = 0; i < truncated.size(); ++i) {
+      auto col = fx.col(static_cast<Index>(i));
+      auto src = final_raw_.col(truncated[i]);
+      if (cfg_.normalize_obs) obs_norm_.normalize(src, col, cfg_.obs_clip);
+      else col = src;
+    }
+    infer(fx, fx.cols(), [&](Index i, typename ActorCritic<float>::Work& w, Index j) {
+      next_value_(k0 + truncated[i]) = denormalize_value(model_.value(w, j + 1)(0, j));
+    });
+  }
+
+  /// V of the state after every step that did not end its episode: the next step's value, and for
+  /// the last step the value of the current observations; 0 after a termination.
+  void bootstrap_next_values() {
     const Index T = cfg_.horizon;
     for (Index t = 0; t + 1 < T; ++t)
       for (Index e = 0; e < E_; ++e) {
         const Index k = t * E_ + e;
-        if (!term_[k] && !trunc_[k]) nval_(k) = val_(k + E_);
+        if (!term_[k] && !trunc_[k]) next_value_(k) = val_(k + E_);
       }
     infer(cur_, E_, [&](Index e, typename ActorCritic<float>::Work& w, Index j) {
       const Index k = (T - 1) * E_ + e;
-      if (!term_[k] && !trunc_[k]) nval_(k) = denormalize_value(model_.value(w, j + 1)(0, j));
+      if (!term_[k] && !trunc_[k]) next_value_(k) = denormalize_value(model_.value(w, j + 1)(0, j));
     });
     for (Index e = 0; e < E_; ++e)
-      if (term_[(T - 1) * E_ + e]) nval_((T - 1) * E_ + e) = 0;
+      if (term_[(T - 1) * E_ + e]) next_value_((T - 1) * E_ + e) = 0;
     for (Index k = 0; k < E_ * T; ++k)
-      if (term_[k]) nval_(k) = 0;
-    double sums[3] = {ret_sum, len_sum, static_cast<double>(episodes)};
-    comm_->allreduce_sum(sums, 3);
-    episodes = static_cast<std::int64_t>(sums[2]);
-    st.episodes = episodes;
-    st.mean_return = episodes ? sums[0] / sums[2] : std::nan("");
-    st.mean_length = episodes ? sums[1] / sums[2] : std::nan("");
+      if (term_[k]) next_value_(k) = 0;
   }
 
   void advantages(UpdateStats& st) {
     const Index N = E_ * cfg_.horizon;
-    gae(rew_.data(), val_.data(), nval_.data(), term_.data(), trunc_.data(), cfg_.horizon, E_,
+    gae(rew_.data(), val_.data(), next_value_.data(), term_.data(), trunc_.data(), cfg_.horizon, E_,
         static_cast<float>(cfg_.gamma), static_cast<float>(cfg_.lambda), adv_.data(), ret_.data());
     if (comm_->size() == 1) {
       st.explained_variance = explained_variance(val_.data(), ret_.data(), N);
@@ -559,73 +589,29 @@ class PPO {
     if (cfg_.normalize_value) {
       update_global(value_norm_, ret_.transpose(), *comm_);
       const double mu = value_norm_.mean()(0), sd = std::sqrt(value_norm_.var()(0) + 1e-8);
-      ret_l_ = ((ret_.cast<double>().array() - mu) / sd).cast<float>();
-      val_l_ = ((val_.cast<double>().array() - mu) / sd).cast<float>();
+      return_scaled_ = ((ret_.cast<double>().array() - mu) / sd).cast<float>();
+      value_scaled_ = ((val_.cast<double>().array() - mu) / sd).cast<float>();
     } else {
-      ret_l_ = ret_, val_l_ = val_;
+      return_scaled_ = ret_, value_scaled_ = val_;
     }
   }
 
+  /// Epochs × minibatches of the clipped PPO loss, one Adam step per minibatch.
   void learn(UpdateStats& st) {
-    const Index N = E_ * cfg_.horizon, A = model_.act_dim();
-    const Index M = std::min(cfg_.minibatch_size, N), cap = cfg_.shard_size;
+    const Index N = E_ * cfg_.horizon;
+    const Index M = std::min(cfg_.minibatch_size, N);
     std::iota(perm_.begin(), perm_.end(), Index(0));
     LossStats total;
     double grad_norm_sum = 0;
     int minibatches = 0;
-    const auto& dist = model_.distribution();
     for (int epoch = 0; epoch < cfg_.epochs; ++epoch) {
       for (Index i = N - 1; i > 0; --i) std::swap(perm_[i], perm_[rng_.below(static_cast<std::uint64_t>(i) + 1)]);
       for (Index b0 = 0; b0 < N; b0 += M) {
         const Index m = std::min(M, N - b0);
-        // Gather the minibatch.
-        for (Index j = 0; j < m; ++j) {
-          const Index k = perm_[b0 + j];
-          mb_obs_.col(j) = obs_.col(k);
-          mb_act_.col(j) = act_.col(k);
-          mb_(0, j) = adv_(k), mb_(1, j) = ret_l_(k), mb_(2, j) = val_l_(k), mb_(3, j) = logp_(k);
-        }
-        // Loss divisor and advantage statistics over the minibatches of all ranks.
-        const Eigen::Vector3d adv = global_mean_sd(mb_.row(0).data(), m, *comm_);
-        const Index denom = static_cast<Index>(adv(2));
-        if (cfg_.normalize_advantage && denom > 1)
-          mb_.row(0).head(m) = ((mb_.row(0).head(m).cast<double>().array() - adv(0)) / (adv(1) + 1e-8)).cast<float>();
+        const Index denom = gather_minibatch(b0, m);
         const Eigen::VectorXf raw_log_std = model_.log_std();
-        const Index shards = (m + cap - 1) / cap;
-        pool_.run(shards, [&](std::int64_t s, int w) {
-          const Index b = s * cap, len = std::min(cap, m - b);
-          auto& work = work_[w];
-          auto x = mb_obs_.middleCols(b, len);
-          model_.forward(work, x);
-          shard_grad_[s].setZero();
-          shard_dlog_[s].setZero();
-          const float* advs = mb_.row(0).data() + b;
-          const float* ret = mb_.row(1).data() + b;
-          const float* old_v = mb_.row(2).data() + b;
-          const float* old_lp = mb_.row(3).data() + b;
-          shard_stats_[s] = ppo_loss(dist, cfg_.loss, model_.mean(work, len), raw_log_std, model_.value(work, len),
-                                     mb_act_.middleCols(b, len), old_lp, advs, ret, old_v, denom, model_.dmean(work, len),
-                                     model_.dvalue(work, len), shard_dlog_[s], shard_work_[s].leftCols(len));
-          model_.backward(work, x, shard_grad_[s].data());
-        });
-        grad_.setZero();
-        LossStats mbst;
-        for (Index s = 0; s < shards; ++s) {
-          grad_ += shard_grad_[s];
-          grad_.tail(A) += shard_dlog_[s];
-          mbst += shard_stats_[s];
-        }
-        if (comm_->size() > 1) {  // sum of every rank's share of the global minibatch mean
-          comm_->allreduce_sum(grad_.data(), static_cast<std::size_t>(grad_.size()));
-          double l[5] = {mbst.policy_loss, mbst.value_loss, mbst.bounds_loss, mbst.approx_kl, mbst.clip_fraction};
-          comm_->allreduce_sum(l, 5);
-          mbst.policy_loss = l[0], mbst.value_loss = l[1], mbst.bounds_loss = l[2], mbst.approx_kl = l[3], mbst.clip_fraction = l[4];
-        }
-        for (Index i = 0; i < A; ++i)
-          if (dist.passes(raw_log_std(i))) grad_(model_.log_std_offset() + i) -= static_cast<float>(cfg_.loss.entropy_coef);
-        grad_norm_sum += clip_grad_norm(grad_, cfg_.max_grad_norm);
-        adam_.step(model_.params(), grad_, sched_.lr);
-        sched_.on_minibatch(mbst.approx_kl);
+        const LossStats mbst = minibatch_gradient(m, denom, raw_log_std);
+        grad_norm_sum += apply_gradient(mbst, raw_log_std);
         total += mbst;
         ++minibatches;
       }
@@ -634,7 +620,73 @@ class PPO {
     st.policy_loss = total.policy_loss * inv, st.value_loss = total.value_loss * inv;
     st.bounds_loss = total.bounds_loss * inv, st.approx_kl = total.approx_kl * inv;
     st.clip_fraction = total.clip_fraction * inv, st.grad_norm = grad_norm_sum * inv;
-    st.entropy = dist.entropy(model_.log_std());
+    st.entropy = model_.distribution().entropy(model_.log_std());
+  }
+
+  /// Copies the \p m samples perm_[b0…] into the minibatch buffers and normalises their advantages
+  /// over the minibatches of all ranks; returns the loss divisor (the global minibatch size).
+  Index gather_minibatch(Index b0, Index m) {
+    for (Index j = 0; j < m; ++j) {
+      const Index k = perm_[b0 + j];
+      mb_obs_.col(j) = obs_.col(k);
+      mb_act_.col(j) = act_.col(k);
+      mb_scalars_(0, j) = adv_(k), mb_scalars_(1, j) = return_scaled_(k), mb_scalars_(2, j) = value_scaled_(k), mb_scalars_(3, j) = logp_(k);
+    }
+    const Eigen::Vector3d adv = global_mean_sd(mb_scalars_.row(0).data(), m, *comm_);
+    const Index denom = static_cast<Index>(adv(2));
+    if (cfg_.normalize_advantage && denom > 1)
+      mb_scalars_.row(0).head(m) = ((mb_scalars_.row(0).head(m).cast<double>().array() - adv(0)) / (adv(1) + 1e-8)).cast<float>();
+    return denom;
+  }
+
+  /// Loss gradient of the gathered minibatch of \p m samples, summed over the thread shards (and over
+  /// the ranks) into grad_; returns the minibatch's loss statistics.
+  LossStats minibatch_gradient(Index m, Index denom, const Eigen::VectorXf& raw_log_std) {
+    const Index A = model_.act_dim(), cap = cfg_.shard_size;
+    const auto& dist = model_.distribution();
+    const Index shards = (m + cap - 1) / cap;
+    pool_.run(shards, [&](std::int64_t s, int w) {
+      const Index b = s * cap, len = std::min(cap, m - b);
+      auto& work = work_[w];
+      auto x = mb_obs_.middleCols(b, len);
+      model_.forward(work, x);
+      shard_grad_[s].setZero();
+      shard_dlog_[s].setZero();
+      const float* advs = mb_scalars_.row(0).data() + b;
+      const float* ret = mb_scalars_.row(1).data() + b;
+      const float* old_v = mb_scalars_.row(2).data() + b;
+      const float* old_lp = mb_scalars_.row(3).data() + b;
+      shard_stats_[s] = ppo_loss(dist, cfg_.loss, model_.mean(work, len), raw_log_std, model_.value(work, len), mb_act_.middleCols(b, len),
+                                 old_lp, advs, ret, old_v, denom, model_.dmean(work, len), model_.dvalue(work, len), shard_dlog_[s],
+                                 shard_work_[s].leftCols(len));
+      model_.backward(work, x, shard_grad_[s].data());
+    });
+    grad_.setZero();
+    LossStats mbst;
+    for (Index s = 0; s < shards; ++s) {
+      grad_ += shard_grad_[s];
+      grad_.tail(A) += shard_dlog_[s];
+      mbst += shard_stats_[s];
+    }
+    if (comm_->size() > 1) {  // sum of every rank's share of the global minibatch mean
+      comm_->allreduce_sum(grad_.data(), static_cast<std::size_t>(grad_.size()));
+      double l[5] = {mbst.policy_loss, mbst.value_loss, mbst.bounds_loss, mbst.approx_kl, mbst.clip_fraction};
+      comm_->allreduce_sum(l, 5);
+      mbst.policy_loss = l[0], mbst.value_loss = l[1], mbst.bounds_loss = l[2], mbst.approx_kl = l[3], mbst.clip_fraction = l[4];
+    }
+    return mbst;
+  }
+
+  /// The entropy bonus's gradient, norm clipping, one Adam step and the KL schedule; returns the
+  /// gradient norm before clipping.
+  double apply_gradient(const LossStats& mbst, const Eigen::VectorXf& raw_log_std) {
+    const Index A = model_.act_dim();
+    for (Index i = 0; i < A; ++i)
+      if (model_.distribution().passes(raw_log_std(i))) grad_(model_.log_std_offset() + i) -= static_cast<float>(cfg_.loss.entropy_coef);
+    const double norm = clip_grad_norm(grad_, cfg_.max_grad_norm);
+    adam_.step(model_.params(), grad_, sched_.lr);
+    sched_.on_minibatch(mbst.approx_kl);
+    return norm;
   }
 
   std::vector<Env> envs_;
@@ -651,8 +703,10 @@ class PPO {
   std::vector<typename ActorCritic<float>::Work> work_;
   std::vector<Rng> env_rng_;
   Mat obs_, act_, raw_, cur_, final_raw_, step_act_, mb_obs_, mb_act_;
-  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> mb_;  // rows: adv, ret, old value, old log π
-  Vec logp_, val_, rew_, nval_, adv_, ret_, val_l_, ret_l_, grad_;
+  Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> mb_scalars_;  // rows: adv, ret, old value, old log π
+  Vec logp_, val_, rew_, adv_, ret_, grad_;
+  Vec next_value_;                     // V(s′) of every step (0 after a termination)
+  Vec value_scaled_, return_scaled_;   // values and returns in the value head's (normalised) scale
   std::vector<std::uint8_t> term_, trunc_;
   std::vector<double> ep_return_, disc_ret_;
   std::vector<std::int64_t> ep_length_, ep_count_;
