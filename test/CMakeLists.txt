@@ -42,7 +42,7 @@ fabrics_test_target(fabrics_robot_tests)
 # Third-party robot data is read from ../shared/data (never copied into the tree); tests tagged
 # [data] need it and are left out, with a warning, where it is absent.
 set(FABRICS_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the shared third-party robot data")
-target_compile_definitions(fabrics_robot_tests PRIVATE FABRICS_SHARED_DATA="${FABRICS_DATA_DIR}")
+target_compile_definitions(fabrics_robot_tests PRIVATE FABRICS_SHARED_DATA="${FABRICS_DATA_DIR}" FABRICS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(EXISTS "${FABRICS_DATA_DIR}/robots/panda")
   catch_discover_tests(fabrics_robot_tests)
 else()

@@ -21,7 +21,7 @@ RobotModel<N> random_chain(Rng& rng, bool with_prismatic = true) {
   for (int i = 0; i < N; ++i) {
     m.joint_names[i] = "j" + std::to_string(i);
     m.link_names[i] = "l" + std::to_string(i);
-    m.joint_types[i] = (with_prismatic && i == N / 2) ? JointType::Prismatic : JointType::Revolute;
+    m.joint_types[i] = (with_prismatic && i == N / 2) ? JointType::kPrismatic : JointType::kRevolute;
     Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
     X.translation() = random_mat<3, 1>(rng, -0.2, 0.2);
     X.linear() = Eigen::Quaterniond(random_mat<4, 1>(rng)).normalized().toRotationMatrix();

@@ -3,6 +3,7 @@
 #include "robot_common.hpp"
 
 #include <fabrics/robot/urdf.hpp>
+#include <fabrics/robots/registry.hpp>
 #include <fabrics/robots/robots.hpp>
 
 #include <catch2/catch.hpp>
@@ -158,6 +159,33 @@ TEST_CASE("the UR5 + Robotiq URDF of the MotionBenchMaker problems loads as 6 DO
   }
 }
 
+TEST_CASE("the robot registry: each entry's factory, DOF, goal frame and keypoint box agree", "[robot][registry]") {
+  int sixes = 0, sevens = 0;
+  for (const RobotEntry& e : robot_registry()) {
+    CAPTURE(e.name);
+    REQUIRE(find_robot(e.name) == &e);
+    CHECK((e.keypoint_half_extents.array() > 0).all());
+    const int dof = with_robot(e.name, [&](const auto& m) {
+      m.validate();
+      CHECK(m.name == e.name);
+      CHECK(m.frame_index(e.goal_frame) >= 0);  // throws on an unknown frame
+      return static_cast<int>(m.q_min.size());
+    });
+    CHECK(dof == e.dof);
+    (dof == 6 ? sixes : sevens) += 1;
+  }
+  CHECK(sixes >= 1);
+  CHECK(sevens >= 1);
+  CHECK_THROWS_WITH(robot_entry("kuka"), Catch::Contains("unknown robot 'kuka'") && Catch::Contains("panda") && Catch::Contains("ur5e"));
+  CHECK(find_robot("kuka") == nullptr);
+}
+
+TEST_CASE("urdf_chain_dof on a real URDF: the UR5e description", "[robot][urdf]") {
+  const std::string path = std::string(FABRICS_SOURCE_DIR) + "/tools/models/ur5e.urdf";
+  CHECK(urdf_chain_dof(path, "base_link", "tool0") == 6);
+  CHECK(with_urdf(path, "base_link", "tool0", UrdfOptions{}, [](const auto& m) { return static_cast<int>(m.q_min.size()); }) == 6);
+}
+
 TEST_CASE("load_urdf errors name the culprit", "[robot][urdf][errors]") {
   SECTION("missing file") {
     CHECK_THROWS_WITH(load_urdf<2>("/nonexistent/robot.urdf", "base", "tip"), Catch::Contains("/nonexistent/robot.urdf") &&
@@ -172,6 +200,14 @@ TEST_CASE("load_urdf errors name the culprit", "[robot][urdf][errors]") {
     CHECK_THROWS_WITH(load_urdf<2>(f.path, "nope", "tip"), Catch::Contains("unknown base link 'nope'"));
     CHECK_THROWS_WITH(load_urdf<2>(f.path, "base", "nope"), Catch::Contains("unknown tip link 'nope'"));
     CHECK_THROWS_WITH(load_urdf<2>(f.path, "tip", "a"), Catch::Contains("is not below base link"));
+  }
+  SECTION("the DOF is read by value; with_urdf refuses the DOFs it does not instantiate") {
+    TempUrdf f(two_link_urdf());
+    CHECK(urdf_chain_dof(f.path, "base", "tip") == 2);
+    CHECK(urdf_chain_dof(f.path, "base", "a") == 1);
+    CHECK_THROWS_WITH(with_urdf(f.path, "base", "tip", UrdfOptions{}, [](const auto&) { return 0; }),
+                      Catch::Contains("has 2 movable joints") && Catch::Contains("6 and 7"));
+    CHECK_THROWS_WITH(urdf_chain_dof(f.path, "nope", "tip"), Catch::Contains("unknown base link 'nope'"));
   }
   SECTION("DOF mismatch says how many were found") {
     TempUrdf f(two_link_urdf());

@@ -327,6 +327,8 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   fails("{\"mix\": {\"dataset\": 1}}", "dataset");
   fails("{\"network\": \"rnn\"}", "network");
   fails("[1, 2", "not JSON");
+  fails("{\"robot\": \"kuka\"}", "bundled robot (panda, ur5e)");  // the registry's names, not a hard-coded list
+  CHECK(trainer::config_from_json("{\"robot\": \"ur5e\"}", "cfg.json").robot == "ur5e");
   EnvConfig e;
   e.translation_scale = 0.2;
   e.bps.resolution = 7;

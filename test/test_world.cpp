@@ -20,14 +20,14 @@ std::vector<Eigen::Vector3d> surface_samples(const Obstacle& o, int n) {
   auto add = [&](const Eigen::Vector3d& p) { pts.push_back(o.X_WO * p); };
   const double r = o.radius, hl = 0.5 * o.length;
   switch (o.type) {
-    case ShapeType::Sphere:
+    case ShapeType::kSphere:
       for (int i = 0; i <= n; ++i)
         for (int j = 0; j < 2 * n; ++j) {
           const double th = M_PI * i / n, ph = M_PI * j / n;
           add(r * Eigen::Vector3d(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)));
         }
       break;
-    case ShapeType::Box: {
+    case ShapeType::kBox: {
       const Eigen::Vector3d h = 0.5 * o.size;
       for (int f = 0; f < 3; ++f)
         for (int sgn = -1; sgn <= 1; sgn += 2)
@@ -42,7 +42,7 @@ std::vector<Eigen::Vector3d> surface_samples(const Obstacle& o, int n) {
             }
       break;
     }
-    case ShapeType::Cylinder:
+    case ShapeType::kCylinder:
       for (int j = 0; j < 2 * n; ++j) {
         const double ph = M_PI * j / n;
         for (int i = 0; i <= n; ++i) add(Eigen::Vector3d(r * std::cos(ph), r * std::sin(ph), -hl + 2 * hl * i / n));
@@ -50,7 +50,7 @@ std::vector<Eigen::Vector3d> surface_samples(const Obstacle& o, int n) {
           for (int sgn = -1; sgn <= 1; sgn += 2) add(Eigen::Vector3d(r * i / n * std::cos(ph), r * i / n * std::sin(ph), sgn * hl));
       }
       break;
-    case ShapeType::Capsule:
+    case ShapeType::kCapsule:
       for (int j = 0; j < 2 * n; ++j) {
         const double ph = M_PI * j / n;
         for (int i = 0; i <= n; ++i) add(Eigen::Vector3d(r * std::cos(ph), r * std::sin(ph), -hl + 2 * hl * i / n));
@@ -68,9 +68,9 @@ std::vector<Eigen::Vector3d> surface_samples(const Obstacle& o, int n) {
 bool inside(const Obstacle& o, const Eigen::Vector3d& pw) {
   const Eigen::Vector3d p = o.X_WO.inverse() * pw;
   switch (o.type) {
-    case ShapeType::Sphere: return p.norm() < o.radius;
-    case ShapeType::Box: return (p.cwiseAbs() - 0.5 * o.size).maxCoeff() < 0;
-    case ShapeType::Cylinder: return std::hypot(p.x(), p.y()) < o.radius && std::abs(p.z()) < 0.5 * o.length;
+    case ShapeType::kSphere: return p.norm() < o.radius;
+    case ShapeType::kBox: return (p.cwiseAbs() - 0.5 * o.size).maxCoeff() < 0;
+    case ShapeType::kCylinder: return std::hypot(p.x(), p.y()) < o.radius && std::abs(p.z()) < 0.5 * o.length;
     default: {
       const double z = std::clamp(p.z(), -0.5 * o.length, 0.5 * o.length);
       return (p - Eigen::Vector3d(0, 0, z)).norm() < o.radius;
@@ -139,7 +139,7 @@ TEST_CASE("the barrier's surface query and the plain signed distance agree with 
       // random points fall inside and in the face, edge and corner regions; every fourth box point
       // lies just inside one face plane
       Eigen::Vector3d local = random_mat<3, 1>(rng, -0.6, 0.6);
-      if (o.type == ShapeType::Box && t % 4 == 0) local[t % 3] = 0.5 * o.size[t % 3] * (t % 8 == 0 ? 1 : -1) * 0.999;
+      if (o.type == ShapeType::kBox && t % 4 == 0) local[t % 3] = 0.5 * o.size[t % 3] * (t % 8 == 0 ? 1 : -1) * 0.999;
       const Eigen::Vector3d p = o.X_WO * local;
       const Eigen::Vector3d v = random_mat<3, 1>(rng, -2, 2);
       const PointDistance pd = o.distance(p);

@@ -40,7 +40,7 @@ struct Args {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr,
                "fabrics-eval: %s\n"
-               "usage: fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]\n"
+               "usage: fabrics-eval --problems FILE.json [--robot NAME] [--urdf FILE --base LINK --tip LINK]\n"
                "                    [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]\n"
                "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles] [--posture]\n"
                "                    [--policy FILE.safetensors] [--record DIR [--three FILE]]\n"
@@ -48,8 +48,9 @@ struct Args {
                "  --policy: a trainer policy export (with FILE.safetensors.json beside it) steers the fabric\n"
                "  --without-obstacles: the same starts and goals with every obstacle removed\n"
                "  --posture: the fabric also pulls toward an IK solution of the goal (set_goal_with_posture)\n"
-               "  --row LABEL: print one markdown table row (label, problems, successes, collisions, times) instead of the table\n",
-               why.c_str());
+               "  --row LABEL: print one markdown table row (label, problems, successes, collisions, times) instead of the table\n"
+               "  --robot NAME: a bundled robot (%s; default: the set's robot); --urdf: any 6- or 7-DOF chain\n",
+               why.c_str(), fabrics::robot_names("|").c_str());
   std::exit(2);
 }
 
@@ -105,7 +106,7 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   opt.time_limit = a.time_limit;
   opt.without_obstacles = a.without_obstacles;
   opt.posture = a.posture;
-  if (model.name == "panda") opt.keypoints = KeypointBox::panda_hand();
+  opt.keypoints = KeypointBox::for_robot(model.name);
   const int n = a.limit >= 0 ? std::min<int>(a.limit, static_cast<int>(set.problems.size())) : static_cast<int>(set.problems.size());
   std::vector<ProblemResult> results(n);
   std::vector<std::string> errors(n);
@@ -241,20 +242,14 @@ int main(int argc, char** argv) {
   try {
     const fabrics::ProblemSet set = fabrics::load_problem_set(a.problems);
     const std::string robot = a.robot.empty() ? set.robot : a.robot;
+    auto go = [&](const auto& model) { return run(model, set, a); };
     if (!a.urdf.empty()) {
       if (a.base.empty() || a.tip.empty()) usage("--urdf needs --base and --tip");
-      try {
-        const auto m = fabrics::load_urdf<6>(a.urdf, a.base, a.tip);
-        return run<6>(m, set, a);
-      } catch (const fabrics::Error& e6) {
-        if (std::string(e6.what()).find("joints") == std::string::npos) throw;
-        const auto m = fabrics::load_urdf<7>(a.urdf, a.base, a.tip);
-        return run<7>(m, set, a);
-      }
+      return fabrics::with_urdf(a.urdf, a.base, a.tip, fabrics::UrdfOptions{}, go);
     }
-    if (robot == "panda") return run<7>(fabrics::robots::panda(), set, a);
-    if (robot == "ur5e") return run<6>(fabrics::robots::ur5e(), set, a);
-    throw fabrics::Error("unknown robot '" + robot + "': use --robot panda|ur5e or --urdf FILE --base LINK --tip LINK");
+    if (!fabrics::find_robot(robot))
+      throw fabrics::Error("unknown robot '" + robot + "': use --robot " + fabrics::robot_names("|") + " or --urdf FILE --base LINK --tip LINK");
+    return fabrics::with_robot(robot, go);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "fabrics-eval: %s\n", e.what());
     return 1;

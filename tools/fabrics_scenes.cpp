@@ -14,8 +14,8 @@ namespace {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr,
                "fabrics-scenes: %s\nusage: fabrics-scenes --family forest|shelves|flying|flying-moving|wall --count N --seed S\n"
-               "                      [--robot panda|ur5e] [--frame NAME] --out FILE.json\n",
-               why.c_str());
+               "                      [--robot %s] [--frame NAME] --out FILE.json\n",
+               why.c_str(), fabrics::robot_names("|").c_str());
   std::exit(2);
 }
 
@@ -59,15 +59,10 @@ int main(int argc, char** argv) {
   if (count < 1) usage("--count must be positive");
   try {
     fabrics::ProblemSet set;
-    if (robot == "panda") {
-      const auto m = fabrics::robots::panda();
-      set = make<7>(m, family, count, seed, frame.empty() ? "panda_hand" : frame);
-    } else if (robot == "ur5e") {
-      const auto m = fabrics::robots::ur5e();
-      set = make<6>(m, family, count, seed, frame.empty() ? m.frames[m.tip_frame].name : frame);
-    } else {
-      usage("--robot must be panda or ur5e");
-    }
+    const fabrics::RobotEntry* entry = fabrics::find_robot(robot);
+    if (!entry) usage("--robot must be one of " + fabrics::robot_names());
+    const std::string goal_frame = frame.empty() ? entry->goal_frame : frame;
+    set = fabrics::with_robot(robot, [&](const auto& m) { return make(m, family, count, seed, goal_frame); });
     fabrics::save_problem_set(set, out);
     std::printf("fabrics-scenes: wrote %d %s problems to %s\n", count, family.c_str(), out.c_str());
   } catch (const std::exception& e) {

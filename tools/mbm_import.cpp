@@ -29,9 +29,10 @@ namespace {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr,
                "fabrics-mbm-import: %s\n"
-               "usage: fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot panda]\n"
-               "       fabrics-mbm-import --scene-dir DIR --out FILE.json --urdf FILE --base LINK --tip LINK [--frame NAME] [--name ROBOT]\n",
-               why.c_str());
+               "usage: fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot %s] [--frame NAME]\n"
+               "       fabrics-mbm-import --scene-dir DIR --out FILE.json --urdf FILE --base LINK --tip LINK [--frame NAME] [--name ROBOT]\n"
+               "  (--urdf: any 6- or 7-DOF chain)\n",
+               why.c_str(), fabrics::robot_names("|").c_str());
   std::exit(2);
 }
 
@@ -105,13 +106,13 @@ int main(int argc, char** argv) {
     fabrics::ProblemSet set;
     if (!urdf.empty()) {
       if (base.empty() || tip.empty()) usage("--urdf needs --base and --tip");
-      const auto m = fabrics::load_urdf<6>(urdf, base, tip);
-      set = import<6>(m, name.empty() ? m.name : name, dir, frame.empty() ? tip : frame);
-    } else if (robot == "panda") {
-      const auto m = fabrics::robots::panda();
-      set = import<7>(m, "panda", dir, frame.empty() ? "panda_hand" : frame);
+      set = fabrics::with_urdf(urdf, base, tip, fabrics::UrdfOptions{},
+                               [&](const auto& m) { return import(m, name.empty() ? m.name : name, dir, frame.empty() ? tip : frame); });
     } else {
-      usage("--robot panda, or --urdf FILE --base LINK --tip LINK for a 6-DOF robot");
+      const fabrics::RobotEntry* entry = fabrics::find_robot(robot);
+      if (!entry) usage("--robot must be one of " + fabrics::robot_names() + ", or give --urdf FILE --base LINK --tip LINK");
+      const std::string goal_frame = frame.empty() ? entry->goal_frame : frame;
+      set = fabrics::with_robot(robot, [&](const auto& m) { return import(m, robot, dir, goal_frame); });
     }
     fabrics::save_problem_set(set, out);
     std::printf("fabrics-mbm-import: %zu problems from %s → %s\n", set.problems.size(), dir.c_str(), out.c_str());

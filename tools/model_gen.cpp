@@ -1,7 +1,7 @@
 // fabrics-model-gen: bakes a URDF (+ sphere sidecar) into a C++ header holding a compile-time
 // RobotModel<N>, so a robot can be used without parsing anything at run time.
 //
-//   fabrics-model-gen --urdf robot.urdf --base base_link --tip tool0 --dof 6 --function my_robot
+//   fabrics-model-gen --urdf robot.urdf --base base_link --tip tool0 [--dof 6] --function my_robot
 //                     [--spheres spheres.yaml] [--joint-position NAME=VALUE ...]
 //                     [--acceleration a1,...,aN] [--jerk j1,...,jN] [--neutral q1,...,qN]
 //                     [--note "text"] [--data-root DIR] [--args-file FILE] --out my_robot.hpp
@@ -131,9 +131,12 @@ std::string vecN(const fabrics::Vec<N>& v) {
   return s + "})";
 }
 
+/// \p p relative to --data-root (absolute paths and an empty root leave it as it is).
+std::string resolved(const Args& a, const std::string& p) { return p.empty() || p[0] == '/' || a.data_root.empty() ? p : a.data_root + "/" + p; }
+
 template <int N>
 std::string generate(const Args& a) {
-  auto resolve = [&](const std::string& p) { return p.empty() || p[0] == '/' || a.data_root.empty() ? p : a.data_root + "/" + p; };
+  auto resolve = [&](const std::string& p) { return resolved(a, p); };
   fabrics::UrdfOptions opt;
   opt.spheres_file = resolve(a.spheres);
   opt.fixed_joint_positions = a.joint_positions;
@@ -166,8 +169,8 @@ std::string generate(const Args& a) {
     o << "  m.joint_names[" << i << "] = \"" << m.joint_names[i] << "\";\n";
     o << "  m.link_names[" << i << "] = \"" << m.link_names[i] << "\";\n";
     o << "  m.joint_types[" << i << "] = JointType::"
-      << (m.joint_types[i] == fabrics::JointType::Prismatic ? "Prismatic"
-          : m.joint_types[i] == fabrics::JointType::Continuous ? "Continuous" : "Revolute") << ";\n";
+      << (m.joint_types[i] == fabrics::JointType::kPrismatic ? "kPrismatic"
+          : m.joint_types[i] == fabrics::JointType::kContinuous ? "kContinuous" : "kRevolute") << ";\n";
     o << "  m.joint_origins[" << i << "] = " << pose(m.joint_origins[i]) << ";\n";
     o << "  m.joint_axes[" << i << "] = Eigen::Vector3d" << vec3(m.joint_axes[i]) << ";\n";
     const fabrics::Inertia& in = m.link_inertias[i];
@@ -206,10 +209,12 @@ int main(int argc, char** argv) {
     parse(std::vector<std::string>(argv + 1, argv + argc), a);
     if (a.urdf.empty() || a.base.empty() || a.tip.empty() || a.function.empty() || a.out.empty())
       throw fabrics::Error("--urdf, --base, --tip, --function and --out are required");
+    // --dof, when given, must match the chain; without it the chain's own count decides
+    const int dof = a.dof ? a.dof : fabrics::urdf_chain_dof(resolved(a, a.urdf), a.base, a.tip);
     std::string text;
-    if (a.dof == 6) text = generate<6>(a);
-    else if (a.dof == 7) text = generate<7>(a);
-    else throw fabrics::Error("--dof must be 6 or 7 (the DOFs instantiated by this tool), got " + std::to_string(a.dof));
+    if (dof == 6) text = generate<6>(a);
+    else if (dof == 7) text = generate<7>(a);
+    else throw fabrics::Error("the model must have 6 or 7 DOF (the DOFs instantiated by this tool), got " + std::to_string(dof));
     fabrics::write_file_atomic(a.out, text);
     return 0;
   } catch (const std::exception& e) {

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include <fabrics/io.hpp>
-#include <fabrics/robots/robots.hpp>
+#include <fabrics/robots/registry.hpp>
 #include <ppo/policy.hpp>
 #include <ppo/ppo.hpp>
 
@@ -33,7 +33,7 @@ enum class NetworkKind {
 
 /// Everything a training run is made of. JSON keys are the field names; see config_from_json().
 struct TrainerConfig {
-  std::string robot = "panda";        ///< "panda" (7 joints) or "ur5e" (6).
+  std::string robot = "panda";        ///< A bundled robot (fabrics::robot_registry(): "panda", "ur5e").
   int envs = 16;                      ///< Parallel environments.
   int threads = 2;                    ///< Worker threads (rollouts and gradient shards).
   std::int64_t total_steps = 200000;  ///< Policy steps over all environments.
@@ -209,7 +209,7 @@ inline TrainerConfig config_from_json(const std::string& text, const std::string
     throw Error("'" + source + "': " + e.what());
   }
   auto fail = [&](const std::string& m) { throw Error("'" + source + "': " + m); };
-  if (c.robot != "panda" && c.robot != "ur5e") fail("field 'robot' must be \"panda\" or \"ur5e\"");
+  if (!fabrics::find_robot(c.robot)) fail("field 'robot' must name a bundled robot (" + fabrics::robot_names() + ")");
   if (c.envs < 1) fail("field 'envs' must be at least 1");
   if (c.threads < 1) fail("field 'threads' must be at least 1");
   if (c.total_steps < 1) fail("field 'total_steps' must be positive");
@@ -293,10 +293,6 @@ inline PolicyInfo load_policy_info(const std::string& path) {
   }
 }
 
-/// The keypoint box the trainer uses for \p robot (the Panda hand's; the default box otherwise).
-inline fabrics::KeypointBox keypoints_for(const std::string& robot) {
-  return robot == "panda" ? fabrics::KeypointBox::panda_hand() : fabrics::KeypointBox{};
-}
 
 /// Rolls \p policy out on \p problem in \p env: one deterministic action per policy step until the
 /// episode ends (collision or time). reaction_time of the result is the median wall time of one

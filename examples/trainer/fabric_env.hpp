@@ -419,13 +419,8 @@ class FabricEnv {
     if (r.norm() > 1e-12) T.linear() = (Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix() * X.linear());
     fabric_.set_goal(T, frame_);
     if (cfg_.joint_action) {
-      fabrics::Vec<N> qt;
-      for (int j = 0; j < N; ++j) {
-        const double lo = std::isfinite(model_->q_min[j]) ? model_->q_min[j] : -M_PI;
-        const double hi = std::isfinite(model_->q_max[j]) ? model_->q_max[j] : M_PI;
-        qt[j] = lo + 0.5 * (a[6 + j] + 1.0) * (hi - lo);
-      }
-      fabric_.set_joint_target(qt);
+      const fabrics::Vec<N> u = 0.5 * (a.segment<N>(6).array() + 1.0);  // [−1, 1] → [0, 1] of each range
+      fabric_.set_joint_target(model_->configuration_at(u));
     }
   }
 

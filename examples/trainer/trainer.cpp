@@ -169,8 +169,8 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
   const bool root = comm->rank() == 0;
   if (!root) a.quiet = true;
   auto model = std::make_shared<const fabrics::RobotModel<N>>(robot);
-  cfg.env.keypoints = keypoints_for(cfg.robot);
-  const std::string frame = cfg.robot == "panda" ? "panda_hand" : model->frames[model->tip_frame].name;
+  cfg.env.keypoints = fabrics::KeypointBox::for_robot(cfg.robot);
+  const std::string frame = fabrics::robot_entry(cfg.robot).goal_frame;
   ::mkdir(a.out.c_str(), 0755);
   if (!exists(a.out)) throw Error("cannot create output directory '" + a.out + "'");
   const std::string ckpt = a.out + "/checkpoint.safetensors", state_path = a.out + "/trainer_state.json",
@@ -332,8 +332,7 @@ int main(int argc, char** argv) {
     if (a.threads > 0) cfg.threads = cfg.ppo.threads = a.threads;
     if (a.seed >= 0) cfg.seed = cfg.ppo.seed = static_cast<std::uint64_t>(a.seed);
     if (!a.eval_problems.empty()) cfg.eval_problems = a.eval_problems;
-    if (cfg.robot == "panda") return run<7>(fabrics::robots::panda(), cfg, a, comm);
-    return run<6>(fabrics::robots::ur5e(), cfg, a, comm);
+    return fabrics::with_robot(cfg.robot, [&](const auto& model) { return run(model, cfg, a, comm); });
   } catch (const std::exception& e) {
     std::fprintf(stderr, "\ntrainer%s: %s\n", comm->size() > 1 ? (" (rank " + std::to_string(comm->rank()) + ")").c_str() : "",
                  e.what());

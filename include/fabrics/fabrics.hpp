@@ -5,6 +5,7 @@
 #include <fabrics/core/core.hpp>
 #include <fabrics/robot/robot.hpp>
 #include <fabrics/robots/robots.hpp>
+#include <fabrics/robots/registry.hpp>
 #include <fabrics/world/clearance.hpp>
 #include <fabrics/world/collision.hpp>
 #include <fabrics/world/world.hpp>

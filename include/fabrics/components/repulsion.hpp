@@ -286,7 +286,7 @@ class LimitRepulsion : public BarrierPairs<N> {
     const Vec<N>& q = tick.q();
     const Vec<N>& qd = tick.qd();
     for (int j = 0; j < N; ++j) {
-      if (m.joint_types[j] == JointType::Continuous) continue;
+      if (m.joint_types[j] == JointType::kContinuous) continue;
       for (int side = 0; side < 2; ++side) {
         const double sign = side == 0 ? 1.0 : -1.0;
         const double x = side == 0 ? q[j] - m.q_min[j] : m.q_max[j] - q[j];

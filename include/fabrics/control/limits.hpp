@@ -81,7 +81,7 @@ void joint_box(const RobotModel<N>& model, const Vec<N>& q, const Vec<N>& qd, do
     double l = std::max(-bound[j], (-qd_max[j] - qd[j]) / dt);
     double h = std::min(bound[j], (qd_max[j] - qd[j]) / dt);
     if (l > h) l = h = std::clamp(-qd[j] / dt, -bound[j], bound[j]);  // over speed: brake
-    if (model.joint_types[j] != JointType::Continuous) {
+    if (model.joint_types[j] != JointType::kContinuous) {
       const double brake = 0.98 * bound[j];
       h = std::min(h, brake_limit(model.q_max[j] - q[j], qd[j], dt, brake));
       l = std::max(l, -brake_limit(q[j] - model.q_min[j], -qd[j], dt, brake));

@@ -85,7 +85,7 @@ void dynamics_geometry(const RobotModel<N>& model, DynamicsData<N>& d, const Vec
   forward_kinematics(model, d.kin, q);
   for (int i = 0; i < N; ++i) {
     const Eigen::Vector3d& z = d.kin.z[i];
-    if (model.joint_types[i] == JointType::Prismatic) {
+    if (model.joint_types[i] == JointType::kPrismatic) {
       d.S[i] << 0, 0, 0, z;
     } else {
       d.S[i] << z, d.kin.o[i].cross(z);
@@ -113,7 +113,7 @@ const Vec<N>& rnea(const RobotModel<N>& model, DynamicsData<N>& d, const VecIn<N
     R = model.joint_origins[i].linear();
     p = model.joint_origins[i].translation();
     const Eigen::Vector3d& z = model.joint_axes[i];
-    const bool prismatic = model.joint_types[i] == JointType::Prismatic;
+    const bool prismatic = model.joint_types[i] == JointType::kPrismatic;
     if (prismatic) {
       p.noalias() += R * (z * q[i]);
     } else {
@@ -141,7 +141,7 @@ const Vec<N>& rnea(const RobotModel<N>& model, DynamicsData<N>& d, const VecIn<N
     // f, n hold the child's force and moment expressed in this link (R_{i+1} f_{i+1})
     const Eigen::Vector3d fi = d.F[i] + f;
     const Eigen::Vector3d ni = d.Nm[i] + n + in.com.cross(d.F[i]) + (i + 1 < N ? d.p_local[i + 1].cross(f) : Eigen::Vector3d::Zero());
-    d.tau[i] = model.joint_types[i] == JointType::Prismatic ? model.joint_axes[i].dot(fi) : model.joint_axes[i].dot(ni);
+    d.tau[i] = model.joint_types[i] == JointType::kPrismatic ? model.joint_axes[i].dot(fi) : model.joint_axes[i].dot(ni);
     f.noalias() = d.R_local[i] * fi;
     n.noalias() = d.R_local[i] * ni;
   }

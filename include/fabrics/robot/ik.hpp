@@ -89,7 +89,7 @@ template <int N>
                 "max_iterations, solutions >= 1; restarts, limit_margin >= 0)");
   Vec<N> lo, hi;
   for (int j = 0; j < N; ++j) {
-    if (model.joint_types[j] == JointType::Continuous) {
+    if (model.joint_types[j] == JointType::kContinuous) {
       lo[j] = -std::numeric_limits<double>::infinity();
       hi[j] = std::numeric_limits<double>::infinity();
     } else {

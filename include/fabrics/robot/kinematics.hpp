@@ -99,7 +99,7 @@ void forward_kinematics(const RobotModel<N>& model, KinematicsData<N>& data, con
       p += data.X_BL[i - 1].translation();
     }
     data.z[i].noalias() = R * model.joint_axes[i];
-    if (model.joint_types[i] == JointType::Prismatic) {
+    if (model.joint_types[i] == JointType::kPrismatic) {
       p += data.z[i] * q[i];
     } else {
       internal::rotate_about_axis(R, model.joint_axes[i], q[i]);
@@ -123,7 +123,7 @@ void forward_kinematics(const RobotModel<N>& model, KinematicsData<N>& data, con
     const Eigen::Vector3d zq = data.z[i] * qd[i];
     dv += dw.cross(d) + w.cross(w.cross(d));
     v += w.cross(d);
-    if (model.joint_types[i] == JointType::Prismatic) {
+    if (model.joint_types[i] == JointType::kPrismatic) {
       v += zq;
       dv += 2.0 * w.cross(zq);
     } else {
@@ -152,7 +152,7 @@ void point_jacobian(const RobotModel<N>& model, const KinematicsData<N>& data, i
                     Mat<6, N>& J) {
   J.setZero();
   for (int j = 0; j <= link; ++j) {
-    if (model.joint_types[j] == JointType::Prismatic) {
+    if (model.joint_types[j] == JointType::kPrismatic) {
       J.template block<3, 1>(0, j) = data.z[j];
     } else {
       J.template block<3, 1>(0, j) = data.z[j].cross(p_B - data.o[j]);
@@ -199,7 +199,7 @@ void sphere_kinematics(const RobotModel<N>& model, KinematicsData<N>& data) {
     const int b = data.link_begin[j + 1], n = S - b;
     if (n == 0) continue;
     const Eigen::Vector3d& z = data.z[j];
-    if (model.joint_types[j] == JointType::Prismatic) {
+    if (model.joint_types[j] == JointType::kPrismatic) {
       for (int a = 0; a < 3; ++a) data.sphere_J[a].col(j).segment(b, n).setConstant(z[a]);
       continue;
     }
@@ -288,14 +288,10 @@ void prune_unreachable_self_pairs(RobotModel<N>& model, int samples, double reac
   std::vector<char> keep(model.self_pairs.size(), 0);
   KinematicsData<N> kin(model);
   SplitMix64 rng(seed ? seed : 1);  // portable, so the generated headers are identical everywhere
-  auto uniform01 = [&]() { return rng.uniform(); };
   for (int k = 0; k < samples; ++k) {
-    Vec<N> q;
-    for (int i = 0; i < N; ++i) {
-      const bool bounded = std::isfinite(model.q_min[i]) && std::isfinite(model.q_max[i]);
-      const double lo = bounded ? model.q_min[i] : -M_PI, hi = bounded ? model.q_max[i] : M_PI;
-      q[i] = lo + (hi - lo) * uniform01();
-    }
+    Vec<N> u;
+    for (int i = 0; i < N; ++i) u[i] = rng.uniform();
+    const Vec<N> q = model.configuration_at(u);
     forward_kinematics(model, kin, q);
     sphere_kinematics(model, kin);
     for (size_t p = 0; p < model.self_pairs.size(); ++p) {

@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include <array>
+#include <cmath>
 #include <string>
 #include <utility>
 #include <vector>
@@ -18,9 +19,9 @@ namespace fabrics {
 
 /// Kind of a joint of the chain.
 enum class JointType {
-  Revolute,    ///< rotation about the axis, with position limits
-  Continuous,  ///< rotation about the axis without position limits (limits are ±∞)
-  Prismatic    ///< translation along the axis
+  kRevolute,    ///< rotation about the axis, with position limits
+  kContinuous,  ///< rotation about the axis without position limits (limits are ±∞)
+  kPrismatic    ///< translation along the axis
 };
 
 /// Mass properties of one rigid body, in its own link frame.
@@ -127,13 +128,25 @@ struct RobotModel {
           self_pairs.emplace_back(static_cast<int>(a), static_cast<int>(b));
   }
 
+  /// The configuration at fraction u[j] ∈ [0, 1] of every joint's range: its limits, or [−π, π] for
+  /// a joint without finite limits (continuous). Samplers draw u; nothing else spells the ranges.
+  [[nodiscard]] Vec<N> configuration_at(const Vec<N>& u) const {
+    Vec<N> q;
+    for (int j = 0; j < N; ++j) {
+      const double lo = std::isfinite(q_min[j]) ? q_min[j] : -M_PI;
+      const double hi = std::isfinite(q_max[j]) ? q_max[j] : M_PI;
+      q[j] = lo + (hi - lo) * u[j];
+    }
+    return q;
+  }
+
   /// Checks the model's consistency. \throws Error naming the joint, link or field at fault.
   void validate() const {
     for (int i = 0; i < N; ++i) {
       const std::string j = "RobotModel '" + name + "' joint '" + joint_names[i] + "': ";
       if (!(std::abs(joint_axes[i].norm() - 1.0) < 1e-9)) throw Error(j + "axis is not a unit vector");
       if (!joint_origins[i].matrix().allFinite()) throw Error(j + "origin is not finite");
-      if (joint_types[i] != JointType::Continuous && !(q_min[i] <= q_max[i]))
+      if (joint_types[i] != JointType::kContinuous && !(q_min[i] <= q_max[i]))
         throw Error(j + "position limits are invalid (lower > upper or NaN)");
       if (!(qd_max[i] > 0) || !(qdd_max[i] > 0) || !(qddd_max[i] > 0) || !(tau_max[i] > 0))
         throw Error(j + "velocity, acceleration, jerk and effort limits must be positive");

@@ -137,6 +137,66 @@ struct LinkPlacement {
   Eigen::Isometry3d X_owner_link = Eigen::Isometry3d::Identity();
 };
 
+/// A parsed URDF and its checked chain base → tip. urdfdom links hold their children by shared_ptr,
+/// so a parent loop in the file (which it accepts) is a reference cycle: the destructor breaks every
+/// link's child lists, loaded or not, so nothing leaks.
+struct UrdfChain {
+  urdf::ModelInterfaceSharedPtr model;
+  std::vector<urdf::JointConstSharedPtr> joints;  ///< base to tip, fixed joints included
+  int movable = 0;                                ///< revolute, continuous and prismatic joints
+  UrdfChain() = default;
+  UrdfChain(const UrdfChain&) = delete;
+  UrdfChain& operator=(const UrdfChain&) = delete;
+  ~UrdfChain() {
+    if (model)
+      for (auto& kv : model->links_)
+        if (kv.second) kv.second->child_links.clear(), kv.second->child_joints.clear();
+  }
+};
+
+/// Parses \p path into \p out and finds the chain \p base_link → \p tip_link (not templated on the
+/// DOF: the parse is compiled once). \throws Error (prefixed by \p who) when the file is missing or
+/// unparsable, a link is unknown, the tip is not below the base, the links form a loop, or a chain
+/// joint is floating, planar or of unknown type.
+inline void parse_urdf_chain(const std::string& path, const std::string& base_link, const std::string& tip_link, const std::string& who,
+                             UrdfChain& out) {
+  {
+    std::ifstream probe(path);
+    if (!probe) throw Error(who + ": file cannot be opened");
+  }
+  out.model = urdf::parseURDFFile(path);
+  if (!out.model) throw Error(who + ": not a valid URDF (urdfdom could not parse it)" + diagnose_urdf(path));
+  const urdf::LinkConstSharedPtr base = out.model->getLink(base_link);
+  if (!base) throw Error(who + ": unknown base link '" + base_link + "'");
+  const urdf::LinkConstSharedPtr tip = out.model->getLink(tip_link);
+  if (!tip) throw Error(who + ": unknown tip link '" + tip_link + "'");
+  std::vector<urdf::JointConstSharedPtr>& chain = out.joints;
+  for (urdf::LinkConstSharedPtr l = tip; l != base; l = l->getParent()) {
+    if (!l->parent_joint || !l->getParent())
+      throw Error(who + ": tip link '" + tip_link + "' is not below base link '" + base_link + "'");
+    if (chain.size() > out.model->links_.size())  // a parent cycle urdfdom let through
+      throw Error(who + ": the links above '" + tip_link + "' form a loop (link '" + l->name + "')");
+    chain.insert(chain.begin(), l->parent_joint);
+  }
+  for (const auto& j : chain) {
+    switch (j->type) {
+      case urdf::Joint::REVOLUTE:
+      case urdf::Joint::CONTINUOUS:
+      case urdf::Joint::PRISMATIC:
+        ++out.movable;
+        break;
+      case urdf::Joint::FIXED:
+        break;
+      case urdf::Joint::FLOATING:
+        throw Error(who + ": joint '" + j->name + "' in the chain is floating (only revolute, continuous, prismatic, fixed)");
+      case urdf::Joint::PLANAR:
+        throw Error(who + ": joint '" + j->name + "' in the chain is planar (only revolute, continuous, prismatic, fixed)");
+      default:
+        throw Error(who + ": joint '" + j->name + "' in the chain has an unknown type");
+    }
+  }
+}
+
 }  // namespace internal
 
 /// Loads the chain base_link → tip_link of the URDF at \p path as a RobotModel<N>.
@@ -149,57 +209,14 @@ template <int N>
 RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, const std::string& tip_link,
                         const UrdfOptions& options) {
   const std::string who = "load_urdf('" + path + "')";
-  {
-    std::ifstream probe(path);
-    if (!probe) throw Error(who + ": file cannot be opened");
-  }
-  const urdf::ModelInterfaceSharedPtr urdf = urdf::parseURDFFile(path);
-  if (!urdf) throw Error(who + ": not a valid URDF (urdfdom could not parse it)" + internal::diagnose_urdf(path));
-  // urdfdom links hold their children by shared_ptr: a parent loop in the file (which it accepts)
-  // is a reference cycle. Break every link's child lists when done, loaded or not, so nothing leaks.
-  struct BreakCycles {
-    const urdf::ModelInterfaceSharedPtr& m;
-    ~BreakCycles() {
-      for (auto& kv : m->links_)
-        if (kv.second) kv.second->child_links.clear(), kv.second->child_joints.clear();
-    }
-  } break_cycles{urdf};
-  const urdf::LinkConstSharedPtr base = urdf->getLink(base_link);
-  if (!base) throw Error(who + ": unknown base link '" + base_link + "'");
-  const urdf::LinkConstSharedPtr tip = urdf->getLink(tip_link);
-  if (!tip) throw Error(who + ": unknown tip link '" + tip_link + "'");
-
-  // The chain, base to tip.
-  std::vector<urdf::JointConstSharedPtr> chain;
-  for (urdf::LinkConstSharedPtr l = tip; l != base; l = l->getParent()) {
-    if (!l->parent_joint || !l->getParent())
-      throw Error(who + ": tip link '" + tip_link + "' is not below base link '" + base_link + "'");
-    if (chain.size() > urdf->links_.size())  // a parent cycle urdfdom let through
-      throw Error(who + ": the links above '" + tip_link + "' form a loop (link '" + l->name + "')");
-    chain.insert(chain.begin(), l->parent_joint);
-  }
+  internal::UrdfChain parsed;
+  internal::parse_urdf_chain(path, base_link, tip_link, who, parsed);
+  const urdf::ModelInterfaceSharedPtr& urdf = parsed.model;
+  const std::vector<urdf::JointConstSharedPtr>& chain = parsed.joints;
   std::set<std::string> chain_joints;
-  int movable = 0;
-  for (const auto& j : chain) {
-    chain_joints.insert(j->name);
-    switch (j->type) {
-      case urdf::Joint::REVOLUTE:
-      case urdf::Joint::CONTINUOUS:
-      case urdf::Joint::PRISMATIC:
-        ++movable;
-        break;
-      case urdf::Joint::FIXED:
-        break;
-      case urdf::Joint::FLOATING:
-        throw Error(who + ": joint '" + j->name + "' in the chain is floating (only revolute, continuous, prismatic, fixed)");
-      case urdf::Joint::PLANAR:
-        throw Error(who + ": joint '" + j->name + "' in the chain is planar (only revolute, continuous, prismatic, fixed)");
-      default:
-        throw Error(who + ": joint '" + j->name + "' in the chain has an unknown type");
-    }
-  }
-  if (movable != N)
-    throw Error(who + ": the chain '" + base_link + "' -> '" + tip_link + "' has " + std::to_string(movable) +
+  for (const auto& j : chain) chain_joints.insert(j->name);
+  if (parsed.movable != N)
+    throw Error(who + ": the chain '" + base_link + "' -> '" + tip_link + "' has " + std::to_string(parsed.movable) +
                 " movable joints, but the model was asked for N = " + std::to_string(N));
 
   RobotModel<N> m;
@@ -226,9 +243,9 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
     const Eigen::Vector3d axis(j->axis.x, j->axis.y, j->axis.z);
     if (!(axis.norm() > 1e-9)) throw Error(jw + ": zero axis");
     m.joint_axes[i] = axis.normalized();
-    m.joint_types[i] = j->type == urdf::Joint::PRISMATIC ? JointType::Prismatic
-                       : j->type == urdf::Joint::CONTINUOUS ? JointType::Continuous
-                                                            : JointType::Revolute;
+    m.joint_types[i] = j->type == urdf::Joint::PRISMATIC ? JointType::kPrismatic
+                       : j->type == urdf::Joint::CONTINUOUS ? JointType::kContinuous
+                                                            : JointType::kRevolute;
     if (!j->limits) {
       if (j->type != urdf::Joint::CONTINUOUS) throw Error(jw + ": revolute/prismatic joint without <limit>");
       throw Error(jw + ": continuous joint without <limit> (its velocity and effort limits are needed)");
@@ -306,7 +323,7 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
       visit(urdf->getLink(j->child_link_name));
     }
   };
-  visit(base);
+  visit(urdf->getLink(base_link));
 
   // Frames and inertias.
   for (const std::string& name : order) {
@@ -403,6 +420,29 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
 template <int N>
 RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, const std::string& tip_link) {
   return load_urdf<N>(path, base_link, tip_link, UrdfOptions{});
+}
+
+/// Number of movable joints (revolute, continuous, prismatic) on the chain base_link → tip_link of
+/// the URDF at \p path: the N to instantiate load_urdf with. \throws Error as load_urdf for the file,
+/// the links and the chain's joint types.
+inline int urdf_chain_dof(const std::string& path, const std::string& base_link, const std::string& tip_link) {
+  internal::UrdfChain parsed;
+  internal::parse_urdf_chain(path, base_link, tip_link, "urdf_chain_dof('" + path + "')", parsed);
+  return parsed.movable;
+}
+
+/// Loads the URDF chain with the DOF it has (urdf_chain_dof: 6 or 7, the DOFs this library
+/// instantiates) and calls \p f with the RobotModel<6> or RobotModel<7>; returns what f returns (both
+/// instantiations must return the same type). \throws Error for another DOF, or as load_urdf.
+template <class F>
+decltype(auto) with_urdf(const std::string& path, const std::string& base_link, const std::string& tip_link, const UrdfOptions& options,
+                         F&& f) {
+  const int dof = urdf_chain_dof(path, base_link, tip_link);
+  if (dof == 6) return f(load_urdf<6>(path, base_link, tip_link, options));
+  if (dof != 7)
+    throw Error("load_urdf('" + path + "'): the chain '" + base_link + "' -> '" + tip_link + "' has " + std::to_string(dof) +
+                " movable joints; this library instantiates 6 and 7");
+  return f(load_urdf<7>(path, base_link, tip_link, options));
 }
 
 }  // namespace fabrics

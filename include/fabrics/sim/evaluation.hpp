@@ -19,6 +19,7 @@
 
 #include <fabrics/controller.hpp>
 #include <fabrics/robot/kinematics.hpp>
+#include <fabrics/robots/registry.hpp>
 #include <fabrics/sim/problem_set.hpp>
 #include <fabrics/sim/recording.hpp>
 #include <fabrics/sim/scenes.hpp>
@@ -31,9 +32,14 @@ namespace fabrics {
 struct KeypointBox {
   Eigen::Vector3d center = Eigen::Vector3d::Zero();                 ///< Box centre in the frame (m).
   Eigen::Vector3d half_extents = Eigen::Vector3d::Constant(0.05);   ///< Half side lengths (m).
-  /// Box around the Panda hand and fingers in `panda_hand`: the hand collision mesh spans
-  /// x ±0.032, y −0.104…0.100, z −0.026…0.066 (franka_ros hand.stl); the fingers reach z ≈ 0.112.
-  static KeypointBox panda_hand() { return {Eigen::Vector3d(0, 0, 0.043), Eigen::Vector3d(0.032, 0.104, 0.069)}; }
+  /// The registry's box of the bundled robot called \p name (robot_registry()); the default 10 cm
+  /// cube for any other robot (e.g. one loaded from a URDF).
+  static KeypointBox for_robot(const std::string& name) {
+    const RobotEntry* e = find_robot(name);
+    return e ? KeypointBox{e->keypoint_center, e->keypoint_half_extents} : KeypointBox{};
+  }
+  /// Box around the Panda hand and fingers in `panda_hand` (the registry's "panda" entry).
+  static KeypointBox panda_hand() { return for_robot("panda"); }
   /// The 8 corners of the box placed at pose \p X (m).
   std::array<Eigen::Vector3d, 8> corners(const Eigen::Isometry3d& X) const {
     std::array<Eigen::Vector3d, 8> c;

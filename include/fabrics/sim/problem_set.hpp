@@ -235,13 +235,13 @@ inline std::string to_json(const ProblemSet& set) {
     for (const Obstacle& o : p.world.obstacles()) {
       nlohmann::json oj;
       switch (o.type) {
-        case ShapeType::Box: oj["type"] = "box", oj["size"] = internal::json_vec(o.size); break;
-        case ShapeType::Sphere: oj["type"] = "sphere", oj["radius"] = o.radius; break;
-        case ShapeType::Cylinder: oj["type"] = "cylinder", oj["radius"] = o.radius, oj["length"] = o.length; break;
+        case ShapeType::kBox: oj["type"] = "box", oj["size"] = internal::json_vec(o.size); break;
+        case ShapeType::kSphere: oj["type"] = "sphere", oj["radius"] = o.radius; break;
+        case ShapeType::kCylinder: oj["type"] = "cylinder", oj["radius"] = o.radius, oj["length"] = o.length; break;
         default: oj["type"] = "capsule", oj["radius"] = o.radius, oj["length"] = o.length; break;
       }
       oj["position"] = internal::json_vec(o.X_WO.translation());
-      if (o.type != ShapeType::Sphere) oj["quaternion_wxyz"] = internal::json_quat(o.X_WO.linear());
+      if (o.type != ShapeType::kSphere) oj["quaternion_wxyz"] = internal::json_quat(o.X_WO.linear());
       if (!o.v_WO.isZero()) oj["velocity"] = internal::json_vec(o.v_WO);
       if (!o.w_WO.isZero()) oj["angular_velocity"] = internal::json_vec(o.w_WO);
       pj["obstacles"].push_back(oj);

@@ -102,7 +102,7 @@ inline std::string recording_json(const Problem& problem, const World& world, co
                   ",\"obstacles\":[";
   for (int i = 0; i < world.size(); ++i) {
     const Obstacle& o = world.obstacles()[static_cast<std::size_t>(i)];
-    const char* type = o.type == ShapeType::Box ? "box" : o.type == ShapeType::Sphere ? "sphere" : o.type == ShapeType::Cylinder ? "cylinder" : "capsule";
+    const char* type = o.type == ShapeType::kBox ? "box" : o.type == ShapeType::kSphere ? "sphere" : o.type == ShapeType::kCylinder ? "cylinder" : "capsule";
     s += (i ? "," : "") + std::string("{\"type\":\"") + type + "\",\"size\":" +
          internal::json_array(std::vector<double>{o.size.x(), o.size.y(), o.size.z()}) + ",\"radius\":" + internal::json_number(o.radius) +
          ",\"length\":" + internal::json_number(o.length) + ",\"moving\":" + (o.is_moving() ? "true" : "false") + "}";

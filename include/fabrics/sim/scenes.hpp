@@ -151,13 +151,9 @@ namespace internal {
 // A configuration uniform within the limits (continuous joints: ±π).
 template <int N>
 Vec<N> uniform_configuration(const RobotModel<N>& model, SceneRng& rng) {
-  Vec<N> q;
-  for (int i = 0; i < N; ++i) {
-    const double lo = std::isfinite(model.q_min[i]) ? model.q_min[i] : -M_PI;
-    const double hi = std::isfinite(model.q_max[i]) ? model.q_max[i] : M_PI;
-    q[i] = rng.uniform(lo, hi);
-  }
-  return q;
+  Vec<N> u;
+  for (int i = 0; i < N; ++i) u[i] = rng.uniform();
+  return model.configuration_at(u);
 }
 // With \p kin placed by forward kinematics: no moving sphere below the base plane, no self contact,
 // and at least \p clearance from every obstacle (places the spheres).

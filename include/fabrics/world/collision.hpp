@@ -121,16 +121,16 @@ class CollisionChecker {
   }
   static std::shared_ptr<fcl::CollisionGeometryd> make_geometry(const Obstacle& o) {
     switch (o.type) {
-      case ShapeType::Box:
+      case ShapeType::kBox:
         if (o.size.minCoeff() <= 0) return nullptr;
         return std::make_shared<fcl::Boxd>(o.size.x(), o.size.y(), o.size.z());
-      case ShapeType::Sphere:
+      case ShapeType::kSphere:
         if (o.radius <= 0) return nullptr;
         return std::make_shared<fcl::Sphered>(o.radius);
-      case ShapeType::Cylinder:
+      case ShapeType::kCylinder:
         if (o.radius <= 0 || o.length <= 0) return nullptr;
         return std::make_shared<fcl::Cylinderd>(o.radius, o.length);
-      case ShapeType::Capsule:
+      case ShapeType::kCapsule:
       default:
         if (o.radius <= 0) return nullptr;
         if (o.length <= 0) return std::make_shared<fcl::Sphered>(o.radius);

@@ -17,10 +17,10 @@ namespace fabrics {
 
 /// Kind of an obstacle primitive.
 enum class ShapeType {
-  Box,       ///< full side lengths `size` (x, y, z) in the obstacle frame
-  Sphere,    ///< `radius`
-  Cylinder,  ///< `radius`, full `length` along the obstacle's z axis
-  Capsule    ///< `radius`, full `length` of the segment along z (total length + 2·radius)
+  kBox,       ///< full side lengths `size` (x, y, z) in the obstacle frame
+  kSphere,    ///< `radius`
+  kCylinder,  ///< `radius`, full `length` along the obstacle's z axis
+  kCapsule    ///< `radius`, full `length` of the segment along z (total length + 2·radius)
 };
 
 /// Axis-aligned bounding box in the world frame.
@@ -52,7 +52,7 @@ struct SurfaceQuery {
 /// An obstacle: primitive, pose of its frame in the world, and constant linear velocity of its
 /// origin and angular velocity (both in the world frame).
 struct Obstacle {
-  ShapeType type = ShapeType::Sphere;                       ///< primitive kind
+  ShapeType type = ShapeType::kSphere;                       ///< primitive kind
   Eigen::Vector3d size = Eigen::Vector3d::Zero();            ///< box side lengths (m)
   double radius = 0.0;                                       ///< sphere/cylinder/capsule radius (m)
   double length = 0.0;                                       ///< cylinder/capsule length along z (m)
@@ -63,7 +63,7 @@ struct Obstacle {
   /// A box of full side lengths \p size at pose \p X_WO.
   static Obstacle box(const Eigen::Vector3d& size, const Eigen::Isometry3d& X_WO) {
     Obstacle o;
-    o.type = ShapeType::Box;
+    o.type = ShapeType::kBox;
     o.size = size;
     o.X_WO = X_WO;
     return o;
@@ -71,18 +71,18 @@ struct Obstacle {
   /// A sphere of \p radius centred at \p p_WO.
   static Obstacle sphere(double radius, const Eigen::Vector3d& p_WO) {
     Obstacle o;
-    o.type = ShapeType::Sphere;
+    o.type = ShapeType::kSphere;
     o.radius = radius;
     o.X_WO.translation() = p_WO;
     return o;
   }
   /// A cylinder (axis = local z, centred on the origin).
   static Obstacle cylinder(double radius, double length, const Eigen::Isometry3d& X_WO) {
-    return swept(ShapeType::Cylinder, radius, length, X_WO);
+    return swept(ShapeType::kCylinder, radius, length, X_WO);
   }
   /// A capsule (segment along local z of \p length, centred on the origin, swept by \p radius).
   static Obstacle capsule(double radius, double length, const Eigen::Isometry3d& X_WO) {
-    return swept(ShapeType::Capsule, radius, length, X_WO);
+    return swept(ShapeType::kCapsule, radius, length, X_WO);
   }
 
   /// Checks sizes, pose and velocities. \throws Error naming \p what (e.g. "obstacle 3") and the field.
@@ -92,10 +92,10 @@ struct Obstacle {
       throw Error(what + ": pose rotation is not orthonormal");
     if (!v_WO.allFinite() || !w_WO.allFinite()) throw Error(what + ": velocity is not finite");
     switch (type) {
-      case ShapeType::Box:
+      case ShapeType::kBox:
         if (!size.allFinite() || !(size.minCoeff() >= 0)) throw Error(what + ": box size must be finite and >= 0");
         break;
-      case ShapeType::Sphere:
+      case ShapeType::kSphere:
         if (!(radius >= 0 && std::isfinite(radius))) throw Error(what + ": sphere radius must be finite and >= 0");
         break;
       default:
@@ -123,16 +123,16 @@ struct Obstacle {
     Eigen::Vector3d half;
     const Eigen::Matrix3d A = X_WO.linear().cwiseAbs();
     switch (type) {
-      case ShapeType::Box:
+      case ShapeType::kBox:
         half = A * (0.5 * size);
         break;
-      case ShapeType::Sphere:
+      case ShapeType::kSphere:
         half.setConstant(radius);
         break;
-      case ShapeType::Cylinder:  // the box around the cylinder's bounding box
+      case ShapeType::kCylinder:  // the box around the cylinder's bounding box
         half = A * Eigen::Vector3d(radius, radius, 0.5 * length);
         break;
-      case ShapeType::Capsule:
+      case ShapeType::kCapsule:
       default:
         half = A.col(2) * (0.5 * length) + Eigen::Vector3d::Constant(radius);
     }
@@ -158,12 +158,12 @@ struct Obstacle {
   Eigen::Vector3d to_local(const Eigen::Vector3d& p_W) const { return X_WO.linear().transpose() * (p_W - X_WO.translation()); }
   /// Signed distance of obstacle-frame point \p p (closed forms for boxes and spheres).
   double local_value(const Eigen::Vector3d& p) const {
-    if (type == ShapeType::Box) {
+    if (type == ShapeType::kBox) {
       const Eigen::Vector3d q = p.cwiseAbs() - 0.5 * size;
       const double qmax = q.maxCoeff();
       return qmax > 0 ? q.cwiseMax(0.0).norm() : qmax;
     }
-    if (type == ShapeType::Sphere) return p.norm() - radius;
+    if (type == ShapeType::kSphere) return p.norm() - radius;
     return local_distance(p).distance;
   }
   /// Distance, normal, closest point and Hessian of obstacle-frame point \p p, in the obstacle frame.
@@ -202,7 +202,7 @@ inline PointDistance Obstacle::local_distance(const Eigen::Vector3d& p) const {
   Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
   double d;
   switch (type) {
-    case ShapeType::Sphere: {
+    case ShapeType::kSphere: {
       const double rho = p.norm();
       n = rho > 1e-12 ? Eigen::Vector3d(p / rho) : Eigen::Vector3d::UnitZ();
       d = rho - radius;
@@ -210,7 +210,7 @@ inline PointDistance Obstacle::local_distance(const Eigen::Vector3d& p) const {
       if (rho > 1e-12) H = (I - internal::outer(n)) / rho;
       break;
     }
-    case ShapeType::Capsule: {
+    case ShapeType::kCapsule: {
       const double hl = 0.5 * length;
       const Eigen::Vector3d a(0, 0, std::clamp(p.z(), -hl, hl));
       const Eigen::Vector3d e = p - a;
@@ -225,7 +225,7 @@ inline PointDistance Obstacle::local_distance(const Eigen::Vector3d& p) const {
       }
       break;
     }
-    case ShapeType::Cylinder: {
+    case ShapeType::kCylinder: {
       const double hl = 0.5 * length;
       const double rho = std::hypot(p.x(), p.y());
       const Eigen::Vector3d radial = rho > 1e-12 ? Eigen::Vector3d(p.x() / rho, p.y() / rho, 0) : Eigen::Vector3d::UnitX();
@@ -252,7 +252,7 @@ inline PointDistance Obstacle::local_distance(const Eigen::Vector3d& p) const {
       }
       break;
     }
-    case ShapeType::Box:
+    case ShapeType::kBox:
     default: {
       const Eigen::Vector3d h = 0.5 * size;
       const Eigen::Vector3d q = p.cwiseAbs() - h;
