@@ -55,22 +55,31 @@ struct ClearanceGuardData {
   }
 };
 
+namespace internal {
+/// Pair \p k of \p batch as a guard constraint, if it could not stop p.margin clear (see guard_gather).
+template <int N>
+void guard_gather_one(ClearanceGuardData<N>& data, const PairBatch<N>& batch, int k, double dt, const Vec<N>& bound, const GuardParams& p) {
+  const auto J = batch.row(k);
+  const double x = batch.x(k), xd = batch.xd(k);
+  const double capacity = J.cwiseAbs().dot(bound.transpose());
+  const double n2 = J.squaredNorm();
+  if (!(capacity > 1e-9) || !(n2 > 1e-12)) return;  // a pair no joint can move
+  const double brake = p.brake_fraction * capacity;
+  const double v_in = std::max(0.0, -xd);  // cheap rejection: can stop from this speed with a step to spare
+  if (x - p.margin > v_in * dt + 0.5 * v_in * v_in / brake + 0.5 * brake * dt * dt) return;
+  data.pairs.push_back({&batch, k, -brake_limit(x - p.margin, -xd, dt, brake) - batch.jdot_qdot(k), 1.0 / n2});
+}
+}  // namespace internal
+
 /// Gathers the pairs of \p batch that could not stop p.margin clear braking at
 /// p.brake_fraction · Σⱼ|Jⱼ| \p bound ⱼ from their present rate (pairs no joint can move are
-/// skipped): each becomes J q̈ ≥ −brake_limit(x − margin, −ẋ) − J̇q̇.
+/// skipped): each becomes J q̈ ≥ −brake_limit(x − margin, −ẋ) − J̇q̇. Approaching pairs are gathered
+/// first, then the others (the projections visit them in that order).
 template <int N>
 void guard_gather(ClearanceGuardData<N>& data, const PairBatch<N>& batch, double dt, const Vec<N>& bound, const GuardParams& p) {
-  for (int k = 0; k < batch.size(); ++k) {
-    const auto J = batch.row(k);
-    const double x = batch.x(k), xd = batch.xd(k);
-    const double capacity = J.cwiseAbs().dot(bound.transpose());
-    const double n2 = J.squaredNorm();
-    if (!(capacity > 1e-9) || !(n2 > 1e-12)) continue;  // a pair no joint can move
-    const double brake = p.brake_fraction * capacity;
-    const double v_in = std::max(0.0, -xd);  // cheap rejection: can stop from this speed with a step to spare
-    if (x - p.margin > v_in * dt + 0.5 * v_in * v_in / brake + 0.5 * brake * dt * dt) continue;
-    data.pairs.push_back({&batch, k, -brake_limit(x - p.margin, -xd, dt, brake) - batch.jdot_qdot(k), 1.0 / n2});
-  }
+  for (int pass = 0; pass < 2; ++pass)
+    for (int k = 0; k < batch.size(); ++k)
+      if ((batch.xd(k) < 0) == (pass == 0)) internal::guard_gather_one(data, batch, k, dt, bound, p);
 }
 
 /// Moves \p qdd onto the gathered half-spaces by alternating projections (Euclidean, joint space),
