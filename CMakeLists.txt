@@ -43,6 +43,43 @@ set_target_properties(fabrics_fabrics PROPERTIES EXPORT_NAME fabrics)
 target_link_libraries(fabrics_fabrics INTERFACE fabrics_core fcl ccd urdfdom::urdfdom_model nlohmann_json::nlohmann_json)
 target_compile_features(fabrics_fabrics INTERFACE cxx_std_17)
 
+# ASan + UBSan for every target of the build (the sanitize preset): the tests, the tools they drive
+# and fabrics::instantiations alike, so no code a test runs is left uninstrumented.
+option(FABRICS_SANITIZE "Build every target with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+if(FABRICS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# fabrics::instantiations — the faster way to consume the library (README "Compile time"): the heavy
+# templates (controller, evaluation, kinematics, dynamics, IK, URDF loading, collision checks,
+# simulator) compiled once for N = 6 and N = 7 (fabrics/instantiate.hpp). Linking it defines
+# FABRICS_EXTERN_TEMPLATES, so the headers declare those instantiations `extern template` and a
+# translation unit that includes them no longer compiles them. Header-only fabrics::fabrics stays
+# the default and stays fully supported. The sources are one line each, written here so the top
+# level keeps the layout of the brief.
+option(FABRICS_BUILD_INSTANTIATIONS "Build the compiled fabrics::instantiations target" ON)
+if(FABRICS_BUILD_INSTANTIATIONS)
+  set(FABRICS_INSTANTIATION_SOURCES "")
+  foreach(dof 6 7)
+    foreach(part ROBOT CONTROLLER)  # two files per DOF: 2 cores compile them side by side
+      string(TOLOWER ${part} name)
+      set(src ${CMAKE_CURRENT_BINARY_DIR}/instantiations/${name}_${dof}.cpp)
+      file(CONFIGURE OUTPUT ${src} CONTENT "// Written by fabrics' CMakeLists.txt.\n#include <fabrics/instantiate.hpp>\nFABRICS_INSTANTIATE_${part}(${dof})\n")
+      list(APPEND FABRICS_INSTANTIATION_SOURCES ${src})
+    endforeach()
+  endforeach()
+  add_library(fabrics_instantiations STATIC ${FABRICS_INSTANTIATION_SOURCES})
+  add_library(fabrics::instantiations ALIAS fabrics_instantiations)
+  set_target_properties(fabrics_instantiations PROPERTIES EXPORT_NAME instantiations POSITION_INDEPENDENT_CODE ON)
+  target_link_libraries(fabrics_instantiations PUBLIC fabrics_fabrics)
+  target_compile_definitions(fabrics_instantiations PUBLIC FABRICS_EXTERN_TEMPLATES)
+  set(FABRICS_INSTANTIATION_TARGETS fabrics_instantiations)
+  set(FABRICS_LIB fabrics::instantiations)  # what the project's own tests, tools and examples link
+else()
+  set(FABRICS_LIB fabrics::fabrics)
+endif()
+
 # fabrics::ppo — header-only PPO (Eigen and std::thread only; knows nothing of fabrics).
 add_library(fabrics_ppo INTERFACE)
 add_library(fabrics::ppo ALIAS fabrics_ppo)
@@ -73,10 +110,11 @@ else()
 endif()
 
 # Install + export: find_package(fabrics CONFIG REQUIRED) from another project.
-install(DIRECTORY include/fabrics include/ppo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS fabrics_core fabrics_fabrics fabrics_ppo ${FABRICS_MPI_TARGETS} EXPORT fabricsTargets)
+install(DIRECTORY include/fabrics include/ppo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT fabrics)
+install(TARGETS fabrics_core fabrics_fabrics fabrics_ppo ${FABRICS_MPI_TARGETS} ${FABRICS_INSTANTIATION_TARGETS} EXPORT fabricsTargets
+        COMPONENT fabrics)
 set(FABRICS_CMAKE_DIR ${CMAKE_INSTALL_DATADIR}/cmake/fabrics)
-install(EXPORT fabricsTargets NAMESPACE fabrics:: DESTINATION ${FABRICS_CMAKE_DIR})
+install(EXPORT fabricsTargets NAMESPACE fabrics:: DESTINATION ${FABRICS_CMAKE_DIR} COMPONENT fabrics)
 # The config template is written here, so the top level keeps exactly the layout of the brief.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfig.cmake.in [=[
 @PACKAGE_INIT@
@@ -97,7 +135,7 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/fabricsConfigVersio
   COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfigVersion.cmake
-        DESTINATION ${FABRICS_CMAKE_DIR})
+        DESTINATION ${FABRICS_CMAKE_DIR} COMPONENT fabrics)
 
 option(FABRICS_BUILD_TOOLS "Build the command-line tools" ${FABRICS_TOP_LEVEL})
 if(FABRICS_BUILD_TOOLS OR FABRICS_BUILD_TESTS)

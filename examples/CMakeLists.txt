@@ -1,16 +1,16 @@
 add_executable(fabric_2link fabric_2link.cpp)
 target_link_libraries(fabric_2link PRIVATE fabrics::core)
 add_executable(reach reach.cpp)
-target_link_libraries(reach PRIVATE fabrics::fabrics)
+target_link_libraries(reach PRIVATE ${FABRICS_LIB})
 add_executable(ppo_point_mass ppo_point_mass.cpp)
 target_link_libraries(ppo_point_mass PRIVATE fabrics::ppo)
 # The example trainer: fabrics + ppo (the only place they meet).
 add_executable(trainer trainer/trainer.cpp)
-target_link_libraries(trainer PRIVATE fabrics::fabrics fabrics::ppo Threads::Threads)
+target_link_libraries(trainer PRIVATE ${FABRICS_LIB} fabrics::ppo Threads::Threads)
 if(TARGET fabrics::ppo_mpi)  # mpirun -np K trainer …
   target_link_libraries(trainer PRIVATE fabrics::ppo_mpi)
   target_compile_definitions(trainer PRIVATE FABRICS_TRAINER_MPI)
 endif()
 # A user-written component added to the default controller (README "Your own term").
 add_executable(custom_term custom_term/custom_term.cpp)
-target_link_libraries(custom_term PRIVATE fabrics::fabrics)
+target_link_libraries(custom_term PRIVATE ${FABRICS_LIB})

@@ -1,23 +1,17 @@
 find_package(Catch2 2.13 REQUIRED)
 include(Catch)
 
-# FABRICS_SANITIZE: every test executable (the Catch2 suites and the fuzz-corpus replay, and with them
-# the header-only library they instantiate) is built with AddressSanitizer + UndefinedBehaviorSanitizer;
-# any report aborts the test. The command-line tools their end-to-end tests drive stay plain (they
-# are thin wrappers over the same headers). The sanitize preset turns it on.
-option(FABRICS_SANITIZE "Build the test executables with ASan + UBSan" OFF)
+# Warnings on every test executable. Under FABRICS_SANITIZE (top-level CMakeLists.txt; the sanitize
+# preset) every target of the build is compiled with ASan + UBSan, and any report aborts the test.
 function(fabrics_test_target target)
   target_compile_options(${target} PRIVATE -Wall -Wextra)
-  if(FABRICS_SANITIZE)
-    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
-    target_link_options(${target} PRIVATE -fsanitize=address,undefined)
-  endif()
 endfunction()
 
 # Catch2's main, compiled once for every suite (plain: it is Catch2's code, and under the sanitizers it
 # took 2–4 minutes per copy).
 add_library(fabrics_catch_main OBJECT main.cpp)
 target_link_libraries(fabrics_catch_main PRIVATE Catch2::Catch2)
+set_property(TARGET fabrics_catch_main PROPERTY COMPILE_OPTIONS "")  # no sanitizer flags: Catch2's own code
 
 # One executable for the core: heavy templates instantiated once per test binary.
 add_executable(fabrics_core_tests $<TARGET_OBJECTS:fabrics_catch_main> test_core_spec.cpp test_core_terms.cpp test_core_fabric.cpp
@@ -28,15 +22,21 @@ target_compile_options(fabrics_core_tests PRIVATE -include ${CMAKE_CURRENT_SOURC
 fabrics_test_target(fabrics_core_tests)
 catch_discover_tests(fabrics_core_tests)
 
-# Packaging: install into a temporary prefix, then build and run a consumer project against it.
+# Packaging: install this build into a temporary prefix, then build and run a consumer project against it.
+set(consumer_flags "")
+if(FABRICS_SANITIZE)
+  set(consumer_flags "-fsanitize=address,undefined")
+endif()
 add_test(NAME packaging.find_package_consumer
-         COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/packaging
-                 -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/packaging -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/run.cmake)
+         COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/packaging
+                 -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/packaging -DWITH_INSTANTIATIONS=${FABRICS_BUILD_INSTANTIATIONS}
+                 -DCONSUMER_FLAGS=${consumer_flags} -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/run.cmake)
 set_tests_properties(packaging.find_package_consumer PROPERTIES TIMEOUT 600)
 
-# Robot models, kinematics, dynamics, URDF loading (links FCL and urdfdom through fabrics::fabrics).
+# Robot models, kinematics, dynamics, URDF loading (FCL and urdfdom through fabrics::fabrics). The
+# project's own executables link FABRICS_LIB: fabrics::instantiations (or fabrics::fabrics without it).
 add_executable(fabrics_robot_tests $<TARGET_OBJECTS:fabrics_catch_main> test_robot_kinematics.cpp test_robot_dynamics.cpp test_robot_models.cpp)
-target_link_libraries(fabrics_robot_tests PRIVATE fabrics::fabrics Catch2::Catch2)
+target_link_libraries(fabrics_robot_tests PRIVATE ${FABRICS_LIB} Catch2::Catch2)
 target_compile_options(fabrics_robot_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_robot_tests)
 # Third-party robot data is read from ../shared/data (never copied into the tree); tests tagged
@@ -69,7 +69,7 @@ endforeach()
 
 # World, components, the controller and the simulator.
 add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> test_world.cpp test_controller.cpp test_components.cpp test_sim.cpp test_reliability.cpp)
-target_link_libraries(fabrics_controller_tests PRIVATE fabrics::fabrics Catch2::Catch2)
+target_link_libraries(fabrics_controller_tests PRIVATE ${FABRICS_LIB} Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_controller_tests)
 catch_discover_tests(fabrics_controller_tests)
@@ -111,7 +111,7 @@ add_test(NAME tools.eval_cli
 # input a fuzzing run found — through them; tools/fuzz.sh fuzzes them with clang's libFuzzer.
 find_package(yaml-cpp REQUIRED)
 add_executable(fabrics_fuzz_replay fuzz/fuzz_targets.cpp fuzz/replay_main.cpp)
-target_link_libraries(fabrics_fuzz_replay PRIVATE fabrics::fabrics fabrics::ppo yaml-cpp)
+target_link_libraries(fabrics_fuzz_replay PRIVATE ${FABRICS_LIB} fabrics::ppo yaml-cpp)
 fabrics_test_target(fabrics_fuzz_replay)
 foreach(t urdf problem_set mbm checkpoint fabric)
   set(extra "")
@@ -162,7 +162,7 @@ endif()
 
 # The example trainer's environment, config and a short training run (fabrics + ppo).
 add_executable(fabrics_trainer_tests $<TARGET_OBJECTS:fabrics_catch_main> test_trainer.cpp)
-target_link_libraries(fabrics_trainer_tests PRIVATE fabrics::fabrics fabrics::ppo Catch2::Catch2)
+target_link_libraries(fabrics_trainer_tests PRIVATE ${FABRICS_LIB} fabrics::ppo Catch2::Catch2)
 fabrics_test_target(fabrics_trainer_tests)
 catch_discover_tests(fabrics_trainer_tests)
 if(FABRICS_BUILD_EXAMPLES)  # the trainer CLI, its --resume and fabrics-eval --policy end to end

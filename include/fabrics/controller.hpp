@@ -124,10 +124,10 @@ class ComposedController {
  public:
   /// Controller for \p model with \p control and one Params per component (in list order).
   /// \throws Error if the model or a parameter is invalid.
-  ComposedController(const RobotModel<N>& model, const ControlParams& control, const typename Components::Params&... params)
-      : impl_(std::make_unique<Impl>(internal::validated(model), internal::validated(control), params...)), control_(control) {
-    reserve_guard();
-  }
+  ComposedController(const RobotModel<N>& model, const ControlParams& control, const typename Components::Params&... params);
+  ComposedController(ComposedController&&) noexcept;             ///< Moves the controller (cheap).
+  ComposedController& operator=(ComposedController&&) noexcept;  ///< Moves the controller (cheap).
+  ~ComposedController();                                         ///< Frees the parts.
 
   /// The component of type \p C (the first of that type in the list).
   template <class C>
@@ -155,53 +155,25 @@ class ComposedController {
   /// The world whose obstacles repel the arm. It is referenced (keep it alive; moving and added
   /// obstacles are seen by later steps; call set_world again after adding obstacles so the buffers
   /// grow outside the control loop). nullptr removes it.
-  void set_world(const World* world) {
-    impl_->tick.set_world(world);
-    if (world) for_each([&](auto& c) {
-        if constexpr (internal::has_reserve<std::decay_t<decltype(c)>>::value) c.reserve(*world);
-      });
-    reserve_guard();
-  }
+  void set_world(const World* world);
   /// As set_world(const World*).
   void set_world(const World& world) { set_world(&world); }
   /// The world (nullptr for none).
-  [[nodiscard]] const World* world() const { return impl_->tick.world(); }
+  [[nodiscard]] const World* world() const { return parts_->tick.world(); }
 
   /// One control tick of length \p dt (s) from \p state: evaluates the fabric, limits and integrates.
   /// \throws Error if the state or dt is not finite or dt ≤ 0, or the fabric is not finite (e.g. a
   /// non-finite obstacle).
-  [[nodiscard]] FabricState<N> step(const FabricState<N>& state, double dt) {
-    if (!(dt > 0 && std::isfinite(dt))) throw Error("FabricController::step: dt must be positive and finite");
-    if (!state.q.allFinite() || !state.qd.allFinite()) throw Error("FabricController::step: state q or qd is not finite");
-    Impl& s = *impl_;
-    s.tick.update(state.q, state.qd);
-    for_each([&](auto& c) { c.update(s.tick); });
-    const Workspace<N>& ws = s.tree.evaluate(JointState<N>{state.q, state.qd}, s.ws);
-    if (!ws.f.allFinite() || !ws.M.allFinite())
-      throw Error("FabricController::step: the fabric is not finite (check the world's obstacles and the goal)");
-    diag_.energy = ws.L;
-    diag_.potential = ws.psi;
-    diag_.alpha_energize = ws.alpha;
-    diag_.components = ComponentStats{};
-    for_each([&](const auto& c) {
-      if constexpr (internal::has_report<std::decay_t<decltype(c)>>::value) c.report(diag_.components);
-    });
-    const Vec<N> qdd = limited_acceleration(state, dt, ws.M, ws.f);
-    FabricState<N> next;
-    next.q = state.q + dt * state.qd + 0.5 * dt * dt * qdd;
-    next.qd = state.qd + dt * qdd;
-    next.qdd = qdd;
-    return next;
-  }
+  [[nodiscard]] FabricState<N> step(const FabricState<N>& state, double dt);
 
   /// Diagnostics of the last step.
   [[nodiscard]] const FabricDiagnostics& diagnostics() const { return diag_; }
   /// The workspace of the last step (Mₑ, forces, energies).
-  [[nodiscard]] const Workspace<N>& workspace() const { return impl_->ws; }
+  [[nodiscard]] const Workspace<N>& workspace() const;
   /// The shared kinematics of the last step.
-  [[nodiscard]] const TickKinematics<N>& kinematics() const { return impl_->tick; }
+  [[nodiscard]] const TickKinematics<N>& kinematics() const { return parts_->tick; }
   /// The model.
-  [[nodiscard]] const RobotModel<N>& model() const { return impl_->tick.model(); }
+  [[nodiscard]] const RobotModel<N>& model() const { return parts_->tick.model(); }
   /// The controller's own parameters.
   [[nodiscard]] const ControlParams& control_params() const { return control_; }
   /// Per-joint acceleration bound q̈′ = min(q̈_max, Δt q⃛_max / 2) (thesis eq. 3.8).
@@ -217,30 +189,19 @@ class ComposedController {
     SlotsT slots;
     MetricDamping damping;
   };
-  template <std::size_t... I>
-  static auto make_tree(const Parts& p, std::index_sequence<I...>) {
-    const auto geometry = (... + internal::geometry_of(static_cast<const internal::Slot<I, Components>&>(p.slots).value));
-    const auto forcing = (... + internal::forcing_of(static_cast<const internal::Slot<I, Components>&>(p.slots).value));
-    return damp(force(energize(geometry), forcing), p.damping);
-  }
-  using Tree = decltype(make_tree(std::declval<const Parts&>(), std::index_sequence_for<Components...>{}));
-  struct Impl : Parts {
-    Impl(const RobotModel<N>& m, const ControlParams& c, const typename Components::Params&... p)
-        : Parts(m, c, p...), tree(make_tree(*this, std::index_sequence_for<Components...>{})) {}
-    Tree tree;
-    Workspace<N> ws;
-    ClearanceGuardData<N> guard;
-  };
+  /// The fabric tree over the parts, its workspace and the guard's buffers (defined below the class:
+  /// only the controller's out-of-class members need the tree's type).
+  struct Evaluator;
 
   template <std::size_t I>
   auto& slot() {
     using C = std::tuple_element_t<I, std::tuple<Components...>>;
-    return static_cast<internal::Slot<I, C>&>(impl_->slots).value;
+    return static_cast<internal::Slot<I, C>&>(parts_->slots).value;
   }
   template <std::size_t I>
   const auto& slot() const {
     using C = std::tuple_element_t<I, std::tuple<Components...>>;
-    return static_cast<const internal::Slot<I, C>&>(impl_->slots).value;
+    return static_cast<const internal::Slot<I, C>&>(parts_->slots).value;
   }
   template <class F, std::size_t... I>
   void for_each_impl(F&& f, std::index_sequence<I...>) {
@@ -252,51 +213,131 @@ class ComposedController {
   }
 
   /// (Mₑ + αI) rule, then the per-joint box with the clearance guard inside it.
-  Vec<N> limited_acceleration(const FabricState<N>& st, double dt, const Mat<N, N>& M, const Vec<N>& f) {
-    const Vec<N> bound = acceleration_bound(dt);
-    Vec<N> a;
-    diag_.alpha_limit = 0.0;
-    if (control_.limit_acceleration) {
-      const LimitedAcceleration<N> r = limit_acceleration(M, f, bound);
-      a = r.qdd;
-      diag_.alpha_limit = r.alpha;
-    } else {
-      a = -Eigen::LLT<Mat<N, N>>(M).solve(f);
-    }
-    diag_.clamped_joints = 0;
-    diag_.guarded_pairs = 0;
-    if (!control_.enforce_state_limits) return a;
-    Vec<N> lo, hi;
-    joint_box(model(), st.q, st.qd, dt, bound, Vec<N>(control_.velocity_scale * model().qd_max), lo, hi);
-    if (control_.guard.enabled) {
-      ClearanceGuardData<N>& g = impl_->guard;
-      g.clear();
-      for_each([&](const auto& c) {
-        if constexpr (internal::has_guard_pairs<std::decay_t<decltype(c)>, N>::value) guard_gather(g, c.guard_pairs(), dt, bound, control_.guard);
-      });
-      diag_.guarded_pairs = guard_project(g, lo, hi, control_.guard, a);
-    }
-    for (int j = 0; j < N; ++j) {
-      const double c = std::clamp(a[j], lo[j], hi[j]);
-      if (c != a[j]) ++diag_.clamped_joints;
-      a[j] = c;
-    }
-    return a;
-  }
-
+  Vec<N> limited_acceleration(const FabricState<N>& st, double dt, const Mat<N, N>& M, const Vec<N>& f);
   /// Room for every pair the guard may gather, so steps do not allocate.
-  void reserve_guard() {
-    int n = 0;
-    for_each([&](const auto& c) {
-      if constexpr (internal::has_guard_pairs<std::decay_t<decltype(c)>, N>::value) n += c.guard_pairs().capacity();
-    });
-    impl_->guard.reserve(n);
-  }
+  void reserve_guard();
 
-  std::unique_ptr<Impl> impl_;
+  std::unique_ptr<Parts> parts_;          // components and kinematics (never move: the tree references them)
+  std::unique_ptr<Evaluator> evaluator_;  // destroyed before parts_
   ControlParams control_;
   FabricDiagnostics diag_;
 };
+
+// ComposedController's heavy members, out of the class (the .hxx pattern): in-class bodies are
+// implicitly inline and an `extern template` does not stop their instantiation, these are not
+// (fabrics/instantiate.hpp instantiates them once for N = 6 and 7).
+
+template <int N, class... Components>
+struct ComposedController<N, Components...>::Evaluator {
+  template <std::size_t... I>
+  static auto make_tree(const Parts& p, std::index_sequence<I...>) {
+    const auto geometry = (... + internal::geometry_of(static_cast<const internal::Slot<I, Components>&>(p.slots).value));
+    const auto forcing = (... + internal::forcing_of(static_cast<const internal::Slot<I, Components>&>(p.slots).value));
+    return damp(force(energize(geometry), forcing), p.damping);
+  }
+  using Tree = decltype(make_tree(std::declval<const Parts&>(), std::index_sequence_for<Components...>{}));
+  explicit Evaluator(const Parts& p) : tree(make_tree(p, std::index_sequence_for<Components...>{})) {}
+  Tree tree;
+  Workspace<N> ws;
+  ClearanceGuardData<N> guard;
+};
+
+template <int N, class... Components>
+ComposedController<N, Components...>::ComposedController(const RobotModel<N>& model, const ControlParams& control,
+                                                         const typename Components::Params&... params)
+    : parts_(std::make_unique<Parts>(internal::validated(model), internal::validated(control), params...)),
+      evaluator_(std::make_unique<Evaluator>(*parts_)),
+      control_(control) {
+  reserve_guard();
+}
+template <int N, class... Components>
+ComposedController<N, Components...>::ComposedController(ComposedController&&) noexcept = default;
+template <int N, class... Components>
+ComposedController<N, Components...>& ComposedController<N, Components...>::operator=(ComposedController&&) noexcept = default;
+template <int N, class... Components>
+ComposedController<N, Components...>::~ComposedController() = default;
+
+template <int N, class... Components>
+void ComposedController<N, Components...>::set_world(const World* world) {
+  parts_->tick.set_world(world);
+  if (world) for_each([&](auto& c) {
+      if constexpr (internal::has_reserve<std::decay_t<decltype(c)>>::value) c.reserve(*world);
+    });
+  reserve_guard();
+}
+
+template <int N, class... Components>
+const Workspace<N>& ComposedController<N, Components...>::workspace() const {
+  return evaluator_->ws;
+}
+
+template <int N, class... Components>
+FabricState<N> ComposedController<N, Components...>::step(const FabricState<N>& state, double dt) {
+  if (!(dt > 0 && std::isfinite(dt))) throw Error("FabricController::step: dt must be positive and finite");
+  if (!state.q.allFinite() || !state.qd.allFinite()) throw Error("FabricController::step: state q or qd is not finite");
+  parts_->tick.update(state.q, state.qd);
+  for_each([&](auto& c) { c.update(parts_->tick); });
+  Evaluator& e = *evaluator_;
+  const Workspace<N>& ws = e.tree.evaluate(JointState<N>{state.q, state.qd}, e.ws);
+  if (!ws.f.allFinite() || !ws.M.allFinite())
+    throw Error("FabricController::step: the fabric is not finite (check the world's obstacles and the goal)");
+  diag_.energy = ws.L;
+  diag_.potential = ws.psi;
+  diag_.alpha_energize = ws.alpha;
+  diag_.components = ComponentStats{};
+  for_each([&](const auto& c) {
+    if constexpr (internal::has_report<std::decay_t<decltype(c)>>::value) c.report(diag_.components);
+  });
+  const Vec<N> qdd = limited_acceleration(state, dt, ws.M, ws.f);
+  FabricState<N> next;
+  next.q = state.q + dt * state.qd + 0.5 * dt * dt * qdd;
+  next.qd = state.qd + dt * qdd;
+  next.qdd = qdd;
+  return next;
+}
+
+template <int N, class... Components>
+Vec<N> ComposedController<N, Components...>::limited_acceleration(const FabricState<N>& st, double dt, const Mat<N, N>& M,
+                                                                  const Vec<N>& f) {
+  const Vec<N> bound = acceleration_bound(dt);
+  Vec<N> a;
+  diag_.alpha_limit = 0.0;
+  if (control_.limit_acceleration) {
+    const LimitedAcceleration<N> r = limit_acceleration(M, f, bound);
+    a = r.qdd;
+    diag_.alpha_limit = r.alpha;
+  } else {
+    a = -Eigen::LLT<Mat<N, N>>(M).solve(f);
+  }
+  diag_.clamped_joints = 0;
+  diag_.guarded_pairs = 0;
+  if (!control_.enforce_state_limits) return a;
+  Vec<N> lo, hi;
+  joint_box(model(), st.q, st.qd, dt, bound, Vec<N>(control_.velocity_scale * model().qd_max), lo, hi);
+  if (control_.guard.enabled) {
+    ClearanceGuardData<N>& g = evaluator_->guard;
+    g.clear();
+    for_each([&](const auto& c) {
+      if constexpr (internal::has_guard_pairs<std::decay_t<decltype(c)>, N>::value) guard_gather(g, c.guard_pairs(), dt, bound, control_.guard);
+    });
+    diag_.guarded_pairs = guard_project(g, lo, hi, control_.guard, a);
+  }
+  for (int j = 0; j < N; ++j) {
+    const double c = std::clamp(a[j], lo[j], hi[j]);
+    if (c != a[j]) ++diag_.clamped_joints;
+    a[j] = c;
+  }
+  return a;
+}
+
+template <int N, class... Components>
+void ComposedController<N, Components...>::reserve_guard() {
+  int n = 0;
+  for_each([&](const auto& c) {
+    if constexpr (internal::has_guard_pairs<std::decay_t<decltype(c)>, N>::value) n += c.guard_pairs().capacity();
+  });
+  evaluator_->guard.reserve(n);
+}
 
 /// The posture of set_goal_with_posture.
 struct PostureParams {
@@ -392,21 +433,7 @@ class FabricController : public DefaultComposition<N, Extra...> {
     return set_goal_with_posture(X_BG, q_current, this->model().tip_frame);
   }
   /// As set_goal_with_posture for frame index \p frame.
-  IkResult<N> set_goal_with_posture(const Eigen::Isometry3d& X_BG, const Vec<N>& q_current, int frame) {
-    set_goal(X_BG, frame);
-    const RobotModel<N>& m = this->model();
-    const double margin = params_.posture.clearance;
-    const World* world = this->world();
-    KinematicsData<N> kin(m);
-    auto clear = [&](const Vec<N>& q) {
-      forward_kinematics(m, kin, q);
-      sphere_kinematics(m, kin);
-      return !self_spheres_overlap(m, kin) && !(world && sphere_clearance(m, kin, *world) < margin);
-    };
-    const IkResult<N> r = solve_ik(m, frame, X_BG, q_current, params_.posture.ik, clear);
-    if (r.success) joint().set_posture(r.q, params_.posture.forcing_gain);
-    return r;
-  }
+  IkResult<N> set_goal_with_posture(const Eigen::Isometry3d& X_BG, const Vec<N>& q_current, int frame);
 
   /// Joint-space target q_d of the joint attractor; ends any posture. \throws Error if not finite.
   void set_joint_target(const Vec<N>& q_target) { joint().set_target(q_target); }
@@ -434,5 +461,34 @@ class FabricController : public DefaultComposition<N, Extra...> {
  private:
   FabricParams params_;
 };
+
+template <int N, class... Extra>
+IkResult<N> FabricController<N, Extra...>::set_goal_with_posture(const Eigen::Isometry3d& X_BG, const Vec<N>& q_current, int frame) {
+  set_goal(X_BG, frame);
+  const RobotModel<N>& m = this->model();
+  const double margin = params_.posture.clearance;
+  const World* world = this->world();
+  KinematicsData<N> kin(m);
+  auto clear = [&](const Vec<N>& q) {
+    forward_kinematics(m, kin, q);
+    sphere_kinematics(m, kin);
+    return !self_spheres_overlap(m, kin) && !(world && sphere_clearance(m, kin, *world) < margin);
+  };
+  const IkResult<N> r = solve_ik(m, frame, X_BG, q_current, params_.posture.ik, clear);
+  if (r.success) joint().set_posture(r.q, params_.posture.forcing_gain);
+  return r;
+}
+
+
+/// The explicit instantiations of this header (the default composition) for DOF \p N: `EXTERN` is `extern` for the
+/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+#define FABRICS_CONTROLLER_TEMPLATES(EXTERN, N) \
+  EXTERN template class ComposedController<N, EeAttractor<N>, JointAttractor<N>, ObstacleRepulsion<N>, SelfRepulsion<N>, LimitRepulsion<N>>; \
+  EXTERN template class FabricController<N>;
+
+#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
+FABRICS_CONTROLLER_TEMPLATES(extern, 6)
+FABRICS_CONTROLLER_TEMPLATES(extern, 7)
+#endif
 
 }  // namespace fabrics

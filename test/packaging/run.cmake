@@ -1,5 +1,6 @@
-# Installs fabrics into a fresh temporary prefix, then configures, builds and runs the consumer
-# project in this folder against it with find_package(fabrics CONFIG REQUIRED).
+# Installs this build's `fabrics` component (headers, CMake package and, where built,
+# fabrics::instantiations) into a fresh temporary prefix, then configures, builds and runs the
+# consumer project in this folder against it with find_package(fabrics CONFIG REQUIRED).
 file(REMOVE_RECURSE ${WORK_DIR})
 file(MAKE_DIRECTORY ${WORK_DIR})
 set(prefix ${WORK_DIR}/prefix)
@@ -11,11 +12,15 @@ function(run)
   endif()
 endfunction()
 
-run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/lib -DCMAKE_INSTALL_PREFIX=${prefix}
-    -DFABRICS_BUILD_TESTS=OFF -DFABRICS_BUILD_BENCH=OFF -DFABRICS_BUILD_EXAMPLES=OFF -DFABRICS_BUILD_TOOLS=OFF)
-run(${CMAKE_COMMAND} --install ${WORK_DIR}/lib)
+run(${CMAKE_COMMAND} --install ${BINARY_DIR} --component fabrics --prefix ${prefix})
+# A sanitized build installs a sanitized fabrics::instantiations: its consumer links the runtime.
 run(${CMAKE_COMMAND} -S ${CONSUMER_DIR} -B ${WORK_DIR}/consumer -DCMAKE_PREFIX_PATH=${prefix}
-    -DCMAKE_BUILD_TYPE=Release)
+    -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS=${CONSUMER_FLAGS}")
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/consumer -j2)
 run(${WORK_DIR}/consumer/consumer)
-message(STATUS "consumer built and ran against ${prefix}")
+if(EXISTS ${WORK_DIR}/consumer/consumer_instantiated)
+  run(${WORK_DIR}/consumer/consumer_instantiated)
+elseif(WITH_INSTANTIATIONS)
+  message(FATAL_ERROR "fabrics::instantiations was built but the consumer did not find it")
+endif()
+message(STATUS "consumers built and ran against ${prefix}")

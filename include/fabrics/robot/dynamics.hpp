@@ -229,4 +229,19 @@ template <int N>
   return aba(model, d, q, qd, tau);
 }
 
+
+/// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
+/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+#define FABRICS_DYNAMICS_TEMPLATES(EXTERN, N) \
+  EXTERN template const Vec<N>& rnea<N>(const RobotModel<N>&, DynamicsData<N>&, const Vec<N>&, const Vec<N>&, const Vec<N>&); \
+  EXTERN template const Mat<N, N>& crba<N>(const RobotModel<N>&, DynamicsData<N>&, const Vec<N>&); \
+  EXTERN template const Vec<N>& aba<N>(const RobotModel<N>&, DynamicsData<N>&, const Vec<N>&, const Vec<N>&, const Vec<N>&); \
+  EXTERN template const Vec<N>& gravity_torques<N>(const RobotModel<N>&, DynamicsData<N>&, const Vec<N>&); \
+  EXTERN template const Vec<N>& coriolis_torques<N>(const RobotModel<N>&, DynamicsData<N>&, const Vec<N>&, const Vec<N>&);
+
+#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
+FABRICS_DYNAMICS_TEMPLATES(extern, 6)
+FABRICS_DYNAMICS_TEMPLATES(extern, 7)
+#endif
+
 }  // namespace fabrics

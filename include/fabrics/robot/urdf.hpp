@@ -445,4 +445,15 @@ decltype(auto) with_urdf(const std::string& path, const std::string& base_link, 
   return f(load_urdf<7>(path, base_link, tip_link, options));
 }
 
+
+/// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
+/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+#define FABRICS_URDF_TEMPLATES(EXTERN, N) \
+  EXTERN template RobotModel<N> load_urdf<N>(const std::string&, const std::string&, const std::string&, const UrdfOptions&);
+
+#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
+FABRICS_URDF_TEMPLATES(extern, 6)
+FABRICS_URDF_TEMPLATES(extern, 7)
+#endif
+
 }  // namespace fabrics

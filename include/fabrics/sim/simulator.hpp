@@ -53,21 +53,10 @@ template <int N>
 class Simulator {
  public:
   /// A simulator of \p model (kept by reference: it must outlive the simulator).
-  explicit Simulator(const RobotModel<N>& model, SimParams<N> params = {})
-      : model_(&model), params_(params), dyn_(model), checker_(model) {
-    if (!(params_.rate > 0) || !std::isfinite(params_.rate)) throw Error("Simulator: rate must be positive and finite");
-    if (!(params_.friction_velocity > 0)) throw Error("Simulator: friction_velocity must be positive");
-    if (!params_.kp.allFinite() || !params_.kd.allFinite() || (params_.kp.array() < 0).any() || (params_.kd.array() < 0).any())
-      throw Error("Simulator: PD gains must be finite and non-negative");
-    reset(model.q_neutral, Vec<N>::Zero());
-  }
+  explicit Simulator(const RobotModel<N>& model, SimParams<N> params = {});
 
   /// Sets the state (positions, velocities) and the clock to 0.
-  void reset(const VecIn<N>& q, const VecIn<N>& qd) {
-    if (!q.allFinite() || !qd.allFinite()) throw Error("Simulator::reset: non-finite state");
-    q_ = q, qd_ = qd, qdd_.setZero(), tau_.setZero();
-    time_ = 0;
-  }
+  void reset(const VecIn<N>& q, const VecIn<N>& qd);
   /// Obstacles to advance and check against (null: none). Kept by pointer; advanced by step().
   void set_world(World* world) { world_ = world; }
 
@@ -89,69 +78,22 @@ class Simulator {
   const KinematicsData<N>& kinematics_data() const { return dyn_.kin; }
 
   /// Kinetic energy ½q̇ᵀM(q)q̇ (J).
-  double kinetic_energy() {
-    crba(*model_, dyn_, q_);
-    return 0.5 * qd_.dot(dyn_.M * qd_);
-  }
+  double kinetic_energy();
 
   /// Computed-torque PD tracking (thesis eq. 3.12): τ = M(q)(q̈_d + K_p(q_d − q) + K_d(q̇_d − q̇))
   /// + C(q, q̇)q̇ + g(q) (one RNEA pass), plus compensation of the model's damping and friction.
-  const Vec<N>& tracking_torque(const FabricState<N>& desired) {
-    if (!desired.q.allFinite() || !desired.qd.allFinite() || !desired.qdd.allFinite())
-      throw Error("Simulator::tracking_torque: non-finite desired state");
-    ref_ = desired.qdd + params_.kp.cwiseProduct(desired.q - q_) + params_.kd.cwiseProduct(desired.qd - qd_);
-    cmd_ = rnea(*model_, dyn_, q_, qd_, ref_);
-    if (!params_.gravity) cmd_ -= gravity_torques(*model_, dyn_, q_);
-    cmd_ -= passive_torques();
-    return cmd_;
-  }
+  const Vec<N>& tracking_torque(const FabricState<N>& desired);
 
   /// One physics step with commanded torques \p tau: limits, passive torques, ABA, semi-implicit
   /// Euler (q̇ ← q̇ + dt·q̈, then q ← q + dt·q̇), world advance, collision monitor.
-  const SimReport& step(const VecIn<N>& tau) {
-    if (!tau.allFinite()) throw Error("Simulator::step: non-finite torque command");
-    report_ = SimReport{};
-    tau_ = tau;
-    if (params_.torque_limits) {
-      const Vec<N> clamped = tau_.cwiseMax(-model_->tau_max).cwiseMin(model_->tau_max);
-      report_.torque_saturated = (clamped.array() != tau_.array()).any();
-      tau_ = clamped;
-    }
-    total_ = tau_ + passive_torques();
-    if (!params_.gravity) total_ += gravity_torques(*model_, dyn_, q_);
-    qdd_ = aba(*model_, dyn_, q_, qd_, total_);
-    const double h = dt();
-    qd_ += h * qdd_;
-    q_ += h * qd_;
-    time_ += h;
-    if (!q_.allFinite() || !qd_.allFinite()) throw Error("Simulator::step: the state became non-finite");
-    report_.position_limit = (q_.array() < model_->q_min.array()).any() || (q_.array() > model_->q_max.array()).any();
-    if (params_.joint_stops && report_.position_limit)
-      for (int i = 0; i < N; ++i) {
-        if (q_[i] > model_->q_max[i]) q_[i] = model_->q_max[i], qd_[i] = std::min(qd_[i], 0.0);
-        if (q_[i] < model_->q_min[i]) q_[i] = model_->q_min[i], qd_[i] = std::max(qd_[i], 0.0);
-      }
-    if (world_) world_->advance(h);
-    if (params_.collisions) {
-      forward_kinematics(*model_, dyn_.kin, q_);
-      sphere_kinematics(*model_, dyn_.kin);
-      report_.contacts = world_ ? checker_.check(dyn_.kin, *world_) : checker_.check_self(dyn_.kin);
-    }
-    return report_;
-  }
+  const SimReport& step(const VecIn<N>& tau);
 
   /// tracking_torque(desired) then step().
   const SimReport& track(const FabricState<N>& desired) { return step(tracking_torque(desired)); }
 
  private:
   // Damping and friction torques acting on the joints at the current velocity.
-  const Vec<N>& passive_torques() {
-    passive_.setZero();
-    if (params_.joint_damping) passive_ -= model_->damping.cwiseProduct(qd_);
-    if (params_.joint_friction)
-      passive_ -= model_->friction.cwiseProduct((qd_ / params_.friction_velocity).array().tanh().matrix());
-    return passive_;
-  }
+  const Vec<N>& passive_torques();
 
   const RobotModel<N>* model_;
   SimParams<N> params_;
@@ -162,5 +104,94 @@ class Simulator {
   double time_ = 0;
   SimReport report_;
 };
+
+// Simulator's members, out of the class so that `extern template` (fabrics/instantiate.hpp) covers them.
+
+template <int N>
+Simulator<N>::Simulator(const RobotModel<N>& model, SimParams<N> params)
+    : model_(&model), params_(params), dyn_(model), checker_(model) {
+  if (!(params_.rate > 0) || !std::isfinite(params_.rate)) throw Error("Simulator: rate must be positive and finite");
+  if (!(params_.friction_velocity > 0)) throw Error("Simulator: friction_velocity must be positive");
+  if (!params_.kp.allFinite() || !params_.kd.allFinite() || (params_.kp.array() < 0).any() || (params_.kd.array() < 0).any())
+    throw Error("Simulator: PD gains must be finite and non-negative");
+  reset(model.q_neutral, Vec<N>::Zero());
+}
+
+template <int N>
+void Simulator<N>::reset(const VecIn<N>& q, const VecIn<N>& qd) {
+  if (!q.allFinite() || !qd.allFinite()) throw Error("Simulator::reset: non-finite state");
+  q_ = q, qd_ = qd, qdd_.setZero(), tau_.setZero();
+  time_ = 0;
+}
+
+template <int N>
+double Simulator<N>::kinetic_energy() {
+  crba(*model_, dyn_, q_);
+  return 0.5 * qd_.dot(dyn_.M * qd_);
+}
+
+template <int N>
+const Vec<N>& Simulator<N>::tracking_torque(const FabricState<N>& desired) {
+  if (!desired.q.allFinite() || !desired.qd.allFinite() || !desired.qdd.allFinite())
+    throw Error("Simulator::tracking_torque: non-finite desired state");
+  ref_ = desired.qdd + params_.kp.cwiseProduct(desired.q - q_) + params_.kd.cwiseProduct(desired.qd - qd_);
+  cmd_ = rnea(*model_, dyn_, q_, qd_, ref_);
+  if (!params_.gravity) cmd_ -= gravity_torques(*model_, dyn_, q_);
+  cmd_ -= passive_torques();
+  return cmd_;
+}
+
+template <int N>
+const SimReport& Simulator<N>::step(const VecIn<N>& tau) {
+  if (!tau.allFinite()) throw Error("Simulator::step: non-finite torque command");
+  report_ = SimReport{};
+  tau_ = tau;
+  if (params_.torque_limits) {
+    const Vec<N> clamped = tau_.cwiseMax(-model_->tau_max).cwiseMin(model_->tau_max);
+    report_.torque_saturated = (clamped.array() != tau_.array()).any();
+    tau_ = clamped;
+  }
+  total_ = tau_ + passive_torques();
+  if (!params_.gravity) total_ += gravity_torques(*model_, dyn_, q_);
+  qdd_ = aba(*model_, dyn_, q_, qd_, total_);
+  const double h = dt();
+  qd_ += h * qdd_;
+  q_ += h * qd_;
+  time_ += h;
+  if (!q_.allFinite() || !qd_.allFinite()) throw Error("Simulator::step: the state became non-finite");
+  report_.position_limit = (q_.array() < model_->q_min.array()).any() || (q_.array() > model_->q_max.array()).any();
+  if (params_.joint_stops && report_.position_limit)
+    for (int i = 0; i < N; ++i) {
+      if (q_[i] > model_->q_max[i]) q_[i] = model_->q_max[i], qd_[i] = std::min(qd_[i], 0.0);
+      if (q_[i] < model_->q_min[i]) q_[i] = model_->q_min[i], qd_[i] = std::max(qd_[i], 0.0);
+    }
+  if (world_) world_->advance(h);
+  if (params_.collisions) {
+    forward_kinematics(*model_, dyn_.kin, q_);
+    sphere_kinematics(*model_, dyn_.kin);
+    report_.contacts = world_ ? checker_.check(dyn_.kin, *world_) : checker_.check_self(dyn_.kin);
+  }
+  return report_;
+}
+
+template <int N>
+const Vec<N>& Simulator<N>::passive_torques() {
+  passive_.setZero();
+  if (params_.joint_damping) passive_ -= model_->damping.cwiseProduct(qd_);
+  if (params_.joint_friction)
+    passive_ -= model_->friction.cwiseProduct((qd_ / params_.friction_velocity).array().tanh().matrix());
+  return passive_;
+}
+
+
+/// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
+/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+#define FABRICS_SIMULATOR_TEMPLATES(EXTERN, N) \
+  EXTERN template class Simulator<N>;
+
+#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
+FABRICS_SIMULATOR_TEMPLATES(extern, 6)
+FABRICS_SIMULATOR_TEMPLATES(extern, 7)
+#endif
 
 }  // namespace fabrics
