@@ -138,7 +138,10 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/fabricsConfig.cmake
         DESTINATION ${FABRICS_CMAKE_DIR} COMPONENT fabrics)
 
 option(FABRICS_BUILD_TOOLS "Build the command-line tools" ${FABRICS_TOP_LEVEL})
-if(FABRICS_BUILD_TOOLS OR FABRICS_BUILD_TESTS)
+# A sanitized build (FABRICS_SANITIZE) is the sanitized test suite: the test executables only. The
+# tools, the examples and the tests that drive them (tools.*, models.regenerate_*, packaging) are
+# the plain build's.
+if((FABRICS_BUILD_TOOLS OR FABRICS_BUILD_TESTS) AND NOT FABRICS_SANITIZE)
   add_subdirectory(tools)
 endif()
 if(FABRICS_BUILD_TESTS)
@@ -148,6 +151,6 @@ endif()
 if(FABRICS_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
-if(FABRICS_BUILD_EXAMPLES)
+if(FABRICS_BUILD_EXAMPLES AND NOT FABRICS_SANITIZE)
   add_subdirectory(examples)
 endif()

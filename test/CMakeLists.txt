@@ -22,16 +22,22 @@ target_compile_options(fabrics_core_tests PRIVATE -include ${CMAKE_CURRENT_SOURC
 fabrics_test_target(fabrics_core_tests)
 catch_discover_tests(fabrics_core_tests)
 
-# Packaging: install this build into a temporary prefix, then build and run a consumer project against it.
-set(consumer_flags "")
+# The tests that drive the command-line tools, the examples or an installed package: the plain
+# build's (a sanitized build, FABRICS_SANITIZE, is the sanitized suite of the test executables).
 if(FABRICS_SANITIZE)
-  set(consumer_flags "-fsanitize=address,undefined")
+  set(FABRICS_TOOL_TESTS OFF)
+else()
+  set(FABRICS_TOOL_TESTS ON)
 endif()
-add_test(NAME packaging.find_package_consumer
-         COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/packaging
-                 -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/packaging -DWITH_INSTANTIATIONS=${FABRICS_BUILD_INSTANTIATIONS}
-                 -DCONSUMER_FLAGS=${consumer_flags} -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/run.cmake)
-set_tests_properties(packaging.find_package_consumer PROPERTIES TIMEOUT 600)
+
+# Packaging: install this build into a temporary prefix, then build and run a consumer project against it.
+if(FABRICS_TOOL_TESTS)
+  add_test(NAME packaging.find_package_consumer
+           COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/packaging
+                   -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/packaging -DWITH_INSTANTIATIONS=${FABRICS_BUILD_INSTANTIATIONS}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/packaging/run.cmake)
+  set_tests_properties(packaging.find_package_consumer PROPERTIES TIMEOUT 600)
+endif()
 
 # Robot models, kinematics, dynamics, URDF loading (FCL and urdfdom through fabrics::fabrics). The
 # project's own executables link FABRICS_LIB: fabrics::instantiations (or fabrics::fabrics without it).
@@ -51,6 +57,7 @@ else()
 endif()
 
 # The bundled model headers are fabrics-model-gen's output: regenerate them and compare.
+if(FABRICS_TOOL_TESTS)
 set(regenerated ur5e)
 if(EXISTS "${FABRICS_DATA_DIR}/robots/panda")
   list(APPEND regenerated panda)
@@ -66,6 +73,7 @@ foreach(robot ${regenerated})
                    -DROOT=${root} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/${robot}.hpp
                    -DEXPECTED=${PROJECT_SOURCE_DIR}/include/fabrics/robots/${robot}.hpp -P ${CMAKE_CURRENT_SOURCE_DIR}/regenerate.cmake)
 endforeach()
+endif()
 
 # World, components, the controller and the simulator.
 add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> test_world.cpp test_controller.cpp test_components.cpp test_sim.cpp test_reliability.cpp)
@@ -102,10 +110,12 @@ else()
 endif()
 
 # The evaluation tools end to end (MotionBenchMaker box scene when ../shared/data is there).
+if(FABRICS_TOOL_TESTS)
 add_test(NAME tools.eval_cli
          COMMAND ${CMAKE_COMMAND} -DIMPORT=$<TARGET_FILE:fabrics-mbm-import> -DSCENES=$<TARGET_FILE:fabrics-scenes>
                  -DEVAL=$<TARGET_FILE:fabrics-eval> -DMBM_DIR=${FABRICS_DATA_DIR}/problems/mbm/panda/box_panda
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli.cmake)
+endif()
 
 # Fuzz targets (test/fuzz/fuzz_targets.cpp): every build replays their corpus — the seeds and every
 # input a fuzzing run found — through them; tools/fuzz.sh fuzzes them with clang's libFuzzer.
@@ -137,6 +147,7 @@ if(FABRICS_BUILD_FUZZ)
 endif()
 
 # The rollout viewer and SVG plots (three.js from tools/node_modules), and the viewer in headless Chromium.
+if(FABRICS_TOOL_TESTS)
 set(FABRICS_HAVE_THREE OFF)
 if(EXISTS ${FABRICS_THREE_JS})
   set(FABRICS_HAVE_THREE ON)
@@ -159,13 +170,14 @@ else()
            COMMAND sh -c "echo 'tools.viewer_browser skipped: needs chromium (Debian package chromium; tools/install_deps.sh --optional chromium) and three.js'; exit 77")
   set_tests_properties(tools.viewer_browser PROPERTIES SKIP_RETURN_CODE 77)
 endif()
+endif()
 
 # The example trainer's environment, config and a short training run (fabrics + ppo).
 add_executable(fabrics_trainer_tests $<TARGET_OBJECTS:fabrics_catch_main> test_trainer.cpp)
 target_link_libraries(fabrics_trainer_tests PRIVATE ${FABRICS_LIB} fabrics::ppo Catch2::Catch2)
 fabrics_test_target(fabrics_trainer_tests)
 catch_discover_tests(fabrics_trainer_tests)
-if(FABRICS_BUILD_EXAMPLES)  # the trainer CLI, its --resume and fabrics-eval --policy end to end
+if(FABRICS_BUILD_EXAMPLES AND FABRICS_TOOL_TESTS)  # the trainer CLI, its --resume and fabrics-eval --policy end to end
   add_test(NAME tools.trainer_cli
            COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DSCENES=$<TARGET_FILE:fabrics-scenes>
                    -DEVAL=$<TARGET_FILE:fabrics-eval> -DWORK=${CMAKE_CURRENT_BINARY_DIR} -DHAVE_THREE=${FABRICS_HAVE_THREE}

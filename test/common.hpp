@@ -10,6 +10,24 @@
 
 namespace fabrics::test {
 
+/// True in a build under AddressSanitizer (the sanitize preset: FABRICS_SANITIZE).
+#if defined(__SANITIZE_ADDRESS__)
+inline constexpr bool kSanitized = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+inline constexpr bool kSanitized = true;
+#else
+inline constexpr bool kSanitized = false;
+#endif
+#else
+inline constexpr bool kSanitized = false;
+#endif
+
+/// Size of a statistical test: \p full in a plain build, \p reduced under the sanitizers (about
+/// 5–10x slower), so the sanitized suite fits in CI; the plain build keeps the full size. The
+/// tests that use it (soaks, reach and limit sweeps) say what they assert at either size.
+inline constexpr int sized(int full, int reduced) { return kSanitized ? reduced : full; }
+
 /// A seeded generator; every test draws from one of these.
 using Rng = std::mt19937_64;
 

@@ -268,7 +268,7 @@ TEST_CASE("retargeting after a posture: a controller sent to A with a posture th
     return false;
   };
   int retargeted = 0, fresh = 0;
-  const int pairs = 60;
+  const int pairs = sized(60, 12);  // 12 under the sanitizers
   for (int i = 0; i < pairs; ++i) {
     const Eigen::Isometry3d A = random_goal(), B = random_goal();
     FabricController<7> c(m);

@@ -46,10 +46,11 @@ TEST_CASE("free space: seeded random reachable goals reached to 1 cm / 15 deg wi
   CollisionChecker<7> cc(m);
   KinematicsData<7> kin(m);
   // The same 500 goals twice: the fabric alone (set_goal), and with the IK posture
-  // (set_goal_with_posture: a joint-space forcing toward an IK solution of the goal pose).
+  // (set_goal_with_posture: a joint-space forcing toward an IK solution of the goal pose). Under
+  // the sanitizers the first 40 goals, with thresholds one or two goals looser.
   for (const bool posture : {false, true}) {
     Rng rng(501);
-    const int goals = 500;
+    const int goals = sized(500, 40);
     int reached = 0, solved = 0, self_collided = 0;
     for (int g = 0; g < goals; ++g) {
       random_free_configuration(rng, cc, kin);
@@ -87,10 +88,10 @@ TEST_CASE("free space: seeded random reachable goals reached to 1 cm / 15 deg wi
     std::printf("free-space reach rate (%s): %d / %d = %.1f %% (IK solved %d, self-collided %d)\n",
                 posture ? "set_goal_with_posture" : "set_goal", reached, goals, 100 * rate, solved, self_collided);
     if (posture) {
-      CHECK(rate >= 0.95);  // the issue's target; measured 96.8 %
-      CHECK(solved >= 490);
+      CHECK(rate >= (kSanitized ? 0.9 : 0.95));  // the issue's target; measured 96.8 %
+      CHECK(solved >= goals - goals / 50);
     } else {
-      CHECK(rate >= 0.75);  // the fabric alone: measured 79.6 % (local minima; see the README)
+      CHECK(rate >= (kSanitized ? 0.65 : 0.75));  // the fabric alone: measured 79.6 % (local minima; see the README)
     }
     CHECK(self_collided <= 2);  // measured 2 (fabric alone) and 0 (with the posture)
   }
@@ -149,7 +150,7 @@ TEST_CASE("limits: position, velocity, acceleration and jerk are never exceeded"
   KinematicsData<7> kin(m);
   const Vec<7> abound = acceleration_bound(m, kDt);
   double worst_q = 0, worst_v = 0, worst_a = 0, worst_j = 0;
-  for (int r = 0; r < 100; ++r) {
+  for (int r = 0; r < sized(100, 4); ++r) {  // 100 runs of 10⁴ steps (4 under the sanitizers)
     World w;
     for (int o = 0; o < 3; ++o) {
       Eigen::Isometry3d X = Eigen::Isometry3d::Identity();

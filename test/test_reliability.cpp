@@ -51,7 +51,7 @@ TEST_CASE("soak: 10^6 UR5e controller steps with random moving obstacles and goa
   const RobotModel<6>& m = ur5e_model();
   Rng rng(9001);
   KinematicsData<6> kin(m);
-  const int episodes = 500, steps = 2000;  // 500 × 2000 = 10⁶ steps (33 s of robot time each)
+  const int episodes = sized(500, 20), steps = 2000;  // 500 × 2000 = 10⁶ steps (33 s of robot time each; 20 episodes under the sanitizers)
   double worst_limit = -1, worst_static = 1e9;
   long long faults = 0, nonfinite = 0, penetrating_steps = 0, moving_episodes = 0, static_touching = 0;
   for (int ep = 0; ep < episodes; ++ep) {

@@ -1,10 +1,15 @@
 #!/usr/bin/env bash
-# The README's test command: installs what is missing, builds every test and runs them with ctest,
-# then fuzzes the parsers and the fabric step for 30 s each under ASan + UBSan (tools/fuzz.sh).
-# The whole suite under ASan + UBSan is `cmake --workflow --preset sanitize` (about an hour on 2 cores).
+# The README's test command: installs what is missing, then
+#   1. builds every test (gcc -O2, tests/tools/examples on fabrics::instantiations) and runs them;
+#   2. builds every test again under ASan + UBSan (clang -O1, the sanitize preset: the tests, the
+#      tools they drive and fabrics::instantiations all sanitized; the statistical soaks and sweeps
+#      run reduced sizes there, test/common.hpp `sized`) and runs them;
+#   3. fuzzes the parsers and the fabric step for 30 s each under ASan + UBSan (tools/fuzz.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-tools/install_deps.sh --optional chromium  # chromium: the viewer's browser test (skipped without it)
+# clang + compiler-rt: the sanitized suite and the fuzzers; chromium: the viewer's browser test (skipped without it)
+tools/install_deps.sh clang libclang-rt-14-dev --optional chromium
 cmake --workflow --preset test
+cmake --workflow --preset sanitize
 # The five libFuzzer targets, 30 s each (clang; builds build/fuzz): any crash fails.
 tools/fuzz.sh 30

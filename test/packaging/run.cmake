@@ -13,9 +13,8 @@ function(run)
 endfunction()
 
 run(${CMAKE_COMMAND} --install ${BINARY_DIR} --component fabrics --prefix ${prefix})
-# A sanitized build installs a sanitized fabrics::instantiations: its consumer links the runtime.
 run(${CMAKE_COMMAND} -S ${CONSUMER_DIR} -B ${WORK_DIR}/consumer -DCMAKE_PREFIX_PATH=${prefix}
-    -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS=${CONSUMER_FLAGS}")
+    -DCMAKE_BUILD_TYPE=Release)
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/consumer -j2)
 run(${WORK_DIR}/consumer/consumer)
 if(EXISTS ${WORK_DIR}/consumer/consumer_instantiated)
