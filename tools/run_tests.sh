@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The README's test command: installs what is missing, then
 #   1. builds every test (gcc -O2, tests/tools/examples on fabrics::instantiations) and runs them;
-#   2. builds every test again under ASan + UBSan (clang -O1, the sanitize preset: the tests, the
-#      tools they drive and fabrics::instantiations all sanitized; the statistical soaks and sweeps
-#      run reduced sizes there, test/common.hpp `sized`) and runs them;
+#   2. builds every test executable again under ASan + UBSan (clang -O1, the sanitize preset;
+#      fabrics::instantiations sanitized with them; the statistical soaks and sweeps run reduced
+#      sizes there, test/common.hpp `sized`) and runs them;
 #   3. fuzzes the parsers and the fabric step for 30 s each under ASan + UBSan (tools/fuzz.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
