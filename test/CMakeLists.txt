@@ -22,16 +22,11 @@ target_compile_options(fabrics_core_tests PRIVATE -include ${CMAKE_CURRENT_SOURC
 fabrics_test_target(fabrics_core_tests)
 catch_discover_tests(fabrics_core_tests)
 
-# The tests that drive the command-line tools, the examples or an installed package: the plain
-# build's (a sanitized build, FABRICS_SANITIZE, is the sanitized suite of the test executables).
-if(FABRICS_SANITIZE)
-  set(FABRICS_TOOL_TESTS OFF)
-else()
-  set(FABRICS_TOOL_TESTS ON)
-endif()
+# The tests that drive the command-line tools, the examples or an installed package are the plain
+# build's: `if(NOT FABRICS_SANITIZE)` below (a sanitized build is the suite of the test executables).
 
 # Packaging: install this build into a temporary prefix, then build and run a consumer project against it.
-if(FABRICS_TOOL_TESTS)
+if(NOT FABRICS_SANITIZE)
   add_test(NAME packaging.find_package_consumer
            COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/packaging
                    -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/packaging -DWITH_INSTANTIATIONS=${FABRICS_BUILD_INSTANTIATIONS}
@@ -57,7 +52,7 @@ else()
 endif()
 
 # The bundled model headers are fabrics-model-gen's output: regenerate them and compare.
-if(FABRICS_TOOL_TESTS)
+if(NOT FABRICS_SANITIZE)
 set(regenerated ur5e)
 if(EXISTS "${FABRICS_DATA_DIR}/robots/panda")
   list(APPEND regenerated panda)
@@ -110,7 +105,7 @@ else()
 endif()
 
 # The evaluation tools end to end (MotionBenchMaker box scene when ../shared/data is there).
-if(FABRICS_TOOL_TESTS)
+if(NOT FABRICS_SANITIZE)
 add_test(NAME tools.eval_cli
          COMMAND ${CMAKE_COMMAND} -DIMPORT=$<TARGET_FILE:fabrics-mbm-import> -DSCENES=$<TARGET_FILE:fabrics-scenes>
                  -DEVAL=$<TARGET_FILE:fabrics-eval> -DMBM_DIR=${FABRICS_DATA_DIR}/problems/mbm/panda/box_panda
@@ -147,7 +142,7 @@ if(FABRICS_BUILD_FUZZ)
 endif()
 
 # The rollout viewer and SVG plots (three.js from tools/node_modules), and the viewer in headless Chromium.
-if(FABRICS_TOOL_TESTS)
+if(NOT FABRICS_SANITIZE)
 set(FABRICS_HAVE_THREE OFF)
 if(EXISTS ${FABRICS_THREE_JS})
   set(FABRICS_HAVE_THREE ON)
@@ -177,7 +172,7 @@ add_executable(fabrics_trainer_tests $<TARGET_OBJECTS:fabrics_catch_main> test_t
 target_link_libraries(fabrics_trainer_tests PRIVATE ${FABRICS_LIB} fabrics::ppo Catch2::Catch2)
 fabrics_test_target(fabrics_trainer_tests)
 catch_discover_tests(fabrics_trainer_tests)
-if(FABRICS_BUILD_EXAMPLES AND FABRICS_TOOL_TESTS)  # the trainer CLI, its --resume and fabrics-eval --policy end to end
+if(FABRICS_BUILD_EXAMPLES AND NOT FABRICS_SANITIZE)  # the trainer CLI, its --resume and fabrics-eval --policy end to end
   add_test(NAME tools.trainer_cli
            COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DSCENES=$<TARGET_FILE:fabrics-scenes>
                    -DEVAL=$<TARGET_FILE:fabrics-eval> -DWORK=${CMAKE_CURRENT_BINARY_DIR} -DHAVE_THREE=${FABRICS_HAVE_THREE}

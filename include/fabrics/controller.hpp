@@ -481,14 +481,11 @@ IkResult<N> FabricController<N, Extra...>::set_goal_with_posture(const Eigen::Is
 
 
 /// The explicit instantiations of this header (the default composition) for DOF \p N: `EXTERN` is `extern` for the
-/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+/// declarations (FABRICS_EXTERN_COMMON_DOFS), empty for the definitions (fabrics/instantiate.hpp).
 #define FABRICS_CONTROLLER_TEMPLATES(EXTERN, N) \
   EXTERN template class ComposedController<N, EeAttractor<N>, JointAttractor<N>, ObstacleRepulsion<N>, SelfRepulsion<N>, LimitRepulsion<N>>; \
   EXTERN template class FabricController<N>;
 
-#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
-FABRICS_CONTROLLER_TEMPLATES(extern, 6)
-FABRICS_CONTROLLER_TEMPLATES(extern, 7)
-#endif
+FABRICS_EXTERN_COMMON_DOFS(FABRICS_CONTROLLER_TEMPLATES)
 
 }  // namespace fabrics

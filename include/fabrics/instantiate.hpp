@@ -24,22 +24,30 @@
 
 #include <fabrics/fabrics.hpp>
 
+/// The controller's and the evaluation's instantiations for DOF \p N (`EXTERN`: `extern` or empty).
+#define FABRICS_CONTROLLER_PART_TEMPLATES(EXTERN, N) \
+  FABRICS_CONTROLLER_TEMPLATES(EXTERN, N)            \
+  FABRICS_EVALUATION_TEMPLATES(EXTERN, N)
+/// Kinematics', dynamics', IK's, URDF loading's, the collision checks' and the simulator's
+/// instantiations for DOF \p N (`EXTERN`: `extern` or empty).
+#define FABRICS_ROBOT_PART_TEMPLATES(EXTERN, N) \
+  FABRICS_KINEMATICS_TEMPLATES(EXTERN, N)       \
+  FABRICS_DYNAMICS_TEMPLATES(EXTERN, N)         \
+  FABRICS_IK_TEMPLATES(EXTERN, N)               \
+  FABRICS_URDF_TEMPLATES(EXTERN, N)             \
+  FABRICS_COLLISION_TEMPLATES(EXTERN, N)        \
+  FABRICS_SIMULATOR_TEMPLATES(EXTERN, N)
+
 /// Explicit instantiation definitions of the controller and the evaluation for DOF \p N.
 #define FABRICS_INSTANTIATE_CONTROLLER(N) \
   namespace fabrics {                      \
-  FABRICS_CONTROLLER_TEMPLATES(, N)        \
-  FABRICS_EVALUATION_TEMPLATES(, N)        \
+  FABRICS_CONTROLLER_PART_TEMPLATES(, N)   \
   }
 /// Explicit instantiation definitions of kinematics, dynamics, IK, URDF loading, collision checks
 /// and the simulator for DOF \p N.
-#define FABRICS_INSTANTIATE_ROBOT(N)  \
-  namespace fabrics {                  \
-  FABRICS_KINEMATICS_TEMPLATES(, N)    \
-  FABRICS_DYNAMICS_TEMPLATES(, N)      \
-  FABRICS_IK_TEMPLATES(, N)            \
-  FABRICS_URDF_TEMPLATES(, N)          \
-  FABRICS_COLLISION_TEMPLATES(, N)     \
-  FABRICS_SIMULATOR_TEMPLATES(, N)     \
+#define FABRICS_INSTANTIATE_ROBOT(N) \
+  namespace fabrics {                 \
+  FABRICS_ROBOT_PART_TEMPLATES(, N)   \
   }
 /// Every explicit instantiation definition for DOF \p N (one translation unit per project and N).
 #define FABRICS_INSTANTIATE(N)     \
@@ -47,14 +55,8 @@
   FABRICS_INSTANTIATE_CONTROLLER(N)
 /// Every explicit instantiation declaration for DOF \p N: the templates are compiled elsewhere
 /// (where FABRICS_INSTANTIATE(N) is).
-#define FABRICS_DECLARE_INSTANTIATED(N)    \
-  namespace fabrics {                       \
-  FABRICS_KINEMATICS_TEMPLATES(extern, N)   \
-  FABRICS_DYNAMICS_TEMPLATES(extern, N)     \
-  FABRICS_IK_TEMPLATES(extern, N)           \
-  FABRICS_URDF_TEMPLATES(extern, N)         \
-  FABRICS_COLLISION_TEMPLATES(extern, N)    \
-  FABRICS_SIMULATOR_TEMPLATES(extern, N)    \
-  FABRICS_CONTROLLER_TEMPLATES(extern, N)   \
-  FABRICS_EVALUATION_TEMPLATES(extern, N)   \
+#define FABRICS_DECLARE_INSTANTIATED(N)        \
+  namespace fabrics {                           \
+  FABRICS_ROBOT_PART_TEMPLATES(extern, N)       \
+  FABRICS_CONTROLLER_PART_TEMPLATES(extern, N)  \
   }

@@ -8,6 +8,16 @@
 #include <stdexcept>
 #include <string>
 
+/// The DOFs that fabrics::instantiations compiles (its CMake target builds the same two). With that
+/// target (it defines FABRICS_EXTERN_TEMPLATES), `FABRICS_EXTERN_COMMON_DOFS(LIST)` at the end of a
+/// heavy header declares `LIST(extern, 6) LIST(extern, 7)`, so including the header does not
+/// instantiate them; header-only, it is empty.
+#ifdef FABRICS_EXTERN_TEMPLATES
+#define FABRICS_EXTERN_COMMON_DOFS(LIST) LIST(extern, 6) LIST(extern, 7)
+#else
+#define FABRICS_EXTERN_COMMON_DOFS(LIST)
+#endif
+
 namespace fabrics {
 
 /// Column vector of compile-time size N (Eigen::Dynamic allowed only for runtime counts).

@@ -231,7 +231,7 @@ template <int N>
 
 
 /// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
-/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+/// declarations (FABRICS_EXTERN_COMMON_DOFS), empty for the definitions (fabrics/instantiate.hpp).
 #define FABRICS_DYNAMICS_TEMPLATES(EXTERN, N) \
   EXTERN template const Vec<N>& rnea<N>(const RobotModel<N>&, DynamicsData<N>&, const Vec<N>&, const Vec<N>&, const Vec<N>&); \
   EXTERN template const Mat<N, N>& crba<N>(const RobotModel<N>&, DynamicsData<N>&, const Vec<N>&); \
@@ -239,9 +239,6 @@ template <int N>
   EXTERN template const Vec<N>& gravity_torques<N>(const RobotModel<N>&, DynamicsData<N>&, const Vec<N>&); \
   EXTERN template const Vec<N>& coriolis_torques<N>(const RobotModel<N>&, DynamicsData<N>&, const Vec<N>&, const Vec<N>&);
 
-#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
-FABRICS_DYNAMICS_TEMPLATES(extern, 6)
-FABRICS_DYNAMICS_TEMPLATES(extern, 7)
-#endif
+FABRICS_EXTERN_COMMON_DOFS(FABRICS_DYNAMICS_TEMPLATES)
 
 }  // namespace fabrics

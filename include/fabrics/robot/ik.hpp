@@ -173,14 +173,11 @@ template <int N>
 
 
 /// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
-/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+/// declarations (FABRICS_EXTERN_COMMON_DOFS), empty for the definitions (fabrics/instantiate.hpp).
 #define FABRICS_IK_TEMPLATES(EXTERN, N) \
   EXTERN template IkResult<N> solve_ik<N>(const RobotModel<N>&, int, const Eigen::Isometry3d&, const Vec<N>&, const IkOptions&, \
                                           const std::function<bool(const Vec<N>&)>&);
 
-#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
-FABRICS_IK_TEMPLATES(extern, 6)
-FABRICS_IK_TEMPLATES(extern, 7)
-#endif
+FABRICS_EXTERN_COMMON_DOFS(FABRICS_IK_TEMPLATES)
 
 }  // namespace fabrics

@@ -309,16 +309,13 @@ void prune_unreachable_self_pairs(RobotModel<N>& model, int samples, double reac
 
 
 /// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
-/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+/// declarations (FABRICS_EXTERN_COMMON_DOFS), empty for the definitions (fabrics/instantiate.hpp).
 #define FABRICS_KINEMATICS_TEMPLATES(EXTERN, N) \
   EXTERN template void forward_kinematics<N>(const RobotModel<N>&, KinematicsData<N>&, const Vec<N>&); \
   EXTERN template void forward_kinematics<N>(const RobotModel<N>&, KinematicsData<N>&, const Vec<N>&, const Vec<N>&); \
   EXTERN template void sphere_kinematics<N>(const RobotModel<N>&, KinematicsData<N>&); \
   EXTERN template void sphere_jdot_qdot<N>(const RobotModel<N>&, KinematicsData<N>&);
 
-#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
-FABRICS_KINEMATICS_TEMPLATES(extern, 6)
-FABRICS_KINEMATICS_TEMPLATES(extern, 7)
-#endif
+FABRICS_EXTERN_COMMON_DOFS(FABRICS_KINEMATICS_TEMPLATES)
 
 }  // namespace fabrics

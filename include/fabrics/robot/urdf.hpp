@@ -447,13 +447,10 @@ decltype(auto) with_urdf(const std::string& path, const std::string& base_link, 
 
 
 /// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
-/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+/// declarations (FABRICS_EXTERN_COMMON_DOFS), empty for the definitions (fabrics/instantiate.hpp).
 #define FABRICS_URDF_TEMPLATES(EXTERN, N) \
   EXTERN template RobotModel<N> load_urdf<N>(const std::string&, const std::string&, const std::string&, const UrdfOptions&);
 
-#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
-FABRICS_URDF_TEMPLATES(extern, 6)
-FABRICS_URDF_TEMPLATES(extern, 7)
-#endif
+FABRICS_EXTERN_COMMON_DOFS(FABRICS_URDF_TEMPLATES)
 
 }  // namespace fabrics

@@ -251,14 +251,11 @@ inline EvalSummary summarize(const std::vector<ProblemResult>& results) {
 
 
 /// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
-/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+/// declarations (FABRICS_EXTERN_COMMON_DOFS), empty for the definitions (fabrics/instantiate.hpp).
 #define FABRICS_EVALUATION_TEMPLATES(EXTERN, N) \
   EXTERN template ProblemResult evaluate_problem<N>(const RobotModel<N>&, const FabricParams&, const Problem&, const EvalOptions&, \
                                                     Recording*, int);
 
-#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
-FABRICS_EVALUATION_TEMPLATES(extern, 6)
-FABRICS_EVALUATION_TEMPLATES(extern, 7)
-#endif
+FABRICS_EXTERN_COMMON_DOFS(FABRICS_EVALUATION_TEMPLATES)
 
 }  // namespace fabrics

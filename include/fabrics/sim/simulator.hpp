@@ -185,13 +185,10 @@ const Vec<N>& Simulator<N>::passive_torques() {
 
 
 /// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
-/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+/// declarations (FABRICS_EXTERN_COMMON_DOFS), empty for the definitions (fabrics/instantiate.hpp).
 #define FABRICS_SIMULATOR_TEMPLATES(EXTERN, N) \
   EXTERN template class Simulator<N>;
 
-#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
-FABRICS_SIMULATOR_TEMPLATES(extern, 6)
-FABRICS_SIMULATOR_TEMPLATES(extern, 7)
-#endif
+FABRICS_EXTERN_COMMON_DOFS(FABRICS_SIMULATOR_TEMPLATES)
 
 }  // namespace fabrics

@@ -161,13 +161,10 @@ std::shared_ptr<fcl::CollisionGeometryd> CollisionChecker<N>::make_geometry(cons
 
 
 /// The explicit instantiations of this header for DOF \p N: `EXTERN` is `extern` for the
-/// declarations below, empty for the definitions of fabrics/instantiate.hpp.
+/// declarations (FABRICS_EXTERN_COMMON_DOFS), empty for the definitions (fabrics/instantiate.hpp).
 #define FABRICS_COLLISION_TEMPLATES(EXTERN, N) \
   EXTERN template class CollisionChecker<N>;
 
-#ifdef FABRICS_EXTERN_TEMPLATES  // set by the fabrics::instantiations target: compiled there once, not here
-FABRICS_COLLISION_TEMPLATES(extern, 6)
-FABRICS_COLLISION_TEMPLATES(extern, 7)
-#endif
+FABRICS_EXTERN_COMMON_DOFS(FABRICS_COLLISION_TEMPLATES)
 
 }  // namespace fabrics
