@@ -3,8 +3,15 @@ include(Catch)
 
 # Warnings on every test executable. Under FABRICS_SANITIZE (top-level CMakeLists.txt; the sanitize
 # preset) every target of the build is compiled with ASan + UBSan, and any report aborts the test.
+# FABRICS_UNITY_TESTS (default ON): the sources of each test executable compile as one translation
+# unit (CMake's unity build), so the headers are parsed and their inline code instantiated and
+# optimised once per executable, not once per file. Turn it off while iterating on one test file.
+option(FABRICS_UNITY_TESTS "Compile each test executable as one translation unit" ON)
 function(fabrics_test_target target)
   target_compile_options(${target} PRIVATE -Wall -Wextra)
+  if(FABRICS_UNITY_TESTS)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE BATCH UNITY_BUILD_BATCH_SIZE 0)
+  endif()
 endfunction()
 
 # Catch2's main, compiled once for every suite (plain: it is Catch2's code, and under the sanitizers it
@@ -113,11 +120,31 @@ add_test(NAME tools.eval_cli
 endif()
 
 # Fuzz targets (test/fuzz/fuzz_targets.cpp): every build replays their corpus — the seeds and every
-# input a fuzzing run found — through them; tools/fuzz.sh fuzzes them with clang's libFuzzer.
+# input a fuzzing run found — through them (fabrics_fuzz_replay, any compiler); tools/fuzz.sh fuzzes
+# them with clang's libFuzzer (fabrics_fuzz, FABRICS_BUILD_FUZZ: on in the sanitize preset). Where
+# both are built, the targets compile once, header-only and coverage-instrumented, and both
+# executables link that object.
 find_package(yaml-cpp REQUIRED)
-add_executable(fabrics_fuzz_replay fuzz/fuzz_targets.cpp fuzz/replay_main.cpp)
-target_link_libraries(fabrics_fuzz_replay PRIVATE ${FABRICS_LIB} fabrics::ppo yaml-cpp)
-fabrics_test_target(fabrics_fuzz_replay)
+option(FABRICS_BUILD_FUZZ "Build the libFuzzer binary fabrics_fuzz (clang)" OFF)
+if(FABRICS_BUILD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "FABRICS_BUILD_FUZZ needs clang (libFuzzer): configure with the sanitize preset")
+  endif()
+  add_library(fabrics_fuzz_targets OBJECT fuzz/fuzz_targets.cpp)
+  target_link_libraries(fabrics_fuzz_targets PUBLIC fabrics::fabrics fabrics::ppo yaml-cpp)
+  target_compile_options(fabrics_fuzz_targets PRIVATE -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined)
+  fabrics_test_target(fabrics_fuzz_targets)
+  add_executable(fabrics_fuzz $<TARGET_OBJECTS:fabrics_fuzz_targets>)
+  target_link_libraries(fabrics_fuzz PRIVATE fabrics_fuzz_targets)
+  target_link_options(fabrics_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  add_executable(fabrics_fuzz_replay $<TARGET_OBJECTS:fabrics_fuzz_targets> fuzz/replay_main.cpp)
+  target_link_libraries(fabrics_fuzz_replay PRIVATE fabrics_fuzz_targets)
+  target_link_options(fabrics_fuzz_replay PRIVATE -fsanitize=address,undefined)
+else()
+  add_executable(fabrics_fuzz_replay fuzz/fuzz_targets.cpp fuzz/replay_main.cpp)
+  target_link_libraries(fabrics_fuzz_replay PRIVATE ${FABRICS_LIB} fabrics::ppo yaml-cpp)
+  fabrics_test_target(fabrics_fuzz_replay)
+endif()
 foreach(t urdf problem_set mbm checkpoint fabric)
   set(extra "")
   if(t STREQUAL "urdf")
@@ -130,16 +157,6 @@ foreach(t urdf problem_set mbm checkpoint fabric)
   endif()
   set_tests_properties(fuzz.replay_${t} PROPERTIES ENVIRONMENT "${env}")
 endforeach()
-option(FABRICS_BUILD_FUZZ "Build the libFuzzer binary fabrics_fuzz (clang)" OFF)
-if(FABRICS_BUILD_FUZZ)
-  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-    message(FATAL_ERROR "FABRICS_BUILD_FUZZ needs clang (libFuzzer): configure with the fuzz preset")
-  endif()
-  add_executable(fabrics_fuzz fuzz/fuzz_targets.cpp)
-  target_link_libraries(fabrics_fuzz PRIVATE fabrics::fabrics fabrics::ppo yaml-cpp)
-  target_compile_options(fabrics_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
-  target_link_options(fabrics_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-endif()
 
 # The rollout viewer and SVG plots (three.js from tools/node_modules), and the viewer in headless Chromium.
 if(NOT FABRICS_SANITIZE)

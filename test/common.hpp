@@ -28,6 +28,9 @@ inline constexpr bool kSanitized = false;
 /// tests that use it (soaks, reach and limit sweeps) say what they assert at either size.
 inline constexpr int sized(int full, int reduced) { return kSanitized ? reduced : full; }
 
+/// The controller's rate in the tests: 60 Hz, as in the thesis [s].
+inline constexpr double kDt = 1.0 / 60.0;
+
 /// A seeded generator; every test draws from one of these.
 using Rng = std::mt19937_64;
 

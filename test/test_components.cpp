@@ -18,7 +18,6 @@ using namespace fabrics::test;
 
 namespace {
 
-constexpr double kDt = 1.0 / 60.0;
 
 /// The same batch seen as a plain batch map, so pull() takes the per-element path.
 template <int N>

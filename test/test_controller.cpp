@@ -15,7 +15,6 @@ using namespace fabrics::test;
 
 namespace {
 
-constexpr double kDt = 1.0 / 60.0;
 
 World scene(const std::string& name) {
   World w;

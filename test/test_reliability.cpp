@@ -18,7 +18,6 @@ using namespace fabrics::test;
 
 namespace {
 
-constexpr double kDt = 1.0 / 60.0;
 
 const RobotModel<6>& ur5e_model() {
   static const RobotModel<6> m = robots::ur5e();

@@ -1,17 +1,19 @@
 #!/usr/bin/env bash
 # Fuzzes the five libFuzzer targets of test/fuzz (URDF, problem-set JSON, MotionBenchMaker YAML,
 # PPO checkpoints, the fabric step) for SECONDS each (default 60), two at a time, with clang's
-# libFuzzer under ASan + UBSan. Seeds: test/fuzz/corpus/<target> (+ tools/models for URDF); new
-# inputs go to build/fuzz/runs/<target>/corpus. Any crash fails: its input is printed and left in
-# build/fuzz/runs/<target>/ — copy it into test/fuzz/corpus/<target>/ once fixed (the ctest
-# fuzz.replay_<target> tests then replay it in every build). The mutation seed is FABRICS_FUZZ_SEED
+# libFuzzer under ASan + UBSan (the sanitize preset's fabrics_fuzz, built here if missing). Seeds:
+# test/fuzz/corpus/<target> (+ tools/models for URDF); new inputs go to build/fuzz/runs/<target>/corpus.
+# Any crash fails: its input is printed and left in build/fuzz/runs/<target>/ — copy it into
+# test/fuzz/corpus/<target>/ once fixed (the ctest fuzz.replay_<target> tests then replay it in every
+# build). The mutation seed is FABRICS_FUZZ_SEED
 # (default 1, so a run is repeatable). Usage: tools/fuzz.sh [SECONDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-60}
 tools/install_deps.sh clang libclang-rt-14-dev
-cmake --workflow --preset fuzz >/dev/null
-bin=build/fuzz/test/fabrics_fuzz
+cmake --preset sanitize >/dev/null
+cmake --build --preset fuzz >/dev/null
+bin=build/sanitize/test/fabrics_fuzz
 out=build/fuzz/runs
 rm -rf "$out"
 run() {
