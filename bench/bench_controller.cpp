@@ -55,18 +55,22 @@ std::vector<FabricState<N>> rollout(FabricController<N>& fabric, const RobotMode
 }
 
 template <int N>
-void run(benchmark::State& st, const RobotModel<N>& model, const World& world) {
-  FabricController<N> fabric(model);
+void run(benchmark::State& st, const RobotModel<N>& model, const World& world, bool energy_check = true) {
+  FabricParams params;
+  params.control.energy_check = energy_check;
+  FabricController<N> fabric(model, params);
   const std::vector<FabricState<N>> states = rollout(fabric, model, world);
   size_t i = 0;
-  double pairs = 0, self = 0, limited = 0;
+  double pairs = 0, self = 0, limited = 0, evaluations = 0;
   for (auto _ : st) {
     benchmark::DoNotOptimize(fabric.step(states[i], 1.0 / 60.0).q.data());
     pairs += fabric.diagnostics().components.obstacle_pairs;
     self += fabric.diagnostics().components.self_pairs;
     limited += fabric.diagnostics().alpha_limit > 0;
+    evaluations += fabric.diagnostics().energy_evaluations;
     if (++i == states.size()) i = 0;
   }
+  st.counters["energy_evaluations"] = benchmark::Counter(evaluations, benchmark::Counter::kAvgIterations);
   st.counters["obstacle_pairs"] = benchmark::Counter(pairs, benchmark::Counter::kAvgIterations);
   st.counters["self_pairs"] = benchmark::Counter(self, benchmark::Counter::kAvgIterations);
   st.counters["limiting"] = benchmark::Counter(limited, benchmark::Counter::kAvgIterations);
@@ -78,6 +82,14 @@ void BM_PandaStep(benchmark::State& st) {
   run<7>(st, panda, w);
 }
 BENCHMARK(BM_PandaStep)->Arg(0)->Arg(10)->Arg(40)->ArgName("obstacles");
+
+// The energy check's cost (ControlParams::energy_check): the default Panda step without and with it.
+void BM_PandaStepEnergyCheck(benchmark::State& st) {
+  static const RobotModel<7> panda = robots::panda();
+  const World w = boxes(static_cast<int>(st.range(0)), 11);
+  run<7>(st, panda, w, st.range(1) != 0);
+}
+BENCHMARK(BM_PandaStepEnergyCheck)->Args({0, 0})->Args({0, 1})->Args({10, 0})->Args({10, 1})->ArgNames({"obstacles", "energy_check"});
 
 void BM_UR5eStep(benchmark::State& st) {
   static const RobotModel<6> ur5e = robots::ur5e();

@@ -61,9 +61,24 @@ struct ControlParams {
   /// metric alone lets a slow, steady forcing creep into an obstacle (its metric is floored near
   /// contact). Runs only with enforce_state_limits.
   GuardParams guard;
+  /// The energy-checked step (README "Guarantees": Stability): after the
+  /// explicit step, Hₑ + ψ is evaluated at the next state, and a step that would raise it by more
+  /// than energy_tolerance·(1 + |Hₑ + ψ|) is corrected. The raw fabric (limit_acceleration and
+  /// enforce_state_limits off) splits the tick in halves, up to max_energy_halvings times, scales
+  /// the velocity down where that suffices, and as a last resort stops where it is: Hₑ + ψ never
+  /// rises. With the limits on the velocity is scaled down as far as the acceleration box allows
+  /// (the limits come first). Costs one more fabric evaluation per tick, more while it splits.
+  bool energy_check = true;
+  /// Relative tolerance of the energy check (1e-9: well above the rounding of Hₑ + ψ).
+  double energy_tolerance = 1e-9;
+  /// How often the raw fabric's tick may be halved (4: at most 16 sub-steps of Δt/16).
+  int max_energy_halvings = 4;
 
   /// \throws Error naming the field that is out of range.
   void validate() const {
+    if (!(energy_tolerance >= 0 && std::isfinite(energy_tolerance))) throw Error("ControlParams::energy_tolerance must be >= 0");
+    if (!(max_energy_halvings >= 0 && max_energy_halvings <= 20))
+      throw Error("ControlParams::max_energy_halvings must be in [0, 20]");
     if (!(damping > 0 && std::isfinite(damping))) throw Error("ControlParams::damping must be positive");
     if (!(metric_damping >= 0 && std::isfinite(metric_damping))) throw Error("ControlParams::metric_damping must be >= 0");
     if (!(velocity_scale > 0 && velocity_scale <= 1)) throw Error("ControlParams::velocity_scale must be in (0, 1]");
@@ -79,6 +94,13 @@ struct FabricDiagnostics {
   double alpha_limit = 0.0;     ///< α of the (Mₑ + αI) limiter (0 when not limiting)
   int clamped_joints = 0;       ///< joints whose acceleration the position/velocity box clamped
   int guarded_pairs = 0;        ///< pairs whose acceleration the clearance guard corrected
+  /// Hₑ + ψ at the returned state as the energy check evaluated it (an upper bound after a stop;
+  /// NaN without the check or where the next state's fabric is not finite).
+  double energy_next = 0.0;
+  int energy_evaluations = 0;   ///< fabric evaluations the energy check took this tick
+  int energy_substeps = 1;      ///< sub-steps the tick was split into (raw fabric)
+  bool energy_projected = false;  ///< the check scaled the velocity down
+  bool energy_stopped = false;    ///< the check's last resort: the arm stopped where it was
   ComponentStats components;    ///< active barriers and minimum clearances
 };
 
@@ -168,9 +190,10 @@ class ComposedController {
 
   /// Diagnostics of the last step.
   [[nodiscard]] const FabricDiagnostics& diagnostics() const { return diag_; }
-  /// The workspace of the last step (Mₑ, forces, energies).
+  /// The workspace of the last step (Mₑ, forces, energies at the state step() was given).
   [[nodiscard]] const Workspace<N>& workspace() const;
-  /// The shared kinematics of the last step.
+  /// The shared kinematics of the last fabric evaluation (with the energy check: at the last state
+  /// it evaluated, usually the returned one).
   [[nodiscard]] const TickKinematics<N>& kinematics() const { return parts_->tick; }
   /// The model.
   [[nodiscard]] const RobotModel<N>& model() const { return parts_->tick.model(); }
@@ -214,6 +237,11 @@ class ComposedController {
 
   /// (Mₑ + αI) rule, then the per-joint box with the clearance guard inside it.
   Vec<N> limited_acceleration(const FabricState<N>& st, double dt, const Mat<N, N>& M, const Vec<N>& f);
+  /// Updates the kinematics and the components at (q, q̇) and evaluates the fabric into \p ws;
+  /// false where it is not finite.
+  bool evaluate_at(const Vec<N>& q, const Vec<N>& qd, Workspace<N>& ws);
+  /// The energy check of ControlParams::energy_check on the step \p next from \p state.
+  FabricState<N> energy_checked(const FabricState<N>& state, FabricState<N> next, double dt, double E0);
   /// Room for every pair the guard may gather, so steps do not allocate.
   void reserve_guard();
 
@@ -238,8 +266,10 @@ struct ComposedController<N, Components...>::Evaluator {
   using Tree = decltype(make_tree(std::declval<const Parts&>(), std::index_sequence_for<Components...>{}));
   explicit Evaluator(const Parts& p) : tree(make_tree(p, std::index_sequence_for<Components...>{})) {}
   Tree tree;
-  Workspace<N> ws;
+  Workspace<N> ws;       // at the state step() was given
+  Workspace<N> ws_next;  // the energy check's evaluations
   ClearanceGuardData<N> guard;
+  Vec<N> lo, hi;         // the acceleration box of the last limited_acceleration
 };
 
 template <int N, class... Components>
@@ -275,12 +305,10 @@ template <int N, class... Components>
 FabricState<N> ComposedController<N, Components...>::step(const FabricState<N>& state, double dt) {
   if (!(dt > 0 && std::isfinite(dt))) throw Error("FabricController::step: dt must be positive and finite");
   if (!state.q.allFinite() || !state.qd.allFinite()) throw Error("FabricController::step: state q or qd is not finite");
-  parts_->tick.update(state.q, state.qd);
-  for_each([&](auto& c) { c.update(parts_->tick); });
   Evaluator& e = *evaluator_;
-  const Workspace<N>& ws = e.tree.evaluate(JointState<N>{state.q, state.qd}, e.ws);
-  if (!ws.f.allFinite() || !ws.M.allFinite())
+  if (!evaluate_at(state.q, state.qd, e.ws))
     throw Error("FabricController::step: the fabric is not finite (check the world's obstacles and the goal)");
+  const Workspace<N>& ws = e.ws;
   diag_.energy = ws.L;
   diag_.potential = ws.psi;
   diag_.alpha_energize = ws.alpha;
@@ -293,7 +321,109 @@ FabricState<N> ComposedController<N, Components...>::step(const FabricState<N>& 
   next.q = state.q + dt * state.qd + 0.5 * dt * dt * qdd;
   next.qd = state.qd + dt * qdd;
   next.qdd = qdd;
-  return next;
+  diag_.energy_evaluations = 0;
+  diag_.energy_substeps = 1;
+  diag_.energy_projected = diag_.energy_stopped = false;
+  if (!control_.energy_check) {
+    diag_.energy_next = std::numeric_limits<double>::quiet_NaN();
+    return next;
+  }
+  return energy_checked(state, next, dt, ws.L + ws.psi);
+}
+
+template <int N, class... Components>
+bool ComposedController<N, Components...>::evaluate_at(const Vec<N>& q, const Vec<N>& qd, Workspace<N>& ws) {
+  parts_->tick.update(q, qd);
+  for_each([&](auto& c) { c.update(parts_->tick); });
+  const Workspace<N>& w = evaluator_->tree.evaluate(JointState<N>{q, qd}, ws);
+  return w.f.allFinite() && w.M.allFinite() && std::isfinite(w.L) && std::isfinite(w.psi);
+}
+
+// The energy check (README "Guarantees": Stability). E = Hₑ + ψ with Hₑ = Lₑ, 2-homogeneous in q̇,
+// so scaling the velocity by λ scales Hₑ by λ² and leaves ψ: where ψ(q′) ≤ E(s), the velocity
+// λ = √((E(s) − ψ(q′)) / Hₑ(q′, q̇′)) gives E(s′) = E(s) exactly. Where not even that suffices the
+// step overshot in position. The raw fabric first halves the step (the explicit step's velocity, and
+// so its energy, is off by O(h²) per step), scales the velocity only at the smallest sub-step, and
+// as the last resort stops (q̇ = 0: E = ψ(q) ≤ E(s), as Hₑ ≥ 0).
+template <int N, class... Components>
+FabricState<N> ComposedController<N, Components...>::energy_checked(const FabricState<N>& state, FabricState<N> next, double dt,
+                                                                    double E0) {
+  Evaluator& e = *evaluator_;
+  Workspace<N>& w = e.ws_next;
+  auto tol = [&](double E) { return control_.energy_tolerance * (1.0 + std::abs(E)); };
+  bool ok = evaluate_at(next.q, next.qd, w);
+  ++diag_.energy_evaluations;
+  if (ok && w.L + w.psi <= E0 + tol(E0)) {
+    diag_.energy_next = w.L + w.psi;
+    return next;
+  }
+  // The velocity scale that brings E(s′) back to E(s) (0 where the fabric at s′ is not finite).
+  auto energy_scale = [&](double E) {
+    if (!ok || w.psi > E || !(w.L > 0)) return 0.0;
+    return std::sqrt(std::min(1.0, (E - w.psi) / w.L));
+  };
+  const bool raw = !control_.limit_acceleration && !control_.enforce_state_limits;
+  if (!raw) {
+    // The limits come first: the effective acceleration (λq̇′ − q̇)/Δt = q̈ − (1 − λ)q̇′/Δt stays in the box.
+    double u_max = 1.0;
+    for (int j = 0; j < N; ++j) {
+      const double v = next.qd[j] / dt;
+      if (v > 0) u_max = std::min(u_max, (next.qdd[j] - e.lo[j]) / v);
+      if (v < 0) u_max = std::min(u_max, (e.hi[j] - next.qdd[j]) / -v);
+    }
+    const double lambda = std::clamp(std::max(energy_scale(E0), 1.0 - std::max(u_max, 0.0)), 0.0, 1.0);
+    // qd′ = λ(q̇ + Δt q̈) as q̇ + Δt·(effective acceleration), the acceleration kept in the box to the last bit
+    next.qdd = ((lambda * next.qd - state.qd) / dt).cwiseMax(e.lo).cwiseMin(e.hi);
+    next.qd = state.qd + dt * next.qdd;
+    diag_.energy_projected = true;
+    diag_.energy_next = ok ? w.psi + lambda * lambda * w.L : std::numeric_limits<double>::quiet_NaN();
+    return next;
+  }
+  // The raw fabric: sub-steps of Δt/2^level, each checked.
+  FabricState<N> s = state;  // start of the current sub-step, energy E
+  double E = E0, t = 0.0, h = dt;
+  Vec<N> a = next.qdd;  // the fabric's acceleration at s
+  FabricState<N> cand = next;
+  int level = 0;
+  diag_.energy_substeps = 0;
+  for (;;) {
+    bool accepted = false, scaled = false;
+    if (ok && w.L + w.psi <= E + tol(E)) {
+      accepted = true;
+    } else if (const double lambda = energy_scale(E); lambda > 0 && level >= control_.max_energy_halvings) {
+      cand.qd *= lambda;  // the position overshoot is gone by now: drop the velocity's excess
+      accepted = scaled = true;
+      diag_.energy_projected = true;
+    }
+    if (accepted) {
+      E = scaled ? E : w.L + w.psi;
+      s = cand;
+      t += h;
+      ++diag_.energy_substeps;
+      if (t >= dt * (1 - 1e-12)) break;
+      if (scaled) ok = evaluate_at(s.q, s.qd, w), ++diag_.energy_evaluations;  // the acceleration at the scaled velocity
+      if (!ok) break;  // cannot happen after an accepted evaluation at s.q (ok was true there)
+      a = -Eigen::LLT<Mat<N, N>>(w.M).solve(w.f);
+    } else if (level < control_.max_energy_halvings) {
+      ++level;
+      h *= 0.5;
+    } else {  // the last resort: stop where the sub-step started (E = ψ(q) ≤ E(s))
+      s.qd.setZero();
+      diag_.energy_stopped = true;
+      break;
+    }
+    h = std::min(h, dt - t);
+    cand.q = s.q + h * s.qd + 0.5 * h * h * a;
+    cand.qd = s.qd + h * a;
+    ok = evaluate_at(cand.q, cand.qd, w);
+    ++diag_.energy_evaluations;
+  }
+  diag_.energy_next = E;
+  FabricState<N> out;
+  out.q = s.q;
+  out.qd = s.qd;
+  out.qdd = (s.qd - state.qd) / dt;
+  return out;
 }
 
 template <int N, class... Components>
@@ -311,8 +441,12 @@ Vec<N> ComposedController<N, Components...>::limited_acceleration(const FabricSt
   }
   diag_.clamped_joints = 0;
   diag_.guarded_pairs = 0;
-  if (!control_.enforce_state_limits) return a;
-  Vec<N> lo, hi;
+  Vec<N>& lo = evaluator_->lo;
+  Vec<N>& hi = evaluator_->hi;
+  if (!control_.enforce_state_limits) {
+    lo = -bound, hi = bound;  // the box the energy check keeps to
+    return a;
+  }
   joint_box(model(), st.q, st.qd, dt, bound, Vec<N>(control_.velocity_scale * model().qd_max), lo, hi);
   if (control_.guard.enabled) {
     ClearanceGuardData<N>& g = evaluator_->guard;

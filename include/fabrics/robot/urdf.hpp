@@ -199,15 +199,38 @@ inline void parse_urdf_chain(const std::string& path, const std::string& base_li
 
 }  // namespace internal
 
-/// Loads the chain base_link → tip_link of the URDF at \p path as a RobotModel<N>.
-/// \throws Error naming the file and the culprit when the file is missing or unparsable, a link is
-/// unknown, the tip is not below the base, the chain has a number of movable joints other than N
-/// (the message says how many), a chain joint is floating or planar, a revolute joint has no
-/// limits, a velocity or effort limit is missing or not positive, an inertia is not positive
-/// definite, or the sphere sidecar is malformed or names an unknown link.
-template <int N>
-RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, const std::string& tip_link,
-                        const UrdfOptions& options) {
+namespace internal {
+
+/// A movable chain joint and its link as read from a URDF: the DOF-independent part of joint i of a
+/// RobotModel (field meanings and units as there).
+struct UrdfJoint {
+  std::string name;                                          ///< joint name
+  std::string link;                                          ///< its child link
+  JointType type = JointType::kRevolute;                     ///< kind
+  Eigen::Isometry3d origin = Eigen::Isometry3d::Identity();  ///< pose in the parent link frame at q = 0
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();           ///< unit axis in its own frame
+  double q_min = 0, q_max = 0;                               ///< position limits (±∞ for continuous)
+  double qd_max = 0, qdd_max = 0, qddd_max = 0, tau_max = 0;  ///< velocity, acceleration, jerk, effort limits
+  double damping = 0, friction = 0;                          ///< viscous damping, Coulomb friction
+  Inertia inertia;                                           ///< the link's mass properties, fixed children folded in
+};
+
+/// A URDF chain read into a runtime description: everything load_urdf<N> needs, in DOF-independent
+/// containers, so the parse, the checks, the folding of fixed links and the sphere generation are
+/// compiled once (read_urdf) and only the copy into RobotModel<N> is templated.
+struct UrdfDescription {
+  std::string name;                      ///< robot name
+  std::vector<UrdfJoint> joints;         ///< movable chain joints, base to tip
+  Inertia base_inertia;                  ///< mass properties of the base
+  std::vector<Frame> frames;             ///< every named frame: base, links, folded fixed children
+  int tip_frame = -1;                    ///< index in frames of the tip link
+  std::vector<CollisionSphere> spheres;  ///< collision spheres, sorted by link (base first)
+};
+
+/// Reads the chain base_link → tip_link of the URDF at \p path, which must have \p dof movable
+/// joints. \throws Error as load_urdf.
+inline UrdfDescription read_urdf(const std::string& path, const std::string& base_link, const std::string& tip_link,
+                                 const UrdfOptions& options, int dof) {
   const std::string who = "load_urdf('" + path + "')";
   internal::UrdfChain parsed;
   internal::parse_urdf_chain(path, base_link, tip_link, who, parsed);
@@ -215,14 +238,13 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
   const std::vector<urdf::JointConstSharedPtr>& chain = parsed.joints;
   std::set<std::string> chain_joints;
   for (const auto& j : chain) chain_joints.insert(j->name);
-  if (parsed.movable != N)
+  if (parsed.movable != dof)
     throw Error(who + ": the chain '" + base_link + "' -> '" + tip_link + "' has " + std::to_string(parsed.movable) +
-                " movable joints, but the model was asked for N = " + std::to_string(N));
+                " movable joints, but the model was asked for N = " + std::to_string(dof));
 
-  RobotModel<N> m;
+  UrdfDescription m;
   m.name = urdf->getName();
-  m.base_link = base_link;
-  m.gravity = options.gravity;
+  m.joints.resize(parsed.movable);
   std::map<std::string, internal::LinkPlacement> placement;
   placement[base_link] = {};
 
@@ -237,13 +259,14 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
     }
     if (parent.owner != i - 1) throw Error(who + ": internal error: chain order");
     const std::string jw = who + ": joint '" + j->name + "'";
-    m.joint_names[i] = j->name;
-    m.link_names[i] = j->child_link_name;
-    m.joint_origins[i] = X_owner_joint;
+    UrdfJoint& out = m.joints[i];
+    out.name = j->name;
+    out.link = j->child_link_name;
+    out.origin = X_owner_joint;
     const Eigen::Vector3d axis(j->axis.x, j->axis.y, j->axis.z);
     if (!(axis.norm() > 1e-9)) throw Error(jw + ": zero axis");
-    m.joint_axes[i] = axis.normalized();
-    m.joint_types[i] = j->type == urdf::Joint::PRISMATIC ? JointType::kPrismatic
+    out.axis = axis.normalized();
+    out.type = j->type == urdf::Joint::PRISMATIC ? JointType::kPrismatic
                        : j->type == urdf::Joint::CONTINUOUS ? JointType::kContinuous
                                                             : JointType::kRevolute;
     if (!j->limits) {
@@ -251,30 +274,30 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
       throw Error(jw + ": continuous joint without <limit> (its velocity and effort limits are needed)");
     }
     if (j->type == urdf::Joint::CONTINUOUS) {
-      m.q_min[i] = -std::numeric_limits<double>::infinity();
-      m.q_max[i] = std::numeric_limits<double>::infinity();
+      out.q_min = -std::numeric_limits<double>::infinity();
+      out.q_max = std::numeric_limits<double>::infinity();
     } else {
       if (!(j->limits->lower < j->limits->upper))
         throw Error(jw + ": position limits lower " + std::to_string(j->limits->lower) + " >= upper " +
                     std::to_string(j->limits->upper) + " (a revolute joint needs limits; use type continuous otherwise)");
-      m.q_min[i] = j->limits->lower;
-      m.q_max[i] = j->limits->upper;
+      out.q_min = j->limits->lower;
+      out.q_max = j->limits->upper;
     }
     if (!(j->limits->velocity > 0)) throw Error(jw + ": velocity limit must be positive");
     if (!(j->limits->effort > 0)) throw Error(jw + ": effort limit must be positive");
-    m.qd_max[i] = j->limits->velocity;
-    m.tau_max[i] = j->limits->effort;
+    out.qd_max = j->limits->velocity;
+    out.tau_max = j->limits->effort;
     auto pick = [&](const std::map<std::string, double>& map, double fallback, const char* what) {
       const auto it = map.find(j->name);
       const double v = it == map.end() ? fallback : it->second;
       if (!(v > 0 && std::isfinite(v))) throw Error(jw + ": " + what + " limit must be positive");
       return v;
     };
-    m.qdd_max[i] = pick(options.acceleration_limits, options.default_acceleration, "acceleration");
-    m.qddd_max[i] = pick(options.jerk_limits, options.default_jerk, "jerk");
+    out.qdd_max = pick(options.acceleration_limits, options.default_acceleration, "acceleration");
+    out.qddd_max = pick(options.jerk_limits, options.default_jerk, "jerk");
     if (j->dynamics) {
-      m.damping[i] = j->dynamics->damping;
-      m.friction[i] = j->dynamics->friction;
+      out.damping = j->dynamics->damping;
+      out.friction = j->dynamics->friction;
     }
     placement[j->child_link_name] = {i, Eigen::Isometry3d::Identity()};
     ++i;
@@ -347,10 +370,12 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
     in.mass = I.mass;
     in.com = X_link_inertial.translation();
     in.I_com = X_link_inertial.linear() * T * X_link_inertial.linear().transpose();
-    Inertia& target = pl.owner < 0 ? m.base_inertia : m.link_inertias[pl.owner];
+    Inertia& target = pl.owner < 0 ? m.base_inertia : m.joints[pl.owner].inertia;
     target = target.merged(in, pl.X_owner_link);
   }
-  m.tip_frame = m.frame_index(tip_link);
+  for (size_t k = 0; k < m.frames.size(); ++k)
+    if (m.frames[k].name == tip_link) m.tip_frame = static_cast<int>(k);
+  if (m.tip_frame < 0) throw Error("RobotModel '" + m.name + "': no frame named '" + tip_link + "'");
 
   // Collision spheres.
   auto add_sphere = [&](const std::string& link, const Eigen::Vector3d& c, double r) {
@@ -404,10 +429,48 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
   }
   std::stable_sort(m.spheres.begin(), m.spheres.end(),
                    [](const CollisionSphere& a, const CollisionSphere& b) { return a.link < b.link; });
-  for (int k = 0; k < N; ++k) {
-    const double lo = m.q_min[k], hi = m.q_max[k];
-    m.q_neutral[k] = std::isfinite(lo) && std::isfinite(hi) ? std::min(std::max(0.0, lo), hi) : 0.0;
+  return m;
+}
+
+
+}  // namespace internal
+
+/// Loads the chain base_link → tip_link of the URDF at \p path as a RobotModel<N>.
+/// \throws Error naming the file and the culprit when the file is missing or unparsable, a link is
+/// unknown, the tip is not below the base, the chain has a number of movable joints other than N
+/// (the message says how many), a chain joint is floating or planar, a revolute joint has no
+/// limits, a velocity or effort limit is missing or not positive, an inertia is not positive
+/// definite, or the sphere sidecar is malformed or names an unknown link.
+template <int N>
+RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, const std::string& tip_link,
+                        const UrdfOptions& options) {
+  internal::UrdfDescription d = internal::read_urdf(path, base_link, tip_link, options, N);
+  RobotModel<N> m;
+  m.name = std::move(d.name);
+  m.base_link = base_link;
+  m.gravity = options.gravity;
+  for (int i = 0; i < N; ++i) {
+    const internal::UrdfJoint& j = d.joints[i];
+    m.joint_names[i] = j.name;
+    m.link_names[i] = j.link;
+    m.joint_types[i] = j.type;
+    m.joint_origins[i] = j.origin;
+    m.joint_axes[i] = j.axis;
+    m.q_min[i] = j.q_min;
+    m.q_max[i] = j.q_max;
+    m.qd_max[i] = j.qd_max;
+    m.qdd_max[i] = j.qdd_max;
+    m.qddd_max[i] = j.qddd_max;
+    m.tau_max[i] = j.tau_max;
+    m.damping[i] = j.damping;
+    m.friction[i] = j.friction;
+    m.link_inertias[i] = j.inertia;
+    m.q_neutral[i] = std::isfinite(j.q_min) && std::isfinite(j.q_max) ? std::min(std::max(0.0, j.q_min), j.q_max) : 0.0;
   }
+  m.base_inertia = d.base_inertia;
+  m.frames = std::move(d.frames);
+  m.tip_frame = d.tip_frame;
+  m.spheres = std::move(d.spheres);
   m.validate();
   m.make_default_self_pairs(options.self_collision_link_gap);
   prune_self_pairs(m, m.q_neutral, options.self_pair_neutral_clearance);
