@@ -66,8 +66,10 @@ struct ControlParams {
   /// than energy_tolerance·(1 + |Hₑ + ψ|) is corrected. The raw fabric (limit_acceleration and
   /// enforce_state_limits off) splits the tick in halves, up to max_energy_halvings times, scales
   /// the velocity down where that suffices, and as a last resort stops where it is: Hₑ + ψ never
-  /// rises. With the limits on the velocity is scaled down as far as the acceleration box allows
-  /// (the limits come first). Costs one more fabric evaluation per tick, more while it splits.
+  /// rises. With the limits on, a step the limiter, the state box or the guard changed is theirs and
+  /// is not checked (the second line comes first); the fabric's own step is, and its velocity is
+  /// scaled down as far as the acceleration box allows. Costs one more fabric evaluation per
+  /// checked tick, more while it splits.
   bool energy_check = true;
   /// Relative tolerance of the energy check (1e-9: well above the rounding of Hₑ + ψ).
   double energy_tolerance = 1e-9;
@@ -324,7 +326,10 @@ FabricState<N> ComposedController<N, Components...>::step(const FabricState<N>& 
   diag_.energy_evaluations = 0;
   diag_.energy_substeps = 1;
   diag_.energy_projected = diag_.energy_stopped = false;
-  if (!control_.energy_check) {
+  // The second line (the limiter, the state box, the guard) changed the fabric's step: its correction
+  // stands, unchecked.
+  const bool second_line = diag_.alpha_limit > 0 || diag_.clamped_joints > 0 || diag_.guarded_pairs > 0;
+  if (!control_.energy_check || second_line) {
     diag_.energy_next = std::numeric_limits<double>::quiet_NaN();
     return next;
   }
