@@ -120,7 +120,7 @@ TEST_CASE("energy check: without it the raw fabric diverges at 60 Hz (the premis
   int diverged = 0;
   for (int g = 0; g < n; ++g) diverged += reach(raw_params(false), random_goal(rng, cc, kin, nullptr, 0), nullptr, kDt, 10.0, false).diverged;
   std::printf("raw fabric, no energy check, 60 Hz: %d of %d reaches diverged\n", diverged, n);
-  CHECK(diverged >= n / 4);  // measured: see the README "Stability"
+  CHECK(diverged >= n / 4);  // measured 18 of 20 (README "Guarantees": Stability)
 }
 
 TEST_CASE("energy check: the raw fabric never gains energy at 60 and 30 Hz, free and among boxes, and converges",
@@ -150,7 +150,8 @@ TEST_CASE("energy check: the raw fabric never gains energy at 60 and 30 Hz, free
                   rate, boxes ? "3 random boxes" : "free space", diverged, converged, n, rises, worst, stops, max_substeps);
       CHECK(diverged == 0);
       CHECK(rises == 0);  // Hₑ + ψ non-increasing at every step, within the tolerance
-      CHECK(converged >= (boxes ? 0.6 : 0.75) * n);
+      // measured 190–191 of 200 in each of the four (IK posture on); looser under the sanitizers' 8
+      CHECK(converged >= (kSanitized ? (boxes ? 0.6 : 0.75) : 0.9) * n);
     }
   }
 }
