@@ -5,8 +5,8 @@
 # test/fuzz/corpus/<target> (+ tools/models for URDF); new inputs go to build/fuzz/runs/<target>/corpus.
 # Any crash fails: its input is printed and left in build/fuzz/runs/<target>/ — copy it into
 # test/fuzz/corpus/<target>/ once fixed (the ctest fuzz.replay_<target> tests then replay it in every
-# build). The mutation seed is FABRICS_FUZZ_SEED
-# (default 1, so a run is repeatable). Usage: tools/fuzz.sh [SECONDS]
+# build). The mutation seed is FABRICS_FUZZ_SEED (default 1, so a run is repeatable).
+# Usage: tools/fuzz.sh [SECONDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 secs=${1:-60}
