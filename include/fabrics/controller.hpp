@@ -97,7 +97,8 @@ struct FabricDiagnostics {
   int clamped_joints = 0;       ///< joints whose acceleration the position/velocity box clamped
   int guarded_pairs = 0;        ///< pairs whose acceleration the clearance guard corrected
   /// Hₑ + ψ at the returned state as the energy check evaluated it (an upper bound after a stop;
-  /// NaN without the check or where the next state's fabric is not finite).
+  /// NaN without the check, on a tick whose step the limiter, box or guard changed, or where the
+  /// next state's fabric is not finite).
   double energy_next = 0.0;
   int energy_evaluations = 0;   ///< fabric evaluations the energy check took this tick
   int energy_substeps = 1;      ///< sub-steps the tick was split into (raw fabric)
@@ -244,6 +245,16 @@ class ComposedController {
   bool evaluate_at(const Vec<N>& q, const Vec<N>& qd, Workspace<N>& ws);
   /// The energy check of ControlParams::energy_check on the step \p next from \p state.
   FabricState<N> energy_checked(const FabricState<N>& state, FabricState<N> next, double dt, double E0);
+  /// The explicit second-order step (thesis eq. 3.13–3.14) of length \p h from \p s with acceleration \p a.
+  static FabricState<N> explicit_step(const FabricState<N>& s, const Vec<N>& a, double h) {
+    FabricState<N> next;
+    next.q = s.q + h * s.qd + 0.5 * h * h * a;
+    next.qd = s.qd + h * a;
+    next.qdd = a;
+    return next;
+  }
+  /// The fabric's own acceleration q̈ = −Mₑ⁻¹ f (no limiter).
+  static Vec<N> fabric_acceleration(const Mat<N, N>& M, const Vec<N>& f) { return -Eigen::LLT<Mat<N, N>>(M).solve(f); }
   /// Room for every pair the guard may gather, so steps do not allocate.
   void reserve_guard();
 
@@ -319,10 +330,7 @@ FabricState<N> ComposedController<N, Components...>::step(const FabricState<N>& 
     if constexpr (internal::has_report<std::decay_t<decltype(c)>>::value) c.report(diag_.components);
   });
   const Vec<N> qdd = limited_acceleration(state, dt, ws.M, ws.f);
-  FabricState<N> next;
-  next.q = state.q + dt * state.qd + 0.5 * dt * dt * qdd;
-  next.qd = state.qd + dt * qdd;
-  next.qdd = qdd;
+  const FabricState<N> next = explicit_step(state, qdd, dt);
   diag_.energy_evaluations = 0;
   diag_.energy_substeps = 1;
   diag_.energy_projected = diag_.energy_stopped = false;
@@ -407,8 +415,8 @@ FabricState<N> ComposedController<N, Components...>::energy_checked(const Fabric
       ++diag_.energy_substeps;
       if (t >= dt * (1 - 1e-12)) break;
       if (scaled) ok = evaluate_at(s.q, s.qd, w), ++diag_.energy_evaluations;  // the acceleration at the scaled velocity
-      if (!ok) break;  // cannot happen after an accepted evaluation at s.q (ok was true there)
-      a = -Eigen::LLT<Mat<N, N>>(w.M).solve(w.f);
+      if (!ok) break;  // the scaled state's fabric is not finite: end the tick there
+      a = fabric_acceleration(w.M, w.f);
     } else if (level < control_.max_energy_halvings) {
       ++level;
       h *= 0.5;
@@ -418,8 +426,7 @@ FabricState<N> ComposedController<N, Components...>::energy_checked(const Fabric
       break;
     }
     h = std::min(h, dt - t);
-    cand.q = s.q + h * s.qd + 0.5 * h * h * a;
-    cand.qd = s.qd + h * a;
+    cand = explicit_step(s, a, h);
     ok = evaluate_at(cand.q, cand.qd, w);
     ++diag_.energy_evaluations;
   }
@@ -442,7 +449,7 @@ Vec<N> ComposedController<N, Components...>::limited_acceleration(const FabricSt
     a = r.qdd;
     diag_.alpha_limit = r.alpha;
   } else {
-    a = -Eigen::LLT<Mat<N, N>>(M).solve(f);
+    a = fabric_acceleration(M, f);
   }
   diag_.clamped_joints = 0;
   diag_.guarded_pairs = 0;

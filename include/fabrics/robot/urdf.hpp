@@ -223,7 +223,6 @@ struct UrdfDescription {
   std::vector<UrdfJoint> joints;         ///< movable chain joints, base to tip
   Inertia base_inertia;                  ///< mass properties of the base
   std::vector<Frame> frames;             ///< every named frame: base, links, folded fixed children
-  int tip_frame = -1;                    ///< index in frames of the tip link
   std::vector<CollisionSphere> spheres;  ///< collision spheres, sorted by link (base first)
 };
 
@@ -373,9 +372,6 @@ inline UrdfDescription read_urdf(const std::string& path, const std::string& bas
     Inertia& target = pl.owner < 0 ? m.base_inertia : m.joints[pl.owner].inertia;
     target = target.merged(in, pl.X_owner_link);
   }
-  for (size_t k = 0; k < m.frames.size(); ++k)
-    if (m.frames[k].name == tip_link) m.tip_frame = static_cast<int>(k);
-  if (m.tip_frame < 0) throw Error("RobotModel '" + m.name + "': no frame named '" + tip_link + "'");
 
   // Collision spheres.
   auto add_sphere = [&](const std::string& link, const Eigen::Vector3d& c, double r) {
@@ -469,7 +465,7 @@ RobotModel<N> load_urdf(const std::string& path, const std::string& base_link, c
   }
   m.base_inertia = d.base_inertia;
   m.frames = std::move(d.frames);
-  m.tip_frame = d.tip_frame;
+  m.tip_frame = m.frame_index(tip_link);
   m.spheres = std::move(d.spheres);
   m.validate();
   m.make_default_self_pairs(options.self_collision_link_gap);
