@@ -58,6 +58,14 @@ endif()
 # translation unit that includes them no longer compiles them. Header-only fabrics::fabrics stays
 # the default and stays fully supported. The sources are one line each, written here so the top
 # level keeps the layout of the brief.
+# FABRICS_NATIVE — this machine's pace: the benchmarks, examples, trainer and tools, and the
+# fabrics::instantiations they link, are compiled with -march=native (AVX2/FMA or AVX-512 where the
+# machine has them). Such a build runs only on machines like this one: measure with it, do not
+# install or ship it. The INTERFACE targets never add the flag, and the headers give every
+# instruction set the same types and constants (ISA-dependent kernels live in ISA-named inline
+# namespaces). bench_controller_native, bench_ppo_native and bench_trainer_native are built
+# native in any case, beside their portable twins.
+option(FABRICS_NATIVE "Build the project's benchmarks, examples, trainer, tools and instantiations with -march=native" OFF)
 option(FABRICS_BUILD_INSTANTIATIONS "Build the compiled fabrics::instantiations target" ON)
 if(FABRICS_BUILD_INSTANTIATIONS)
   set(FABRICS_INSTANTIATION_SOURCES "")
@@ -75,6 +83,9 @@ if(FABRICS_BUILD_INSTANTIATIONS)
   target_link_libraries(fabrics_instantiations PUBLIC fabrics_fabrics)
   target_compile_definitions(fabrics_instantiations PUBLIC FABRICS_EXTERN_TEMPLATES)
   set(FABRICS_INSTANTIATION_TARGETS fabrics_instantiations)
+  if(FABRICS_NATIVE)  # the project's own binaries link it: built for this machine with them
+    target_compile_options(fabrics_instantiations PRIVATE -march=native)
+  endif()
   set(FABRICS_LIB fabrics::instantiations)  # what the project's own tests, tools and examples link
 else()
   set(FABRICS_LIB fabrics::fabrics)

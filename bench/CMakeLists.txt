@@ -1,18 +1,19 @@
 find_package(benchmark 1.7 REQUIRED)
+# Benchmarks (not the INTERFACE targets) may be built for this machine (FABRICS_NATIVE, top level).
+if(FABRICS_NATIVE)
+  add_compile_options(-march=native)
+endif()
 add_executable(bench_core bench_core.cpp)
 target_link_libraries(bench_core PRIVATE fabrics::core benchmark::benchmark)
-# Benchmarks (not the INTERFACE targets) may opt in to the host's instruction set.
-option(FABRICS_BENCH_NATIVE "Build benchmarks with -march=native" OFF)
-if(FABRICS_BENCH_NATIVE)
-  target_compile_options(bench_core PRIVATE -march=native)
-endif()
 add_executable(bench_robot bench_robot.cpp)
 target_link_libraries(bench_robot PRIVATE fabrics::fabrics benchmark::benchmark)
-if(FABRICS_BENCH_NATIVE)
-  target_compile_options(bench_robot PRIVATE -march=native)
-endif()
+# The fabric step, header-only (what a user's translation unit compiles): portable, and for this
+# machine's instruction set beside it (the same rows, so the two builds compare in one run).
 add_executable(bench_controller bench_controller.cpp)
 target_link_libraries(bench_controller PRIVATE fabrics::fabrics benchmark::benchmark)
+add_executable(bench_controller_native bench_controller.cpp)
+target_link_libraries(bench_controller_native PRIVATE fabrics::fabrics benchmark::benchmark)
+target_compile_options(bench_controller_native PRIVATE -march=native)
 
 # ppo: Pendulum training time and thesis-network throughput, portable and for this host's ISA
 # (bench_ppo_native always uses -march=native: its FMA peak is the reference of the fraction reported).

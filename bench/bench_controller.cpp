@@ -124,6 +124,7 @@ void BM_PandaStepParts(benchmark::State& st) {
   Workspace<7> ws;
   const int part = static_cast<int>(st.range(0));
   size_t i = 0;
+  double pairs = 0, self_pairs = 0, limit_pairs = 0;
   for (auto _ : st) {
     const FabricState<7>& s = states[i];
     tick.update(s.q, s.qd);
@@ -135,8 +136,15 @@ void BM_PandaStepParts(benchmark::State& st) {
     }
     if (part >= 2) benchmark::DoNotOptimize(tree.evaluate(JointState<7>{s.q, s.qd}, ws).f.data());
     benchmark::DoNotOptimize(tick.kin.sphere_centers.data());
+    pairs += obstacles.pairs().size();
+    self_pairs += self.pairs().size();
+    limit_pairs += limits.pairs().size();
     if (++i == states.size()) i = 0;
   }
+  // every pair of the batches (approaching within activation, or within the forcing range)
+  st.counters["obstacle_batch"] = benchmark::Counter(pairs, benchmark::Counter::kAvgIterations);
+  st.counters["self_batch"] = benchmark::Counter(self_pairs, benchmark::Counter::kAvgIterations);
+  st.counters["limit_batch"] = benchmark::Counter(limit_pairs, benchmark::Counter::kAvgIterations);
 }
 BENCHMARK(BM_PandaStepParts)->Arg(0)->Arg(1)->Arg(2)->ArgName("part");
 

@@ -102,22 +102,35 @@ void BM_ThesisActorSingle(benchmark::State& state) {
 }
 BENCHMARK(BM_ThesisActorSingle)->Unit(benchmark::kMicrosecond);
 
-// Measured fp32 peak of one core for the instruction set this binary was compiled for: 16
-// independent FMA chains on the widest vectors the compiler uses.
+// Measured fp32 peak of one core for the instruction set this binary was compiled for:
+// independent multiply-add chains on that instruction set's widest vectors.
 void BM_Fp32PeakOneCore(benchmark::State& state) {
-  typedef float v16 __attribute__((vector_size(64)));
-  v16 acc[16];
-  for (int i = 0; i < 16; ++i)
-    for (int j = 0; j < 16; ++j) acc[i][j] = 1.0f + 1e-3f * (i + j);
-  v16 a, b;
-  for (int j = 0; j < 16; ++j) a[j] = 0.999999f, b[j] = 1e-7f;
+  // The vector width and the number of independent accumulators follow the instruction set this
+  // binary was built for, so the kernel fits the register file it runs on (AVX-512: 16 of 32 zmm;
+  // AVX/AVX2: 12 of 16 ymm; SSE: 12 of 16 xmm) and covers the multiply-add latency: the peak of
+  // the ISA in the "isa" line, not of AVX-512 everywhere.
+#if defined(__AVX512F__)
+  constexpr int kBytes = 64, kAcc = 16;
+#elif defined(__AVX__)
+  constexpr int kBytes = 32, kAcc = 12;
+#else
+  constexpr int kBytes = 16, kAcc = 12;
+#endif
+  constexpr int kLanes = kBytes / 4;
+  typedef float vf __attribute__((vector_size(kBytes)));
+  vf acc[kAcc];
+  for (int i = 0; i < kAcc; ++i)
+    for (int j = 0; j < kLanes; ++j) acc[i][j] = 1.0f + 1e-3f * (i + j);
+  vf a, b;
+  for (int j = 0; j < kLanes; ++j) a[j] = 0.999999f, b[j] = 1e-7f;
   const int reps = 1 << 16;
   for (auto _ : state) {
     for (int r = 0; r < reps; ++r)
-      for (int i = 0; i < 16; ++i) acc[i] = acc[i] * a + b;
+      for (int i = 0; i < kAcc; ++i) acc[i] = acc[i] * a + b;
     benchmark::DoNotOptimize(acc);
   }
-  state.counters["GFLOP_per_s"] = benchmark::Counter(2.0 * 16 * 16 * reps / 1e9, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["lanes"] = kLanes;
+  state.counters["GFLOP_per_s"] = benchmark::Counter(2.0 * kAcc * kLanes * reps / 1e9, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_Fp32PeakOneCore)->Unit(benchmark::kMillisecond)->UseRealTime();
 

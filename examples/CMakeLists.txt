@@ -1,3 +1,7 @@
+# Examples and the example trainer; for this machine with FABRICS_NATIVE (top level).
+if(FABRICS_NATIVE)
+  add_compile_options(-march=native)
+endif()
 add_executable(fabric_2link fabric_2link.cpp)
 target_link_libraries(fabric_2link PRIVATE fabrics::core)
 add_executable(reach reach.cpp)

@@ -70,7 +70,7 @@ TEST_CASE("batched barrier terms equal the per-pair path (obstacle, self and lim
     const BarrierTerm term(BarrierGeometry(BarrierPotential(p->barrier)), BarrierEnergy(p->metric, p->barrier.floor, p->activation));
     const BarrierPotential pot(forcing);
     for (int trial = 0; trial < 20; ++trial) {
-      const PairBatch<7> b = random_batch(rng, 300 + 10 * trial);
+      const PairBatch<7> b = random_batch(rng, 301 + 7 * trial);
       const PerElement<7> each{{}, &b};
       Workspace<7> w1, w2;
       w1.reset();
@@ -86,16 +86,43 @@ TEST_CASE("batched barrier terms equal the per-pair path (obstacle, self and lim
   }
 }
 
-TEST_CASE("the vectorised barrier derivative matches std:: over the whole range", "[components][batch]") {
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wignored-attributes"  // Eigen packets as template arguments
+TEST_CASE("the vectorised barrier derivative and log1p match std:: over the whole range", "[components][batch]") {
+  using internal::DoublePacket;
+  constexpr int lanes = internal::kDoubleLanes;
   for (const BarrierParams& p : {ObstacleRepulsionParams().barrier, SelfRepulsionParams().forcing, LimitRepulsionParams().barrier}) {
     const BarrierPotential pot(p);
-    Eigen::ArrayXd x = Eigen::ArrayXd::LinSpaced(4001, -0.05, 2.0), d(4001), e(4001);
-    internal::barrier_derivative(p, x, d, e);
-    double worst = 0;
-    for (int k = 0; k < x.size(); ++k) worst = std::max(worst, std::abs(d[k] - pot.derivative(x[k])) / std::max(1.0, std::abs(pot.derivative(x[k]))));
+    // below the floor, the ramp's whole range and beyond the cutoff
+    const Eigen::ArrayXd x = Eigen::ArrayXd::LinSpaced(4000, -0.05, 2.0);
+    double worst = 0, worst_log = 0, smallest_e = 1;
+    for (int k = 0; k + lanes <= x.size(); k += lanes) {
+      const internal::BarrierLanes<DoublePacket> b(p, internal::load<DoublePacket>(x.data() + k));
+      double d[lanes], e[lanes], lp[lanes];
+      internal::store(d, b.d);
+      internal::store(e, b.e);
+      internal::store(lp, internal::log1p_unit(b.e));
+      for (int j = 0; j < lanes; ++j) {
+        const double xk = x[k + j];
+        const double want = pot.derivative(xk);
+        const double got = xk < p.cutoff ? d[j] : 0.0;
+        worst = std::max(worst, std::abs(got - want) / std::max(1.0, std::abs(want)));
+        // the double (tail) path gives the same values
+        const internal::BarrierLanes<double> one(p, xk);
+        worst = std::max(worst, std::abs(one.d - d[j]) / std::max(1.0, std::abs(d[j])));
+        worst_log = std::max(worst_log, std::abs(lp[j] - std::log1p(e[j])) / std::max(std::log1p(e[j]), 1e-300));
+        smallest_e = std::min(smallest_e, e[j]);
+      }
+    }
+    CHECK(smallest_e < 1e-8);  // the sweep reaches the ramp's tail, where 1 + e rounds
     CHECK(worst < 1e-14);
+    CHECK(worst_log < 1e-14);
   }
+  // log1p of tiny and edge arguments: relative accuracy where 1 + e rounds to 1
+  for (const double e : {1e-300, 1e-17, 3e-16, 1e-9, 0.5, 1.0}) CHECK(std::abs(internal::log1p_unit(e) - std::log1p(e)) <= 1e-15 * std::log1p(e));
+  CHECK(internal::log1p_unit(0.0) == 0.0);
 }
+#pragma GCC diagnostic pop
 
 TEST_CASE("limit_acceleration: inside the bound, alpha bracketed as documented", "[components][limits]") {
   Rng rng(1801);

@@ -272,3 +272,58 @@ TEST_CASE("obstacle, self and limit distance maps agree with finite differences"
     }
   }
 }
+
+TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule selects", "[world][components]") {
+  // The box pass screens whole links in one array pass; every pair the rule keeps (within the
+  // activation range and approaching, or within the forcing range) must still be there, in order,
+  // with the distance, rate and row of the exact surface query.
+  const RobotModel<7> panda = robots::panda();
+  Rng rng(405);
+  const ObstacleRepulsionParams op;
+  int kept = 0;
+  for (int t = 0; t < 40; ++t) {
+    World w;
+    for (int k = 0; k < 6; ++k) {
+      Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+      X.translation() = Eigen::Vector3d(uniform(rng, 0.1, 0.7), uniform(rng, -0.5, 0.5), uniform(rng, 0.0, 0.9));
+      X.linear() = Eigen::AngleAxisd(uniform(rng, -3, 3), random_mat<3, 1>(rng).normalized()).toRotationMatrix();
+      Obstacle o = k % 3 == 2 ? Obstacle::capsule(0.05, 0.2, X) : Obstacle::box(random_mat<3, 1>(rng, 0.02, 0.3), X);
+      if (k == 1) {  // a moving one: rates relative to its surface
+        o.v_WO = random_mat<3, 1>(rng, -0.5, 0.5);
+        o.w_WO = random_mat<3, 1>(rng, -1, 1);
+      }
+      w.add(o);
+    }
+    const Vec<7> q = panda.configuration_at(random_mat<7, 1>(rng, 0.0, 1.0)), qd = random_mat<7, 1>(rng, -1, 1);
+    TickKinematics<7> tick(panda);
+    tick.set_world(&w);
+    tick.update(q, qd);
+    ObstacleRepulsion<7> rep(panda, op);
+    rep.reserve(w);
+    rep.update(tick);
+    const PairBatch<7>& b = rep.pairs();
+    int k = 0;
+    double closest = std::numeric_limits<double>::infinity();
+    for (const Obstacle& o : w.obstacles()) {
+      for (int s = 0; s < static_cast<int>(panda.spheres.size()); ++s) {
+        const Eigen::Vector3d c = tick.sphere_center(s);
+        const PointDistance pd = o.distance(c);
+        const double x = pd.distance - panda.spheres[s].radius;
+        closest = std::min(closest, x);
+        const double xd = pd.normal.dot(tick.sphere_velocity(s) - o.velocity_at(c));
+        if (!(x < op.activation) || (!(xd < 0) && !(x < op.forcing_range))) continue;
+        REQUIRE(k < b.size());
+        CHECK(b.x(k) == Approx(x).margin(1e-12));
+        CHECK(b.xd(k) == Approx(xd).margin(1e-12));
+        Eigen::Matrix<double, 1, 7> row;
+        tick.project(pd.normal, s, row);
+        CHECK((b.row(k) - row).norm() < 1e-12);
+        ++k;
+      }
+    }
+    CHECK(k == b.size());
+    if (closest < op.activation) CHECK(rep.min_clearance() == Approx(closest).margin(1e-12));
+    kept += k;
+  }
+  CHECK(kept > 200);  // the scenes put many pairs in range
+}

@@ -1,4 +1,7 @@
-# Command-line tools.
+# Command-line tools; for this machine with FABRICS_NATIVE (top level).
+if(FABRICS_NATIVE)
+  add_compile_options(-march=native)
+endif()
 add_executable(fabrics-model-gen model_gen.cpp)
 target_link_libraries(fabrics-model-gen PRIVATE ${FABRICS_LIB})
 install(TARGETS fabrics-model-gen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

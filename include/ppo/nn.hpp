@@ -243,6 +243,18 @@ struct Volume {
   Index size() const { return c * d * h * w; }  ///< Elements per sample.
 };
 
+// Conv3d's register blocking (kBlock) and its default direct-path threshold depend on whether the
+// translation unit is built for AVX-512. So that one header never gives one class two meanings,
+// the class lives in an inline namespace named after that choice: units built with and without
+// AVX-512 get two distinct classes (ppo::isa_avx512::Conv3d, ppo::isa_portable::Conv3d), each
+// with one definition; users spell it ppo::Conv3d either way.
+#if defined(__AVX512F__)
+#define PPO_CONV_ISA_NAMESPACE isa_avx512
+#else
+#define PPO_CONV_ISA_NAMESPACE isa_portable
+#endif
+inline namespace PPO_CONV_ISA_NAMESPACE {
+
 // Conv3d's vectors never cross a call (their helpers are always inlined), so GCC's note that
 // their by-value ABI differs between AVX-512 and other builds does not apply.
 #pragma GCC diagnostic push
@@ -536,6 +548,8 @@ class Conv3d final : public Layer<S> {
   Index direct_min_batch_ = std::numeric_limits<Index>::max();
 #endif
 };
+
+}  // namespace PPO_CONV_ISA_NAMESPACE
 
 #pragma GCC diagnostic pop
 

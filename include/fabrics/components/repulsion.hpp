@@ -140,7 +140,12 @@ class ObstacleRepulsion : public BarrierPairs<N> {
 
   /// \throws Error on a bad parameter.
   ObstacleRepulsion(const RobotModel<N>& model, const Params& p)
-      : Base(p, "ObstacleRepulsionParams", static_cast<int>(model.spheres.size()) * 16), model_(&model) {}
+      : Base(p, "ObstacleRepulsionParams", static_cast<int>(model.spheres.size()) * 16), model_(&model) {
+    const int S = static_cast<int>(model.spheres.size());
+    radius_.resize(S);
+    for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
+    for (Eigen::ArrayXd* a : {&px_, &py_, &pz_, &x_}) a->resize(S);
+  }
   /// Room for every pair of \p world, so updates do not allocate.
   void reserve(const World& world) {
     this->reserve_pairs(static_cast<int>(model_->spheres.size()) * std::max<int>(1, static_cast<int>(world.size())));
@@ -152,7 +157,6 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     min_clearance_ = std::numeric_limits<double>::infinity();
     const World* world = tick.world();
     if (!world) return;
-    const RobotModel<N>& m = *model_;
     const double act = this->activation();
     for (const Obstacle& ob : world->obstacles()) {
       const Aabb box = ob.aabb();
@@ -161,18 +165,10 @@ class ObstacleRepulsion : public BarrierPairs<N> {
         const double reach = tick.link_radius(k) + act;
         if (box.squared_distance(tick.link_center(k)) > reach * reach) continue;  // broad phase: link
         const int s_begin = tick.kin.link_begin[k + 1], s_end = tick.kin.link_begin[k + 2];
-        for (int s = s_begin; s < s_end; ++s) {
-          const Eigen::Vector3d c = tick.sphere_center(s);
-          const double r = m.spheres[s].radius;
-          if (box.squared_distance(c) > (r + act) * (r + act)) continue;  // broad phase: sphere
-          const Eigen::Vector3d rel = tick.sphere_velocity(s) - ob.velocity_at(c);
-          const SurfaceQuery sq = ob.surface(c, rel, r + act);  // normal and curvature only in range
-          const double x = sq.distance - r;
-          min_clearance_ = std::min(min_clearance_, x);
-          if (!sq.full) continue;
-          const int row = this->add(x, sq.normal.dot(rel), sq.normal.dot(tick.sphere_accel(s)) + sq.curvature);
-          if (row >= 0) tick.project(sq.normal, s, this->row(row));
-        }
+        if (ob.type == ShapeType::kBox)
+          add_box_pairs(tick, ob, s_begin, s_end);
+        else
+          add_pairs(tick, ob, box, s_begin, s_end);
       }
     }
   }
@@ -187,7 +183,70 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   [[nodiscard]] double min_clearance() const { return min_clearance_; }
 
  private:
+  /// Offers the pair of sphere \p s and \p ob whose surface query is \p sq.
+  void offer(const TickKinematics<N>& tick, int s, const SurfaceQuery& sq, const Eigen::Vector3d& rel) {
+    const double x = sq.distance - model_->spheres[s].radius;
+    const int row = this->add(x, sq.normal.dot(rel), sq.normal.dot(tick.sphere_accel(s)) + sq.curvature);
+    if (row >= 0) tick.project(sq.normal, s, this->row(row));
+  }
+  /// Any shape: each sphere screened by the obstacle's bounding box, then queried.
+  void add_pairs(const TickKinematics<N>& tick, const Obstacle& ob, const Aabb& box, int s_begin, int s_end) {
+    const double act = this->activation();
+    for (int s = s_begin; s < s_end; ++s) {
+      const Eigen::Vector3d c = tick.sphere_center(s);
+      const double r = model_->spheres[s].radius;
+      if (box.squared_distance(c) > (r + act) * (r + act)) continue;  // broad phase: sphere
+      const Eigen::Vector3d rel = tick.sphere_velocity(s) - ob.velocity_at(c);
+      const SurfaceQuery sq = ob.surface(c, rel, r + act);  // normal and curvature only in range
+      min_clearance_ = std::min(min_clearance_, sq.distance - r);
+      if (sq.full) offer(tick, s, sq, rel);
+    }
+  }
+  /// Boxes: the signed distances of a link's spheres in one pass in the box frame (q = |p| − h,
+  /// d = ‖max(q, 0)‖ + min(max qₖ, 0); a plain loop the compiler vectorises), the normal and
+  /// curvature only for the spheres in range, from the same box-frame points.
+  void add_box_pairs(const TickKinematics<N>& tick, const Obstacle& ob, int s_begin, int s_end) {
+    const int n = s_end - s_begin;
+    const double act = this->activation();
+    const Eigen::Matrix3d& R = ob.X_WO.linear();
+    const Eigen::Vector3d& t = ob.X_WO.translation();
+    const double r00 = R(0, 0), r10 = R(1, 0), r20 = R(2, 0), r01 = R(0, 1), r11 = R(1, 1), r21 = R(2, 1), r02 = R(0, 2),
+                 r12 = R(1, 2), r22 = R(2, 2);
+    const double tx = t.x(), ty = t.y(), tz = t.z(), hx = 0.5 * ob.size.x(), hy = 0.5 * ob.size.y(), hz = 0.5 * ob.size.z();
+    const auto& C = tick.kin.sphere_centers;
+    const double* cx = C.col(0).data() + s_begin;
+    const double* cy = C.col(1).data() + s_begin;
+    const double* cz = C.col(2).data() + s_begin;
+    const double* rad = radius_.data() + s_begin;
+    double* px = px_.data();
+    double* py = py_.data();
+    double* pz = pz_.data();
+    double* x = x_.data();
+    for (int i = 0; i < n; ++i) {
+      const double dx = cx[i] - tx, dy = cy[i] - ty, dz = cz[i] - tz;
+      const double lx = r00 * dx + r10 * dy + r20 * dz, ly = r01 * dx + r11 * dy + r21 * dz, lz = r02 * dx + r12 * dy + r22 * dz;
+      const double qx = std::abs(lx) - hx, qy = std::abs(ly) - hy, qz = std::abs(lz) - hz;
+      const double ox = qx > 0 ? qx : 0.0, oy = qy > 0 ? qy : 0.0, oz = qz > 0 ? qz : 0.0;
+      const double qm = qx > qy ? (qx > qz ? qx : qz) : (qy > qz ? qy : qz);
+      px[i] = lx;
+      py[i] = ly;
+      pz[i] = lz;
+      x[i] = std::sqrt(ox * ox + oy * oy + oz * oz) + (qm < 0 ? qm : 0.0) - rad[i];
+    }
+    const bool moving = ob.is_moving();
+    for (int i = 0; i < n; ++i) {
+      if (x[i] < min_clearance_) min_clearance_ = x[i];
+      if (!(x[i] < act)) continue;
+      const int s = s_begin + i;
+      Eigen::Vector3d rel = tick.sphere_velocity(s);
+      if (moving) rel -= ob.velocity_at(tick.sphere_center(s));
+      offer(tick, s, ob.surface_local(Eigen::Vector3d(px[i], py[i], pz[i]), rel), rel);
+    }
+  }
+
   const RobotModel<N>* model_;
+  Eigen::ArrayXd radius_;        // sphere radii, model order
+  Eigen::ArrayXd px_, py_, pz_, x_;  // scratch of the box pass: box-frame centres, distances
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };
 

@@ -56,13 +56,12 @@ struct ClearanceGuardData {
 };
 
 namespace internal {
-/// Pair \p k of \p batch as a guard constraint, if it could not stop p.margin clear (see guard_gather).
+/// Pair \p k of \p batch as a guard constraint, if it could not stop p.margin clear (see
+/// guard_gather); \p capacity = Σⱼ|Jⱼ| bound ⱼ and \p n2 = ‖J‖² of its row.
 template <int N>
-void guard_gather_one(ClearanceGuardData<N>& data, const PairBatch<N>& batch, int k, double dt, const Vec<N>& bound, const GuardParams& p) {
-  const auto J = batch.row(k);
+void guard_gather_one(ClearanceGuardData<N>& data, const PairBatch<N>& batch, int k, double capacity, double n2, double dt,
+                      const GuardParams& p) {
   const double x = batch.x(k), xd = batch.xd(k);
-  const double capacity = J.cwiseAbs().dot(bound.transpose());
-  const double n2 = J.squaredNorm();
   if (!(capacity > 1e-9) || !(n2 > 1e-12)) return;  // a pair no joint can move
   const double brake = p.brake_fraction * capacity;
   const double v_in = std::max(0.0, -xd);  // cheap rejection: can stop from this speed with a step to spare
@@ -74,12 +73,26 @@ void guard_gather_one(ClearanceGuardData<N>& data, const PairBatch<N>& batch, in
 /// Gathers the pairs of \p batch that could not stop p.margin clear braking at
 /// p.brake_fraction · Σⱼ|Jⱼ| \p bound ⱼ from their present rate (pairs no joint can move are
 /// skipped): each becomes J q̈ ≥ −brake_limit(x − margin, −ẋ) − J̇q̇. Approaching pairs are gathered
-/// first, then the others (the projections visit them in that order).
+/// first, then the others (the projections visit them in that order). Every row's capacity and
+/// ‖J‖² come from column passes over the batch (its contiguous joint columns), in the batch's
+/// scratch arrays, which are free between evaluations.
 template <int N>
 void guard_gather(ClearanceGuardData<N>& data, const PairBatch<N>& batch, double dt, const Vec<N>& bound, const GuardParams& p) {
+  const int n = batch.size();
+  if (n == 0) return;
+  auto s = batch.scratch();
+  auto capacity = s.s0.head(n);
+  auto n2 = s.s1.head(n);
+  const auto J = batch.J();
+  capacity = J.col(0).array().abs() * bound[0];
+  n2 = J.col(0).array().square();
+  for (int j = 1; j < N; ++j) {
+    capacity += J.col(j).array().abs() * bound[j];
+    n2 += J.col(j).array().square();
+  }
   for (int pass = 0; pass < 2; ++pass)
-    for (int k = 0; k < batch.size(); ++k)
-      if ((batch.xd(k) < 0) == (pass == 0)) internal::guard_gather_one(data, batch, k, dt, bound, p);
+    for (int k = 0; k < n; ++k)
+      if ((batch.xd(k) < 0) == (pass == 0)) internal::guard_gather_one(data, batch, k, capacity[k], n2[k], dt, p);
 }
 
 /// Moves \p qdd onto the gathered half-spaces by alternating projections (Euclidean, joint space),

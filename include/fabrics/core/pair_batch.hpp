@@ -96,7 +96,8 @@ class PairBatch : public SoaBatchTag {
   }
 
   /// Adds Aᵀ diag(w) A, Aᵀ a and Aᵀ b (w, a, b: arrays over the batch) into M, va and vb.
-  /// The metric is accumulated as N(N+1)/2 column dot products (the columns are contiguous).
+  /// The metric is accumulated as N(N+1)/2 column dot products (the columns are contiguous; a
+  /// blocked GEMM was slower at these sizes).
   template <class WArr, class AArr, class BArr>
   void pull_back(const WArr& w, const AArr& a, const BArr& b, Mat<N, N>& M, Vec<N>& va, Vec<N>& vb) const {
     const int n = size_;
@@ -132,19 +133,127 @@ class PairBatch : public SoaBatchTag {
 using BarrierTerm = Term<BarrierGeometry, BarrierEnergy>;
 
 namespace internal {
-/// ψ′(x) of \p p over an array (no cutoff applied), in \p out; \p e gets exp(−|z|) of the ramp.
-template <class XArr>
-inline void barrier_derivative(const BarrierParams& p, const XArr& x, Eigen::ArrayXd& out, Eigen::ArrayXd& e) {
-  const int n = static_cast<int>(x.size());
-  auto xe = x.max(p.floor);
-  out.head(n) = -p.barrier_gain * xe.square().inverse();
-  if (p.relu_gain != 0.0) {
-    auto z = -p.sharpness * (xe - p.offset);
-    e.head(n) = (-z.abs()).exp();
-    auto en = e.head(n);
-    out.head(n) -= p.relu_gain * (z >= 0).select((1.0 + en).inverse(), en / (1.0 + en));
+/// The barrier kernels below are written once over a lane type L: Eigen's widest double packet
+/// of the build (SSE2: 2 lanes, AVX: 4, AVX-512: 8) for the body of a batch, double for its tail.
+/// Masks come from comparisons and select values, so the code has no branches. They live in an
+/// ISA-named inline namespace: translation units built for different instruction sets get
+/// differently named kernels (one definition each), and every lane computes the same formulas.
+#if defined(__AVX512F__)
+#define FABRICS_SIMD_NAMESPACE simd_avx512
+#elif defined(__AVX__)
+#define FABRICS_SIMD_NAMESPACE simd_avx
+#elif defined(__SSE2__) || defined(_M_X64)
+#define FABRICS_SIMD_NAMESPACE simd_sse2
+#else
+#define FABRICS_SIMD_NAMESPACE simd_scalar
+#endif
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wignored-attributes"  // packet types (__m128d, ...) as template arguments
+#endif
+inline namespace FABRICS_SIMD_NAMESPACE {
+namespace ep = Eigen::internal;
+/// The packet of the build.
+using DoublePacket = ep::packet_traits<double>::type;
+/// Lanes of DoublePacket.
+constexpr int kDoubleLanes = ep::packet_traits<double>::size;
+
+/// exp(−|z|) and ψ′ of a barrier on lanes of distances \p x (no cutoff applied): the ramp's
+/// z = −α(max(x, x_min) − x₀), e = exp(−|z|), ψ′ = −k_b/xₑ² − k_r σ(z) with σ(z) = 1/(1 + e) for
+/// z ≥ 0 and e/(1 + e) below (as BarrierPotential::derivative).
+template <class L>
+struct BarrierLanes {
+  L xe, z, e, d;
+  BarrierLanes(const BarrierParams& p, const L& x) {
+    const L one = ep::pset1<L>(1.0);
+    xe = ep::pmax(x, ep::pset1<L>(p.floor));
+    z = ep::pmul(ep::pset1<L>(-p.sharpness), ep::psub(xe, ep::pset1<L>(p.offset)));
+    e = ep::pexp(ep::pnegate(ep::pabs(z)));
+    const L sigma = ep::pdiv(ep::pselect(ep::pcmp_le(ep::pzero(x), z), one, e), ep::padd(one, e));
+    d = ep::psub(ep::pnegate(ep::pdiv(ep::pset1<L>(p.barrier_gain), ep::pmul(xe, xe))), ep::pmul(ep::pset1<L>(p.relu_gain), sigma));
   }
+};
+/// log1p(e) for e in [0, 1] from log alone: log(u) − ((u − 1) − e)/u with u = 1 + e, the first-order
+/// correction of the rounding of 1 + e (within a few ulp of std::log1p, also where 1 + e rounds to 1).
+template <class L>
+inline L log1p_unit(const L& e) {
+  const L u = ep::padd(ep::pset1<L>(1.0), e);
+  return ep::psub(ep::plog(u), ep::pdiv(ep::psub(ep::psub(u, ep::pset1<L>(1.0)), e), u));
 }
+/// Runs \p body(i, lanes) over [0, n): packets of kDoubleLanes, then single doubles.
+template <class Body>
+inline void for_lanes(int n, Body&& body) {
+  int i = 0;
+  for (; i + kDoubleLanes <= n; i += kDoubleLanes) body(i, DoublePacket());
+  for (; i < n; ++i) body(i, 0.0);
+}
+/// Loads lanes of type L from \p p.
+template <class L>
+inline L load(const double* p) {
+  return ep::ploadu<L>(p);
+}
+/// Stores lanes \p v to \p p.
+template <class L>
+inline void store(double* p, const L& v) {
+  ep::pstoreu(p, v);
+}
+/// Sum of the lanes.
+inline double lanes_sum(const DoublePacket& v) { return ep::predux(v); }
+/// A double's own value (the tail's "sum").
+inline double lanes_sum(double v) { return v; }
+
+/// The barrier term's per-pair scalars over a batch: metric w, energy force fₑ + wJ̇q̇, geometry
+/// w(h₂ + J̇q̇), from distances x, rates ẋ and curvature terms c; returns Σ w ẋ² (= 2Lₑ).
+inline double barrier_term_scalars(const BarrierParams& P, const BarrierEnergy& E, int n, const double* x, const double* xd,
+                                   const double* c, double* w, double* fe, double* g) {
+  double twice_L = 0;
+  for_lanes(n, [&](int i, auto tag) {
+    using L = decltype(tag);
+    const L zero = ep::pzero(tag);
+    const L xi = load<L>(x + i), vi = load<L>(xd + i), ci = load<L>(c + i);
+    const L v2 = ep::pmul(vi, vi);
+    // energy: w = k(1/xₑ − 1/x_c) while approaching inside the cutoff, fₑ = −k ẋ²/(2xₑ²) above the floor
+    const L xe = ep::pmax(xi, ep::pset1<L>(E.floor()));
+    const L inv = ep::pdiv(ep::pset1<L>(1.0), xe);
+    const L ic = ep::pset1<L>(E.inv_cutoff());
+    const L on = ep::pand(ep::pcmp_lt(vi, zero), ep::pcmp_lt(ic, inv));
+    const L wi = ep::pand(on, ep::pmul(ep::pset1<L>(E.gain()), ep::psub(inv, ic)));
+    const L fi = ep::pmul(ep::pmul(ep::pmul(ep::pset1<L>(-0.5 * E.gain()), v2), inv), inv);
+    const L f_on = ep::pand(ep::pand(on, ep::pcmp_lt(ep::pset1<L>(E.floor()), xi)), fi);
+    // geometry h₂ = ẋ² ψ′(x) (ψ′ = 0 beyond the geometry's cutoff)
+    const BarrierLanes<L> b(P, xi);
+    const L h = ep::pand(ep::pcmp_lt(xi, ep::pset1<L>(P.cutoff)), ep::pmul(v2, b.d));
+    store(w + i, wi);
+    store(fe + i, ep::padd(f_on, ep::pmul(wi, ci)));
+    store(g + i, ep::pmul(wi, ep::padd(h, ci)));
+    twice_L += lanes_sum(ep::pmul(wi, v2));
+  });
+  return twice_L;
+}
+
+/// The forcing barrier over a batch: ψ′ (0 beyond the cutoff) into \p d; returns Σ ψ (each ψ shifted
+/// by \p psi_cutoff so it is 0 at the cutoff, tangent-line continued below the floor).
+inline double barrier_potential_scalars(const BarrierParams& P, double psi_cutoff, int n, const double* x, double* d) {
+  double psi = 0;
+  for_lanes(n, [&](int i, auto tag) {
+    using L = decltype(tag);
+    const L zero = ep::pzero(tag);
+    const L xi = load<L>(x + i);
+    const BarrierLanes<L> b(P, xi);
+    const L fl = ep::pset1<L>(P.floor);
+    const L ramp = ep::pmul(ep::pset1<L>(P.relu_gain / P.sharpness), ep::padd(ep::pmax(b.z, zero), log1p_unit(b.e)));
+    const L below = ep::pand(ep::pcmp_lt(xi, fl), ep::pmul(b.d, ep::psub(xi, fl)));  // tangent line below the floor
+    const L p = ep::padd(ep::padd(ep::pdiv(ep::pset1<L>(P.barrier_gain), b.xe), ramp), below);
+    const L in = ep::pcmp_lt(xi, ep::pset1<L>(P.cutoff));
+    store(d + i, ep::pand(in, b.d));
+    psi += lanes_sum(ep::pand(in, ep::psub(p, ep::pset1<L>(psi_cutoff))));
+  });
+  return psi;
+}
+}  // namespace FABRICS_SIMD_NAMESPACE
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
 }  // namespace internal
 
 /// pull(batch, BarrierTerm): the barrier geometry and energy of every pair of a PairBatch, in one
@@ -161,26 +270,10 @@ class PullBarrierBatchExpr : public GeometryExpr<PullBarrierBatchExpr<MapS, Term
     const auto& b = map_;
     const int n = b.size();
     if (n == 0) return;
-    const BarrierEnergy& E = term_.energy();
-    const BarrierParams& P = term_.geometry().potential().params();
     auto s = b.scratch();
-    const auto x = b.x(), xd = b.xd(), c = b.jdot_qdot();
-    // energy: w = k(1/xₑ − 1/x_c) while approaching inside the cutoff, fₑ = −k ẋ²/(2xₑ²) above the floor
-    auto xe = x.max(E.floor());
-    auto inv = xe.inverse();
-    auto on = (xd < 0.0) && (inv > E.inv_cutoff());
-    auto w = s.s0.head(n);
-    w = on.select(E.gain() * (inv - E.inv_cutoff()), 0.0);
-    ws.L += 0.5 * (w * xd.square()).sum();
-    // geometry h₂ = ẋ² ψ′(x) (ψ′ = 0 beyond the geometry's cutoff)
-    internal::barrier_derivative(P, x, s.s1, s.s2);
-    auto h = s.s1.head(n);
-    h = (x < P.cutoff).select(xd.square() * h, 0.0);
-    auto fe = s.s2.head(n);
-    fe = (on && (x > E.floor())).select(-0.5 * E.gain() * xd.square() * inv.square(), 0.0) + w * c;
-    auto g = s.s3.head(n);
-    g = w * (h + c);
-    b.pull_back(w, fe, g, ws.M, ws.f_e, ws.g);
+    ws.L += 0.5 * internal::barrier_term_scalars(term_.geometry().potential().params(), term_.energy(), n, b.x().data(),
+                                                 b.xd().data(), b.jdot_qdot().data(), s.s0.data(), s.s1.data(), s.s2.data());
+    b.pull_back(s.s0.head(n), s.s1.head(n), s.s2.head(n), ws.M, ws.f_e, ws.g);
   }
 
  private:
@@ -201,24 +294,9 @@ class PullBarrierBatchPotentialExpr : public PotentialExpr<PullBarrierBatchPoten
     const auto& b = map_;
     const int n = b.size();
     if (n == 0) return;
-    const BarrierParams& P = pot_.params();
     auto s = b.scratch();
-    const auto x = b.x();
-    auto xe = x.max(P.floor);
-    auto d = s.s0.head(n);
-    internal::barrier_derivative(P, x, s.s0, s.s1);
-    auto psi = s.s2.head(n);
-    psi = P.barrier_gain * xe.inverse();
-    if (P.relu_gain != 0.0) {
-      auto z = -P.sharpness * (xe - P.offset);
-      psi += (P.relu_gain / P.sharpness) * (z.max(0.0) + s.s1.head(n).log1p());
-    }
-    psi += (x < P.floor).select(d * (x - P.floor), 0.0);  // tangent-line continuation below the floor
-    auto in = x < P.cutoff;
-    psi = in.select(psi - pot_.cutoff_value(), 0.0);
-    d = in.select(d, 0.0);
-    ws.psi += psi.sum();
-    ws.dpsi.noalias() += b.J().transpose() * d.matrix();
+    ws.psi += internal::barrier_potential_scalars(pot_.params(), pot_.cutoff_value(), n, b.x().data(), s.s0.data());
+    ws.dpsi.noalias() += b.J().transpose() * s.s0.head(n).matrix();
   }
 
  private:

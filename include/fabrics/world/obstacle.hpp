@@ -152,6 +152,10 @@ struct Obstacle {
   /// beyond \p within costs only signed_distance()).
   [[nodiscard]] SurfaceQuery surface(const Eigen::Vector3d& p_W, const Eigen::Vector3d& v_W,
                                      double within = std::numeric_limits<double>::infinity()) const;
+  /// surface() of the point \p p given in the obstacle frame (X_WO⁻¹ p_W), for callers that
+  /// transformed a batch of points already; \p v_W and the result's normal stay in the world frame.
+  [[nodiscard]] SurfaceQuery surface_local(const Eigen::Vector3d& p, const Eigen::Vector3d& v_W,
+                                           double within = std::numeric_limits<double>::infinity()) const;
 
  private:
   /// World point \p p_W in the obstacle frame.
@@ -291,8 +295,42 @@ inline PointDistance Obstacle::local_distance(const Eigen::Vector3d& p) const {
 }
 
 inline SurfaceQuery Obstacle::surface(const Eigen::Vector3d& p_W, const Eigen::Vector3d& v_W, double within) const {
+  return surface_local(to_local(p_W), v_W, within);
+}
+
+inline SurfaceQuery Obstacle::surface_local(const Eigen::Vector3d& p, const Eigen::Vector3d& v_W, double within) const {
   SurfaceQuery out;
-  const Eigen::Vector3d p = to_local(p_W);
+  if (type == ShapeType::kBox) {  // local_distance's values without forming the Hessian: vᵀ∇²d v directly
+    const Eigen::Vector3d h = 0.5 * size;
+    const Eigen::Vector3d q = p.cwiseAbs() - h;
+    int k;
+    const double qmax = q.maxCoeff(&k);
+    if (!(qmax > 0)) {  // inside: the nearest face, flat
+      out.distance = qmax;
+      if (!(out.distance < within)) return out;
+      out.normal = X_WO.linear().col(k) * (p[k] >= 0 ? 1.0 : -1.0);
+      out.full = true;
+      return out;
+    }
+    const Eigen::Vector3d diff = p - p.cwiseMax(-h).cwiseMin(h);
+    out.distance = diff.norm();
+    if (!(out.distance < within)) return out;
+    const Eigen::Vector3d n = diff / out.distance;
+    const Eigen::Vector3d v = X_WO.linear().transpose() * v_W;
+    int outside = 0;
+    double along_faces = 0;  // Σ v_k² over the axes the point is within (∇²d removes them)
+    for (int a = 0; a < 3; ++a) {
+      if (q[a] > 0)
+        ++outside;
+      else
+        along_faces += v[a] * v[a];
+    }
+    const double nv = n.dot(v);
+    out.curvature = outside == 1 ? 0.0 : (v.squaredNorm() - nv * nv - along_faces) / out.distance;  // a face is flat
+    out.normal = X_WO.linear() * n;
+    out.full = true;
+    return out;
+  }
   if (within < std::numeric_limits<double>::infinity()) {
     out.distance = local_value(p);
     if (!(out.distance < within)) return out;
