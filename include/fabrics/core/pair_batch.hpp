@@ -14,6 +14,7 @@
 #include <fabrics/core/expressions.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 namespace fabrics {
 
@@ -158,6 +159,39 @@ using DoublePacket = ep::packet_traits<double>::type;
 /// Lanes of DoublePacket.
 constexpr int kDoubleLanes = ep::packet_traits<double>::size;
 
+/// e^x for x ≤ 0 (x below −708 is taken as −708: e^x ≈ 3e-308 instead of an underflow to 0).
+/// The tail's doubles use std::exp. SSE2-only builds have their own kernel, because Eigen's pexp
+/// there emulates the rounding instructions SSE2 lacks (about 6 ns a value): x = n ln2 + r with n
+/// rounded by the 1.5·2⁵² trick, |r| ≤ ln2/2, e^r by its Taylor series to degree 12 (truncation
+/// below 2.5e-16 relative) and 2ⁿ written into the exponent bits with 64-bit integer lanes.
+/// Wider instruction sets use Eigen's pexp.
+inline double exp_nonpositive(double x) { return std::exp(x); }
+#if defined(EIGEN_VECTORIZE_SSE2) && !defined(EIGEN_VECTORIZE_AVX)
+inline __m128d exp_nonpositive(__m128d x) {
+  x = _mm_max_pd(x, _mm_set1_pd(-708.0));
+  const __m128d magic = _mm_set1_pd(6755399441055744.0);  // 1.5 · 2⁵²
+  const __m128d t = _mm_add_pd(_mm_mul_pd(x, _mm_set1_pd(1.4426950408889634)), magic);
+  const __m128d n = _mm_sub_pd(t, magic);  // round(x / ln2)
+  __m128d r = _mm_sub_pd(x, _mm_mul_pd(n, _mm_set1_pd(0.693147180369123816490)));  // Cody–Waite: ln2 high part (exact n·ln2_hi)
+  r = _mm_sub_pd(r, _mm_mul_pd(n, _mm_set1_pd(1.90821492927058770002e-10)));      // and low part
+  // e^r = Σₖ rᵏ/k!, k ≤ 12, by Estrin's scheme (a short dependency chain, so consecutive packets overlap)
+  auto c = [](double v) { return _mm_set1_pd(v); };
+  auto fma = [](__m128d a, __m128d b, __m128d d) { return _mm_add_pd(_mm_mul_pd(a, b), d); };  // a·b + d
+  const __m128d r2 = _mm_mul_pd(r, r), r4 = _mm_mul_pd(r2, r2), r8 = _mm_mul_pd(r4, r4);
+  const __m128d a0 = fma(r, c(1.0), c(1.0)), a1 = fma(r, c(1.0 / 6), c(1.0 / 2)), a2 = fma(r, c(1.0 / 120), c(1.0 / 24)),
+                a3 = fma(r, c(1.0 / 5040), c(1.0 / 720)), a4 = fma(r, c(1.0 / 362880), c(1.0 / 40320)),
+                a5 = fma(r, c(1.0 / 39916800), c(1.0 / 3628800));
+  const __m128d b0 = fma(a1, r2, a0), b1 = fma(a3, r2, a2), b2 = fma(a5, r2, a4);
+  const __m128d d0 = fma(b1, r4, b0), d1 = fma(c(1.0 / 479001600), r4, b2);
+  const __m128d p = fma(d1, r8, d0);
+  const __m128i ni = _mm_sub_epi64(_mm_castpd_si128(t), _mm_castpd_si128(magic));  // n as a 64-bit integer
+  const __m128i two_n = _mm_slli_epi64(_mm_add_epi64(ni, _mm_set1_epi64x(1023)), 52);
+  return _mm_mul_pd(p, _mm_castsi128_pd(two_n));
+}
+#elif defined(EIGEN_VECTORIZE)
+inline DoublePacket exp_nonpositive(const DoublePacket& x) { return ep::pexp(x); }
+#endif
+
 /// exp(−|z|) and ψ′ of a barrier on lanes of distances \p x (no cutoff applied): the ramp's
 /// z = −α(max(x, x_min) − x₀), e = exp(−|z|), ψ′ = −k_b/xₑ² − k_r σ(z) with σ(z) = 1/(1 + e) for
 /// z ≥ 0 and e/(1 + e) below (as BarrierPotential::derivative).
@@ -168,17 +202,27 @@ struct BarrierLanes {
     const L one = ep::pset1<L>(1.0);
     xe = ep::pmax(x, ep::pset1<L>(p.floor));
     z = ep::pmul(ep::pset1<L>(-p.sharpness), ep::psub(xe, ep::pset1<L>(p.offset)));
-    e = ep::pexp(ep::pnegate(ep::pabs(z)));
+    e = exp_nonpositive(ep::pnegate(ep::pabs(z)));
     const L sigma = ep::pdiv(ep::pselect(ep::pcmp_le(ep::pzero(x), z), one, e), ep::padd(one, e));
     d = ep::psub(ep::pnegate(ep::pdiv(ep::pset1<L>(p.barrier_gain), ep::pmul(xe, xe))), ep::pmul(ep::pset1<L>(p.relu_gain), sigma));
   }
 };
-/// log1p(e) for e in [0, 1] from log alone: log(u) − ((u − 1) − e)/u with u = 1 + e, the first-order
-/// correction of the rounding of 1 + e (within a few ulp of std::log1p, also where 1 + e rounds to 1).
+/// log1p(e) for e in [0, 1] by arithmetic alone: 2 atanh(s) = 2(s + s³/3 + … + s¹⁹/19) with
+/// s = e/(2 + e), or ln 2 + 2 atanh((e − 1)/(e + 3)) above √2 − 1, so |s| ≤ 0.172 and the series
+/// is truncated below 1e-17 relative. No 1 + e is formed, so small e keeps its relative accuracy.
 template <class L>
 inline L log1p_unit(const L& e) {
-  const L u = ep::padd(ep::pset1<L>(1.0), e);
-  return ep::psub(ep::plog(u), ep::pdiv(ep::psub(ep::psub(u, ep::pset1<L>(1.0)), e), u));
+  const L hi = ep::pcmp_lt(ep::pset1<L>(0.41421356237309503), e);
+  const L s = ep::pdiv(ep::pselect(hi, ep::psub(e, ep::pset1<L>(1.0)), e), ep::padd(e, ep::pselect(hi, ep::pset1<L>(3.0), ep::pset1<L>(2.0))));
+  // Σₖ s²ᵏ/(2k + 1), k ≤ 9, by Estrin's scheme in t = s²
+  auto c = [](double v) { return ep::pset1<L>(v); };
+  auto fma = [](const L& a, const L& b, const L& d) { return ep::padd(ep::pmul(a, b), d); };  // a·b + d
+  const L t = ep::pmul(s, s), t2 = ep::pmul(t, t), t4 = ep::pmul(t2, t2), t8 = ep::pmul(t4, t4);
+  const L a0 = fma(t, c(1.0 / 3), c(1.0)), a1 = fma(t, c(1.0 / 7), c(1.0 / 5)), a2 = fma(t, c(1.0 / 11), c(1.0 / 9)),
+          a3 = fma(t, c(1.0 / 15), c(1.0 / 13)), a4 = fma(t, c(1.0 / 19), c(1.0 / 17));
+  const L b0 = fma(a1, t2, a0), b1 = fma(a3, t2, a2);
+  const L p = fma(a4, t8, fma(b1, t4, b0));
+  return ep::padd(ep::pmul(ep::pmul(ep::pset1<L>(2.0), s), p), ep::pand(hi, ep::pset1<L>(0.69314718055994531)));
 }
 /// Runs \p body(i, lanes) over [0, n): packets of kDoubleLanes, then single doubles.
 template <class Body>
