@@ -148,6 +148,40 @@ void BM_PandaStepParts(benchmark::State& st) {
 }
 BENCHMARK(BM_PandaStepParts)->Arg(0)->Arg(1)->Arg(2)->ArgName("part");
 
+// The (Mₑ + αI) limiter alone (control/limits.hpp) on the metric and force of the replayed
+// states (Panda 0 and 10 boxes, UR5e 10 boxes): a Cholesky solve where the fabric's acceleration is
+// inside the bound, the eigen-decomposition and bisection where it is not ("limiting").
+template <int N>
+void limiter(benchmark::State& st, const RobotModel<N>& model, const World& world) {
+  FabricController<N> fabric(model);
+  const std::vector<FabricState<N>> states = rollout(fabric, model, world);
+  std::vector<std::pair<Mat<N, N>, Vec<N>>> mf;
+  for (const FabricState<N>& s : states) {
+    (void)fabric.step(s, 1.0 / 60.0);  // evaluates at s: its workspace is the metric and force there
+    mf.emplace_back(fabric.workspace().M, fabric.workspace().f);
+  }
+  const Vec<N> bound = acceleration_bound(model, 1.0 / 60.0);
+  size_t i = 0;
+  double limited = 0;
+  for (auto _ : st) {
+    const LimitedAcceleration<N> r = limit_acceleration(mf[i].first, mf[i].second, bound);
+    benchmark::DoNotOptimize(r.qdd.data());
+    limited += r.alpha > 0;
+    if (++i == mf.size()) i = 0;
+  }
+  st.counters["limiting"] = benchmark::Counter(limited, benchmark::Counter::kAvgIterations);
+}
+void BM_PandaLimiter(benchmark::State& st) {
+  static const RobotModel<7> panda = robots::panda();
+  limiter<7>(st, panda, boxes(static_cast<int>(st.range(0)), 11));
+}
+BENCHMARK(BM_PandaLimiter)->Arg(0)->Arg(10)->ArgName("obstacles");
+void BM_UR5eLimiter(benchmark::State& st) {
+  static const RobotModel<6> ur5e = robots::ur5e();
+  limiter<6>(st, ur5e, boxes(static_cast<int>(st.range(0)), 12));
+}
+BENCHMARK(BM_UR5eLimiter)->Arg(0)->Arg(10)->ArgName("obstacles");
+
 // Simulator step of the Panda at 1 kHz: computed-torque tracking (RNEA) + ABA + integration, without
 // the collision monitor.
 void BM_PandaSimStep(benchmark::State& st) {

@@ -217,6 +217,9 @@ TEST_CASE("obstacle, self and limit distance maps agree with finite differences"
   LimitRepulsionParams lp;
   lp.activation = 10.0;
   lp.forcing_range = 10.0;
+  // the pairs in the order found, so row k is the same pair at q ± h q̇ (a rate changing sign
+  // between the samples would move it between the approaching and receding groups)
+  op.approaching_first = sp.approaching_first = lp.approaching_first = false;
   EeAttractorParams ep;
   ep.point_offset = 0.1;
   struct Maps {  // the components' task maps over one shared kinematics pass
@@ -275,8 +278,9 @@ TEST_CASE("obstacle, self and limit distance maps agree with finite differences"
 
 TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule selects", "[world][components]") {
   // The box pass screens whole links in one array pass; every pair the rule keeps (within the
-  // activation range and approaching, or within the forcing range) must still be there, in order,
-  // with the distance, rate and row of the exact surface query.
+  // activation range and approaching, or within the forcing range) must still be there, the
+  // approaching ones first, each group in order, with the distance, rate and row of the exact
+  // surface query.
   const RobotModel<7> panda = robots::panda();
   Rng rng(405);
   const ObstacleRepulsionParams op;
@@ -302,7 +306,11 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
     rep.reserve(w);
     rep.update(tick);
     const PairBatch<7>& b = rep.pairs();
-    int k = 0;
+    struct Want {
+      double x, xd;
+      Eigen::Matrix<double, 1, 7> row;
+    };
+    std::vector<Want> approaching, away;  // the batch lists the approaching pairs first, each group in order
     double closest = std::numeric_limits<double>::infinity();
     for (const Obstacle& o : w.obstacles()) {
       for (int s = 0; s < static_cast<int>(panda.spheres.size()); ++s) {
@@ -312,18 +320,21 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
         closest = std::min(closest, x);
         const double xd = pd.normal.dot(tick.sphere_velocity(s) - o.velocity_at(c));
         if (!(x < op.activation) || (!(xd < 0) && !(x < op.forcing_range))) continue;
-        REQUIRE(k < b.size());
-        CHECK(b.x(k) == Approx(x).margin(1e-12));
-        CHECK(b.xd(k) == Approx(xd).margin(1e-12));
-        Eigen::Matrix<double, 1, 7> row;
-        tick.project(pd.normal, s, row);
-        CHECK((b.row(k) - row).norm() < 1e-12);
-        ++k;
+        Want want{x, xd, {}};
+        tick.project(pd.normal, s, want.row);
+        (xd < 0 ? approaching : away).push_back(want);
       }
     }
-    CHECK(k == b.size());
+    REQUIRE(b.size() == static_cast<int>(approaching.size() + away.size()));
+    CHECK(b.approach_end() == static_cast<int>(approaching.size()));
+    approaching.insert(approaching.end(), away.begin(), away.end());
+    for (int k = 0; k < b.size(); ++k) {
+      CHECK(b.x(k) == Approx(approaching[k].x).margin(1e-12));
+      CHECK(b.xd(k) == Approx(approaching[k].xd).margin(1e-12));
+      CHECK((b.row(k) - approaching[k].row).norm() < 1e-12);
+    }
     if (closest < op.activation) CHECK(rep.min_clearance() == Approx(closest).margin(1e-12));
-    kept += k;
+    kept += b.size();
   }
   CHECK(kept > 200);  // the scenes put many pairs in range
 }

@@ -28,6 +28,10 @@ struct RepulsionParams {
   /// Pairs closer than this carry the forcing copy (approaching or not); it is also the forcing
   /// potential's cutoff, so ψ is continuous where a pair enters or leaves the batch.
   double forcing_range = 0.25;
+  /// List the approaching pairs first in the batch (the built-in repulsions; see BarrierPairs): the
+  /// barrier term's kernel and pullback then skip the pairs moving away. Off, the batch keeps the
+  /// order in which the pairs were found (the same terms; only sums are taken in another order).
+  bool approaching_first = true;
 
   RepulsionParams() = default;
   /// All five values at once (the defaults of the three built-in repulsions below).
@@ -67,6 +71,12 @@ struct LimitRepulsionParams : RepulsionParams {
 /// forcing copy pulled back over it (batched), and the rule of which pairs carry a term. The three
 /// built-in repulsions derive from it, and so can a user's (examples/custom_term/plane_barrier.hpp):
 /// clear() at the start of update(), add() each candidate pair, fill the returned row with ∂x/∂q.
+/// A component that also calls finish() at the end of update() may list its approaching pairs
+/// first (partition_approaching_first() in its constructor; the built-ins do unless
+/// RepulsionParams::approaching_first is off): pairs moving away are
+/// staged and appended behind them, so the barrier term's kernel and pullback skip them
+/// (PairBatch::approach_end) and the guard still visits approaching pairs first, each group in the
+/// order it was added.
 template <int N>
 class BarrierPairs {
  public:
@@ -83,6 +93,7 @@ class BarrierPairs {
   /// Drops the last tick's pairs.
   void clear() {
     batch_.clear();
+    away_.clear();
     approaching_ = 0;
   }
   /// Offers a pair at distance \p x with rate \p xd and curvature term \p jdot_qdot. It is kept when
@@ -92,12 +103,22 @@ class BarrierPairs {
     if (!(x < activation_)) return -1;
     if (!(xd < 0) && !(x < forcing_range_)) return -1;  // moving away outside the forcing range: off
     if (xd < 0) ++approaching_;
+    if (partition_ && !(xd < 0)) return kStaged + away_.push(x, xd, jdot_qdot);
     return batch_.push(x, xd, jdot_qdot);
   }
-  /// Jacobian row \p k of the batch, writable.
-  [[nodiscard]] auto row(int k) { return batch_.row(k); }
+  /// Ends an update: the staged pairs moving away follow the approaching ones (see the class comment;
+  /// nothing to do without partition_approaching_first()).
+  void finish() {
+    batch_.append(away_);
+    away_.clear();
+  }
+  /// Jacobian row \p k (an index add() returned in this update), writable.
+  [[nodiscard]] auto row(int k) { return k >= kStaged ? away_.row(k - kStaged) : batch_.row(k); }
   /// Room for \p capacity pairs, so updates do not allocate.
-  void reserve_pairs(int capacity) { batch_.reserve(capacity); }
+  void reserve_pairs(int capacity) {
+    batch_.reserve(capacity);
+    if (partition_) away_.reserve(capacity);
+  }
 
   /// The batch of the last update.
   [[nodiscard]] const PairBatch<N>& pairs() const { return batch_; }
@@ -114,7 +135,15 @@ class BarrierPairs {
   /// The activation range.
   [[nodiscard]] double activation() const { return activation_; }
 
+ protected:
+  /// From now on add() stages the pairs moving away until finish() (see the class comment).
+  void partition_approaching_first() {
+    partition_ = true;
+    away_.reserve(batch_.capacity());
+  }
+
  private:
+  static constexpr int kStaged = 1 << 30;  // add()'s indices of staged rows start here
   static BarrierParams with_cutoff(BarrierParams b, double cutoff) {
     b.cutoff = std::min(b.cutoff, cutoff);
     return b;
@@ -123,8 +152,10 @@ class BarrierPairs {
   BarrierTerm term_;
   BarrierPotential forcing_;
   PairBatch<N> batch_;
+  PairBatch<N> away_;  // this update's pairs moving away, until finish()
   double activation_, forcing_range_;
   int approaching_ = 0;
+  bool partition_ = false;
 };
 
 /// Repulsion from the world's obstacles: every collision sphere × obstacle pair whose signed
@@ -145,6 +176,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     radius_.resize(S);
     for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
     for (Eigen::ArrayXd* a : {&px_, &py_, &pz_, &x_}) a->resize(S);
+    if (p.approaching_first) this->partition_approaching_first();
   }
   /// Room for every pair of \p world, so updates do not allocate.
   void reserve(const World& world) {
@@ -171,6 +203,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
           add_pairs(tick, ob, box, s_begin, s_end);
       }
     }
+    this->finish();
   }
   /// The clearance guard watches every pair of the batch.
   [[nodiscard]] const PairBatch<N>& guard_pairs() const { return this->pairs(); }
@@ -274,6 +307,7 @@ class SelfRepulsion : public BarrierPairs<N> {
       groups_.back().end = static_cast<int>(i) + 1;
     }
     pairs_ = std::move(sorted);
+    if (p.approaching_first) this->partition_approaching_first();
   }
 
   /// This tick's self pairs.
@@ -306,6 +340,7 @@ class SelfRepulsion : public BarrierPairs<N> {
         if (row >= 0) tick.project(n, a, c, this->row(row));
       }
     }
+    this->finish();
     min_clearance_ = best;
   }
   /// The clearance guard watches every pair of the batch.
@@ -337,7 +372,9 @@ class LimitRepulsion : public BarrierPairs<N> {
   using Params = LimitRepulsionParams;  ///< its parameters
 
   /// \throws Error on a bad parameter.
-  LimitRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "LimitRepulsionParams", 2 * N), model_(&model) {}
+  LimitRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "LimitRepulsionParams", 2 * N), model_(&model) {
+    if (p.approaching_first) this->partition_approaching_first();
+  }
   /// This tick's limits in range.
   void update(const TickKinematics<N>& tick) {
     this->clear();
@@ -355,6 +392,7 @@ class LimitRepulsion : public BarrierPairs<N> {
         this->row(row)[j] = sign;
       }
     }
+    this->finish();
   }
   /// Approaching limits.
   void report(ComponentStats& s) const { s.limit_barriers = this->approaching(); }

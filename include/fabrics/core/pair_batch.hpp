@@ -53,7 +53,7 @@ class PairBatch : public SoaBatchTag {
     J_.topRows(n) = J0;
   }
   /// Removes every pair (keeps the capacity).
-  void clear() { size_ = 0; }
+  void clear() { size_ = approach_end_ = 0; }
   /// Appends a pair and returns its index; its Jacobian row is row(k) (to be filled by the caller).
   /// Past the capacity it grows (allocates): reserve enough outside the control loop.
   int push(double x, double xd, double jdot_qdot) {
@@ -61,8 +61,25 @@ class PairBatch : public SoaBatchTag {
     x_[size_] = x;
     xd_[size_] = xd;
     jdq_[size_] = jdot_qdot;
+    if (xd < 0) approach_end_ = size_ + 1;
     return size_++;
   }
+  /// Appends every pair of \p other (distances, rates, J̇q̇ and rows), in order.
+  void append(const PairBatch& other) {
+    const int n = other.size_;
+    if (n == 0) return;
+    if (size_ + n > capacity_) reserve(std::max(size_ + n, 2 * capacity_));
+    x_.segment(size_, n) = other.x_.head(n);
+    xd_.segment(size_, n) = other.xd_.head(n);
+    jdq_.segment(size_, n) = other.jdq_.head(n);
+    J_.middleRows(size_, n) = other.J_.topRows(n);
+    if (other.approach_end_ > 0) approach_end_ = size_ + other.approach_end_;
+    size_ += n;
+  }
+  /// One past the last approaching pair (ẋ < 0). The barrier term reads rows [0, approach_end()):
+  /// beyond it every pair moves away and its metric is 0. A batch that lists its approaching pairs
+  /// first (BarrierPairs does) spends the term's kernel and pullback on those alone.
+  [[nodiscard]] int approach_end() const { return approach_end_; }
 
   /// Number of pairs.
   [[nodiscard]] int size() const { return size_; }
@@ -101,7 +118,11 @@ class PairBatch : public SoaBatchTag {
   /// blocked GEMM was slower at these sizes).
   template <class WArr, class AArr, class BArr>
   void pull_back(const WArr& w, const AArr& a, const BArr& b, Mat<N, N>& M, Vec<N>& va, Vec<N>& vb) const {
-    const int n = size_;
+    pull_back(size_, w, a, b, M, va, vb);
+  }
+  /// The same over the first \p n rows (w, a, b: arrays of n entries).
+  template <class WArr, class AArr, class BArr>
+  void pull_back(int n, const WArr& w, const AArr& a, const BArr& b, Mat<N, N>& M, Vec<N>& va, Vec<N>& vb) const {
     auto W = W_.topRows(n);
     W.noalias() = w.matrix().asDiagonal() * J_.topRows(n);
     for (int j = 0; j < N; ++j) {
@@ -123,7 +144,7 @@ class PairBatch : public SoaBatchTag {
   [[nodiscard]] Scratch scratch() const { return Scratch{s0_, s1_, s2_, s3_}; }
 
  private:
-  int size_ = 0, capacity_ = 0;
+  int size_ = 0, capacity_ = 0, approach_end_ = 0;
   Eigen::ArrayXd x_, xd_, jdq_;
   Rows J_;
   mutable Eigen::ArrayXd s0_, s1_, s2_, s3_;
@@ -312,12 +333,12 @@ class PullBarrierBatchExpr : public GeometryExpr<PullBarrierBatchExpr<MapS, Term
   template <class Ctx, int N>
   void accumulate(const Ctx& /*ctx*/, Workspace<N>& ws) const {
     const auto& b = map_;
-    const int n = b.size();
+    const int n = b.approach_end();  // the pairs beyond move away: metric, force and energy 0
     if (n == 0) return;
     auto s = b.scratch();
     ws.L += 0.5 * internal::barrier_term_scalars(term_.geometry().potential().params(), term_.energy(), n, b.x().data(),
                                                  b.xd().data(), b.jdot_qdot().data(), s.s0.data(), s.s1.data(), s.s2.data());
-    b.pull_back(s.s0.head(n), s.s1.head(n), s.s2.head(n), ws.M, ws.f_e, ws.g);
+    b.pull_back(n, s.s0.head(n), s.s1.head(n), s.s2.head(n), ws.M, ws.f_e, ws.g);
   }
 
  private:
