@@ -306,30 +306,53 @@ class SelfRepulsion : public BarrierPairs<N> {
         groups_.push_back(Group{key(sorted[i]).first, key(sorted[i]).second, static_cast<int>(i), static_cast<int>(i)});
       groups_.back().end = static_cast<int>(i) + 1;
     }
-    pairs_ = std::move(sorted);
+    const int P = static_cast<int>(sorted.size());
+    a_.resize(P);
+    b_.resize(P);
+    in_.resize(P);
+    rr_.resize(P);
+    d2_.resize(P);
+    for (int i = 0; i < P; ++i) {
+      a_[i] = sorted[i].first;
+      b_[i] = sorted[i].second;
+      rr_[i] = model.spheres[a_[i]].radius + model.spheres[b_[i]].radius;
+    }
     if (p.approaching_first) this->partition_approaching_first();
   }
 
-  /// This tick's self pairs.
+  /// This tick's self pairs: per link pair that passes the bounding-sphere screen, the squared centre
+  /// distances of all its pairs in one pass, then the pairs in range (indices gathered first, so
+  /// the pass itself has no branch).
   void update(const TickKinematics<N>& tick) {
     this->clear();
     double best = std::numeric_limits<double>::infinity();
-    const RobotModel<N>& m = *model_;
     const double act = this->activation();
+    const auto& C = tick.kin.sphere_centers;
+    const double* cx = C.col(0).data();
+    const double* cy = C.col(1).data();
+    const double* cz = C.col(2).data();
     for (const Group& g : groups_) {
       const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
       if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
+      int m = 0;
       for (int i = g.begin; i < g.end; ++i) {
-        const int a = pairs_[i].first, c = pairs_[i].second;
+        const int a = a_[i], c = b_[i];
+        const double dx = cx[a] - cx[c], dy = cy[a] - cy[c], dz = cz[a] - cz[c];
+        const double d2 = dx * dx + dy * dy + dz * dz, lim = rr_[i] + act;
+        d2_[i] = d2;
+        in_[g.begin + m] = i;
+        m += d2 < lim * lim;
+      }
+      for (int i = g.begin; i < g.end; ++i) {  // the closest pair out of range (cheap rejection before the root)
+        const double d2 = d2_[i], rr = rr_[i];
+        if (d2 >= (rr + act) * (rr + act) && d2 < (rr + best) * (rr + best)) best = std::sqrt(d2) - rr;
+      }
+      for (int k = g.begin; k < g.begin + m; ++k) {
+        const int i = in_[k];
+        const int a = a_[i], c = b_[i];
         const Eigen::Vector3d delta = tick.sphere_center(a) - tick.sphere_center(c);
-        const double rr = m.spheres[a].radius + m.spheres[c].radius;
-        const double d2 = delta.squaredNorm();
-        if (d2 >= (rr + act) * (rr + act)) {  // cheap rejection before the square root
-          if (d2 < (rr + best) * (rr + best)) best = std::sqrt(d2) - rr;
-          continue;
-        }
-        const double rho = std::sqrt(d2);
-        const double x = rho - rr;
+        const double rho = std::sqrt(d2_[i]);
+        const double x = rho - rr_[i];
         best = std::min(best, x);
         if (rho < 1e-9) continue;  // coincident centres: no direction
         const Eigen::Vector3d n = delta / rho;
@@ -358,8 +381,9 @@ class SelfRepulsion : public BarrierPairs<N> {
     int link_a, link_b, begin, end;
   };
   const RobotModel<N>* model_;
-  std::vector<std::pair<int, int>> pairs_;
   std::vector<Group> groups_;
+  std::vector<int> a_, b_, in_;   // the pairs' spheres grouped by link pair; this group's pairs in range
+  std::vector<double> rr_, d2_;   // radius sums; this tick's squared centre distances
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };
 
