@@ -12,7 +12,7 @@ cmake --workflow --preset release
 ./build/release/examples/custom_term  # a user-written component (examples/custom_term) in the default controller
 ./build/release/examples/fabric_2link
 (cd build/release && ./examples/ppo_point_mass)
-for b in bench_controller bench_robot bench_core; do
+for b in bench_controller bench_controller_native bench_robot bench_core; do
   "./build/release/bench/$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 done
 # ppo: Pendulum training (300k steps) and thesis-network throughput, portable and -march=native.
