@@ -78,11 +78,24 @@ endforeach()
 endif()
 
 # World, components, the controller and the simulator.
-add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> test_world.cpp test_controller.cpp test_energy.cpp test_components.cpp test_sim.cpp test_reliability.cpp)
+add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> test_world.cpp test_controller.cpp test_energy.cpp test_components.cpp test_batch.cpp
+                                        test_sim.cpp test_reliability.cpp)
 target_link_libraries(fabrics_controller_tests PRIVATE ${FABRICS_LIB} Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_controller_tests)
 catch_discover_tests(fabrics_controller_tests)
+
+# The batched barrier kernels again, built for this machine (-march=native: AVX2/FMA or AVX-512
+# lanes where it has them), so the kernels of its widest instruction set are tested where they run.
+# Header-only (no fabrics::instantiations, which is portable unless FABRICS_NATIVE); its tests are
+# named "native: ...".
+add_executable(fabrics_native_tests $<TARGET_OBJECTS:fabrics_catch_main> test_batch.cpp)
+target_link_libraries(fabrics_native_tests PRIVATE fabrics::fabrics Catch2::Catch2)
+# (-Wno-maybe-uninitialized: GCC 12 warns inside its own AVX-512 headers on the undefined source operands
+# of Eigen's rounding intrinsics)
+target_compile_options(fabrics_native_tests PRIVATE -march=native -Wno-maybe-uninitialized -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
+fabrics_test_target(fabrics_native_tests)
+catch_discover_tests(fabrics_native_tests TEST_PREFIX "native: ")
 
 # ppo: networks, losses, optimiser, checkpoints, the Pendulum learning test (Eigen only).
 add_executable(fabrics_ppo_tests $<TARGET_OBJECTS:fabrics_catch_main> test_ppo_nn.cpp test_ppo_algo.cpp)

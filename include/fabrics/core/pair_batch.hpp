@@ -249,7 +249,7 @@ inline L log1p_unit(const L& e) {
 template <class Body>
 inline void for_lanes(int n, Body&& body) {
   int i = 0;
-  for (; i + kDoubleLanes <= n; i += kDoubleLanes) body(i, DoublePacket());
+  for (; i + kDoubleLanes <= n; i += kDoubleLanes) body(i, ep::pset1<DoublePacket>(0.0));
   for (; i < n; ++i) body(i, 0.0);
 }
 /// Loads lanes of type L from \p p.

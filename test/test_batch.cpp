@@ -1,0 +1,123 @@
+// The batched barrier kernels (core/pair_batch.hpp) against the per-element path and against std::.
+// Compiled twice: into fabrics_controller_tests with the build's flags and into fabrics_native_tests
+// with -march=native, so the kernels of the widest instruction set of the machine are checked too
+// (their lanes are 2 on a portable x86-64 build, 8 with AVX-512).
+#include "common.hpp"
+
+#include <fabrics/components/repulsion.hpp>
+
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+using namespace fabrics;
+using namespace fabrics::test;
+
+namespace {
+
+
+/// The same batch seen as a plain batch map, so pull() takes the per-element path.
+template <int N>
+struct PerElement : BatchMapTag {
+  static constexpr int dim = 1;
+  const PairBatch<N>* b;
+  [[nodiscard]] int size() const { return b->size(); }
+  template <class Ctx>
+  void evaluate(const Ctx& ctx, int k, TaskState<1, N>& out) const {
+    b->evaluate(ctx, k, out);
+  }
+};
+
+/// A random batch: distances across the barrier's whole range (penetration, the floor, beyond the
+/// cutoff), rates of both signs, random rows.
+PairBatch<7> random_batch(Rng& rng, int n) {
+  PairBatch<7> b(n);
+  for (int k = 0; k < n; ++k) {
+    double x = uniform(rng, -0.02, 0.6);
+    if (k % 17 == 0) x = 1e-3;        // exactly at the floor
+    if (k % 23 == 0) x = 0.25;        // exactly at a cutoff
+    const double xd = k % 5 == 0 ? 0.0 : uniform(rng, -2.0, 1.0);
+    b.row(b.push(x, xd, uniform(rng, -3.0, 3.0))) = random_mat<1, 7>(rng);
+  }
+  return b;
+}
+
+double rel(const Workspace<7>& a, const Workspace<7>& b) {
+  double e = rel_err(a.M, b.M);
+  e = std::max(e, rel_err(a.f_e, b.f_e));
+  e = std::max(e, rel_err(a.g, b.g));
+  e = std::max(e, rel_err(a.dpsi, b.dpsi));
+  e = std::max(e, std::abs(a.L - b.L) / std::max(1.0, std::abs(b.L)));
+  e = std::max(e, std::abs(a.psi - b.psi) / std::max(1.0, std::abs(b.psi)));
+  return e;
+}
+
+}  // namespace
+
+TEST_CASE("batched barrier terms equal the per-pair path (obstacle, self and limit parameters)", "[components][batch]") {
+  Rng rng(1901);
+  const ObstacleRepulsionParams op;
+  const SelfRepulsionParams sp;
+  const LimitRepulsionParams lp;
+  const RepulsionParams* params[] = {&op, &sp, &lp};
+  const JointState<7> ctx{Vec<7>::Zero(), Vec<7>::Zero()};
+  for (const RepulsionParams* p : params) {
+    BarrierParams forcing = p->forcing;
+    forcing.cutoff = p->forcing_range;
+    const BarrierTerm term(BarrierGeometry(BarrierPotential(p->barrier)), BarrierEnergy(p->metric, p->barrier.floor, p->activation));
+    const BarrierPotential pot(forcing);
+    for (int trial = 0; trial < 20; ++trial) {
+      const PairBatch<7> b = random_batch(rng, 301 + 7 * trial);
+      const PerElement<7> each{{}, &b};
+      Workspace<7> w1, w2;
+      w1.reset();
+      w2.reset();
+      pull(b, term).accumulate(ctx, w1);
+      pull(b, pot).accumulate(ctx, w1);
+      pull(each, term).accumulate(ctx, w2);
+      pull(each, pot).accumulate(ctx, w2);
+      REQUIRE(w2.L > 0);
+      REQUIRE(w2.psi > 0);
+      CHECK(rel(w1, w2) < 1e-12);
+    }
+  }
+}
+
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wignored-attributes"  // Eigen packets as template arguments
+TEST_CASE("the vectorised barrier derivative and log1p match std:: over the whole range", "[components][batch]") {
+  using internal::DoublePacket;
+  constexpr int lanes = internal::kDoubleLanes;
+  for (const BarrierParams& p : {ObstacleRepulsionParams().barrier, SelfRepulsionParams().forcing, LimitRepulsionParams().barrier}) {
+    const BarrierPotential pot(p);
+    // below the floor, the ramp's whole range and beyond the cutoff
+    const Eigen::ArrayXd x = Eigen::ArrayXd::LinSpaced(4000, -0.05, 2.0);
+    double worst = 0, worst_log = 0, smallest_e = 1;
+    for (int k = 0; k + lanes <= x.size(); k += lanes) {
+      const internal::BarrierLanes<DoublePacket> b(p, internal::load<DoublePacket>(x.data() + k));
+      double d[lanes], e[lanes], lp[lanes];
+      internal::store(d, b.d);
+      internal::store(e, b.e);
+      internal::store(lp, internal::log1p_unit(b.e));
+      for (int j = 0; j < lanes; ++j) {
+        const double xk = x[k + j];
+        const double want = pot.derivative(xk);
+        const double got = xk < p.cutoff ? d[j] : 0.0;
+        worst = std::max(worst, std::abs(got - want) / std::max(1.0, std::abs(want)));
+        // the double (tail) path gives the same values
+        const internal::BarrierLanes<double> one(p, xk);
+        worst = std::max(worst, std::abs(one.d - d[j]) / std::max(1.0, std::abs(d[j])));
+        worst_log = std::max(worst_log, std::abs(lp[j] - std::log1p(e[j])) / std::max(std::log1p(e[j]), 1e-300));
+        smallest_e = std::min(smallest_e, e[j]);
+      }
+    }
+    CHECK(smallest_e < 1e-8);  // the sweep reaches the ramp's tail, where 1 + e rounds
+    CHECK(worst < 1e-14);
+    CHECK(worst_log < 1e-14);
+  }
+  // log1p of tiny and edge arguments: relative accuracy where 1 + e rounds to 1
+  for (const double e : {1e-300, 1e-17, 3e-16, 1e-9, 0.5, 1.0}) CHECK(std::abs(internal::log1p_unit(e) - std::log1p(e)) <= 1e-15 * std::log1p(e));
+  CHECK(internal::log1p_unit(0.0) == 0.0);
+}
+#pragma GCC diagnostic pop
