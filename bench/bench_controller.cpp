@@ -148,6 +148,33 @@ void BM_PandaStepParts(benchmark::State& st) {
 }
 BENCHMARK(BM_PandaStepParts)->Arg(0)->Arg(1)->Arg(2)->ArgName("part");
 
+// The batched barrier kernels alone (core/pair_batch.hpp): the barrier term with its pullback
+// (range 0) and the forcing copy (range 1) over 560 pairs spread over the barrier's range, two in
+// three approaching — the size of a 10-box step's batches. Time per pair: divide by 560.
+void BM_BarrierKernel(benchmark::State& st) {
+  const int n = 560;
+  PairBatch<7> b(n);
+  for (int i = 0; i < n; ++i) b.row(b.push(0.01 + 0.5 * i / n, (i % 3) - 1.0, 0.1)).setConstant(0.1 * (i % 7));
+  const ObstacleRepulsionParams op;
+  BarrierParams f = op.forcing;
+  f.cutoff = op.forcing_range;
+  const BarrierPotential forcing(f);
+  const BarrierTerm term(BarrierGeometry(BarrierPotential(op.barrier)), BarrierEnergy(op.metric, op.barrier.floor, op.activation));
+  const JointState<7> ctx{Vec<7>::Zero(), Vec<7>::Zero()};
+  Workspace<7> ws;
+  ws.reset();
+  for (auto _ : st) {
+    if (st.range(0) == 0)
+      pull(b, term).accumulate(ctx, ws);
+    else
+      pull(b, forcing).accumulate(ctx, ws);
+    benchmark::DoNotOptimize(ws.psi);
+    benchmark::DoNotOptimize(ws.M.data());
+  }
+  st.counters["ns_per_pair"] = benchmark::Counter(static_cast<double>(n), benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_BarrierKernel)->Arg(0)->Arg(1)->ArgName("forcing");
+
 // The (Mₑ + αI) limiter alone (control/limits.hpp) on the metric and force of the replayed
 // states (Panda 0 and 10 boxes, UR5e 10 boxes): a Cholesky solve where the fabric's acceleration is
 // inside the bound, the eigen-decomposition and bisection where it is not ("limiting").

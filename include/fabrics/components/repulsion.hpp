@@ -294,7 +294,7 @@ class SelfRepulsion : public BarrierPairs<N> {
 
   /// \throws Error on a bad parameter.
   SelfRepulsion(const RobotModel<N>& model, const Params& p)
-      : Base(p, "SelfRepulsionParams", static_cast<int>(model.self_pairs.size())), model_(&model) {
+      : Base(p, "SelfRepulsionParams", static_cast<int>(model.self_pairs.size())) {
     std::vector<std::pair<int, int>> sorted = model.self_pairs;  // grouped by link pair
     auto key = [&](const std::pair<int, int>& q) {
       const int a = model.spheres[q.first].link, b = model.spheres[q.second].link;
@@ -380,7 +380,6 @@ class SelfRepulsion : public BarrierPairs<N> {
   struct Group {
     int link_a, link_b, begin, end;
   };
-  const RobotModel<N>* model_;
   std::vector<Group> groups_;
   std::vector<int> a_, b_, in_;   // the pairs' spheres grouped by link pair; this group's pairs in range
   std::vector<double> rr_, d2_;   // radius sums; this tick's squared centre distances

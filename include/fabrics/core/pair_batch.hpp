@@ -182,7 +182,7 @@ constexpr int kDoubleLanes = ep::packet_traits<double>::size;
 
 /// e^x for x ≤ 0 (x below −708 is taken as −708: e^x ≈ 3e-308 instead of an underflow to 0).
 /// The tail's doubles use std::exp. SSE2-only builds have their own kernel, because Eigen's pexp
-/// there emulates the rounding instructions SSE2 lacks (about 6 ns a value): x = n ln2 + r with n
+/// there emulates the rounding instructions SSE2 lacks (BM_BarrierKernel compares): x = n ln2 + r with n
 /// rounded by the 1.5·2⁵² trick, |r| ≤ ln2/2, e^r by its Taylor series to degree 12 (truncation
 /// below 2.5e-16 relative) and 2ⁿ written into the exponent bits with 64-bit integer lanes.
 /// Wider instruction sets use Eigen's pexp.
