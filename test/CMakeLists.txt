@@ -218,6 +218,39 @@ if(FABRICS_BUILD_EXAMPLES AND NOT FABRICS_SANITIZE)  # the trainer CLI, its --re
   endif()
 endif()
 
+# The Python module (tools/python): pytest suites run by the system's python3 against a C++ reference
+# program (test/python/reference.cpp), and its two ways of installation. Where python3-pytest or
+# python3-numpy is missing the tests are skipped, saying so.
+if(FABRICS_HAVE_PYTHON AND NOT FABRICS_SANITIZE)
+  add_executable(fabrics_py_reference python/reference.cpp)
+  target_link_libraries(fabrics_py_reference PRIVATE ${FABRICS_LIB} fabrics::ppo Threads::Threads)
+  fabrics_test_target(fabrics_py_reference)
+  execute_process(COMMAND ${Python_EXECUTABLE} -c "import numpy, pytest" RESULT_VARIABLE no_pytest OUTPUT_QUIET ERROR_QUIET)
+  set(py_env "PYTHONPATH=${FABRICS_PYTHON_OUTPUT_DIR}" "FABRICS_PY_REFERENCE=$<TARGET_FILE:fabrics_py_reference>"
+             "FABRICS_SCENES=$<TARGET_FILE:fabrics-scenes>" "PYTHONDONTWRITEBYTECODE=1")
+  set(py_suites bindings)
+  if(FABRICS_BUILD_EXAMPLES)
+    list(APPEND py_suites policy)
+    list(APPEND py_env "FABRICS_TRAINER=$<TARGET_FILE:trainer>")
+  endif()
+  foreach(suite ${py_suites})
+    if(no_pytest)
+      add_test(NAME python.${suite} COMMAND sh -c "echo 'python.${suite} skipped: needs python3-numpy and python3-pytest (tools/install_deps.sh installs them)'; exit 77")
+      set_tests_properties(python.${suite} PROPERTIES SKIP_RETURN_CODE 77)
+    else()
+      add_test(NAME python.${suite}
+               COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider --basetemp=${CMAKE_CURRENT_BINARY_DIR}/pytest_${suite}
+                       ${CMAKE_CURRENT_SOURCE_DIR}/python/test_${suite}.py)
+      set_tests_properties(python.${suite} PROPERTIES TIMEOUT 600 ENVIRONMENT "${py_env}")
+    endif()
+  endforeach()
+  add_test(NAME python.install
+           COMMAND ${CMAKE_COMMAND} -DBINARY_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/python_install
+                   -DPYTHON=${Python_EXECUTABLE} -DINSTALL_DIR=${FABRICS_PYTHON_INSTALL_DIR} -DDEFAULT_PREFIX=${CMAKE_INSTALL_PREFIX}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/python/install.cmake)
+  set_tests_properties(python.install PROPERTIES TIMEOUT 600)
+endif()
+
 # The component concept speaks at the user's line: a type missing part of it fails to compile with
 # the concept's sentence (test/concept_fail.cpp).
 foreach(case IN ITEMS NO_UPDATE NO_TERM)

@@ -11,6 +11,12 @@ cmake --workflow --preset release
 ./build/release/examples/reach build/release/reach_trajectory.csv
 ./build/release/examples/custom_term  # a user-written component (examples/custom_term) in the default controller
 ./build/release/examples/fabric_2link
+# The Python module (where python3-dev and pybind11-dev are found): the reach example from Python and
+# the binding's overhead per call (README "Python").
+if ls build/release/python/fabrics*.so >/dev/null 2>&1; then
+  PYTHONPATH=build/release/python /usr/bin/python3 examples/python/reach.py
+  PYTHONPATH=build/release/python /usr/bin/python3 bench/bench_python.py
+fi
 (cd build/release && ./examples/ppo_point_mass)
 for b in bench_controller bench_controller_native bench_robot bench_core; do
   "./build/release/bench/$b" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
