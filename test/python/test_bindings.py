@@ -257,3 +257,29 @@ def test_the_python_reach_example_runs_and_reaches_its_goal():
     path = example("reach").__file__
     out = subprocess.run([sys.executable, path], check=True, capture_output=True, text=True).stdout
     assert "colliding states 0" in out and "not reached" not in out
+
+
+def test_every_public_binding_has_a_docstring():
+    """pybind11 writes signature lines for every function; a binding without a docstring has nothing else."""
+    import re
+
+    def documented(name, obj):
+        lines = [l.strip() for l in (getattr(obj, "__doc__", None) or "").splitlines() if l.strip()]
+        if isinstance(obj, property):
+            return bool(lines)
+        signature = re.compile(r"^(\d+\. )?" + re.escape(name) + r"\(")
+        return any(not signature.match(l) and l != "Overloaded function." for l in lines)
+
+    missing = []
+    for mod in (fabrics, fabrics.robots):
+        for name in dir(mod):
+            obj = getattr(mod, name)
+            if name.startswith("_") or isinstance(obj, type(fabrics)):
+                continue
+            if not documented(name, obj):
+                missing.append(f"{mod.__name__}.{name}")
+            if isinstance(obj, type) and not hasattr(obj, "__members__"):  # enums: pybind11's own name / value
+                for attr, member in vars(obj).items():
+                    if not attr.startswith("_") and (callable(member) or isinstance(member, property)) and not documented(attr, member):
+                        missing.append(f"{name}.{attr}")
+    assert not missing, "bindings without a docstring: " + ", ".join(missing)
