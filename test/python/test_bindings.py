@@ -283,3 +283,54 @@ def test_every_public_binding_has_a_docstring():
                     if not attr.startswith("_") and (callable(member) or isinstance(member, property)) and not documented(attr, member):
                         missing.append(f"{name}.{attr}")
     assert not missing, "bindings without a docstring: " + ", ".join(missing)
+
+
+def test_load_urdf_gives_the_bundled_ur5e():
+    """tools/models/ur5e.urdf is what robots.ur5e() was generated from: the same kinematics."""
+    import os
+    path = os.path.join(os.path.dirname(__file__), "..", "..", "tools", "models", "ur5e.urdf")
+    ur = fabrics.load_urdf(path, "base_link", "tool0")
+    bundled = fabrics.robots.ur5e()
+    assert isinstance(ur, fabrics.RobotModel6) and ur.joint_names == bundled.joint_names
+    np.testing.assert_array_equal(ur.q_max, bundled.q_max)
+    for u in (0.3, 0.5, 0.7):
+        q = bundled.configuration_at(np.full(6, u))
+        np.testing.assert_allclose(fabrics.frame_pose(ur, q), fabrics.frame_pose(bundled, q), rtol=0, atol=1e-12)
+    with pytest.raises(fabrics.Error, match="has 6 movable joints, dof=7"):
+        fabrics.load_urdf(path, "base_link", "tool0", dof=7)
+
+
+def test_posture_ik_and_summary():
+    model = fabrics.robots.panda()
+    world, goal = reach_scene()
+    fabric = fabrics.FabricController(model)
+    fabric.set_world(world)
+    r = fabric.set_goal_with_posture(goal, model.q_neutral)
+    assert r.success and r.position_error < 1e-3
+    np.testing.assert_allclose(fabrics.frame_pose(model, r.q)[:3, 3], goal[:3, 3], atol=1e-3)
+    np.testing.assert_array_equal(fabric.goal(), goal)
+    ik = fabrics.solve_ik(model, goal, model.q_neutral, accept=lambda q: q[0] > -10)
+    assert ik.success
+    rejected = fabrics.solve_ik(model, goal, model.q_neutral, accept=lambda q: False)
+    assert not rejected.success
+    results = [fabrics.evaluate_problem(model, fabrics.Problem("reach", world, model.q_neutral, fabrics.ProblemGoal(goal, "panda_hand")))]
+    s = fabrics.summarize(results)
+    assert s.problems == 1 and s.success_strict == 1.0 and s.collision == 0.0
+    assert s.time_to_goal == results[0].time_to_goal
+
+
+def test_moving_obstacles_move():
+    world = fabrics.World()
+    o = fabrics.Obstacle.sphere(0.05, [0.5, 0.0, 0.5])
+    o.velocity = [0.0, 0.1, 0.0]
+    world.add(o)
+    world.add(fabrics.Obstacle.capsule(0.02, 0.2, np.eye(4)))
+    world.add(fabrics.Obstacle.cylinder(0.02, 0.2, np.eye(4)))
+    assert world.has_moving() and len(world) == 3
+    world.advance(0.5)
+    np.testing.assert_allclose(world[0].pose[:3, 3], [0.5, 0.05, 0.5], atol=1e-15)
+    assert world.distance([0.5, 0.05, 0.6]) == pytest.approx(0.05)
+    with pytest.raises(fabrics.Error, match="obstacle 1: radius must be finite"):
+        bad = world[1]
+        bad.radius = -1.0
+        world[1] = bad
