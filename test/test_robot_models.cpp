@@ -10,6 +10,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <set>
 
 using namespace fabrics;
 using namespace fabrics::test;

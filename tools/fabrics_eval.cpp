@@ -15,6 +15,8 @@
 #include <fabrics/sim/evaluation.hpp>
 
 #include "../examples/trainer/config.hpp"
+
+#include <nlohmann/json.hpp>
 #include "plots.hpp"
 #include "viewer.hpp"
 

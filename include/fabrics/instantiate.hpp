@@ -12,6 +12,10 @@
 /// robot/kinematics.hpp, robot/dynamics.hpp, robot/ik.hpp and robot/urdf.hpp), so including the
 /// headers no longer instantiates them. Members that the lists cover are defined outside their
 /// class (in-class bodies are implicitly inline, and `extern template` does not stop those).
+/// Members whose definitions need a third-party header (CollisionChecker's, FCL) live in a
+/// `*_impl.hpp` that their header includes only in header-only use; this header includes them.
+/// The heavy non-template functions (FABRICS_COMPILED: the URDF parse, the problem-set JSON) are
+/// compiled once in the library from fabrics/compiled.hpp.
 ///
 /// A project with another DOF can instantiate it the same way in one file of its own:
 /// \code
@@ -23,6 +27,7 @@
 #pragma once
 
 #include <fabrics/fabrics.hpp>
+#include <fabrics/world/collision_impl.hpp>  // the members FABRICS_EXTERN_TEMPLATES keeps out of collision.hpp
 
 /// The controller's and the evaluation's instantiations for DOF \p N (`EXTERN`: `extern` or empty).
 #define FABRICS_CONTROLLER_PART_TEMPLATES(EXTERN, N) \

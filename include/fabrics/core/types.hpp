@@ -18,6 +18,17 @@
 #define FABRICS_EXTERN_COMMON_DOFS(LIST)
 #endif
 
+/// The linkage of the library's heavy non-template functions (the URDF parse, the problem-set JSON
+/// reader and writer): `inline`, defined in their `*_impl.hpp` header, in header-only use; with
+/// fabrics::instantiations (FABRICS_EXTERN_TEMPLATES) ordinary functions whose one definition the
+/// library compiles (fabrics/compiled.hpp), and their headers include neither the definitions nor
+/// the third-party headers those need (urdfdom, nlohmann/json's parser).
+#ifdef FABRICS_EXTERN_TEMPLATES
+#define FABRICS_COMPILED
+#else
+#define FABRICS_COMPILED inline
+#endif
+
 namespace fabrics {
 
 /// Column vector of compile-time size N (Eigen::Dynamic allowed only for runtime counts).
