@@ -10,6 +10,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <set>
 
 using namespace fabrics;
@@ -209,6 +210,20 @@ TEST_CASE("load_urdf errors name the culprit", "[robot][urdf][errors]") {
     CHECK_THROWS_WITH(with_urdf(f.path, "base", "tip", UrdfOptions{}, [](const auto&) { return 0; }),
                       Catch::Contains("has 2 movable joints") && Catch::Contains("6 and 7"));
     CHECK_THROWS_WITH(urdf_chain_dof(f.path, "nope", "tip"), Catch::Contains("unknown base link 'nope'"));
+  }
+  SECTION("a collision shape that would need more spheres than max_spheres is refused, naming its link") {
+    std::ifstream in(std::string(FABRICS_SOURCE_DIR) + "/tools/models/ur5e.urdf");
+    std::string xml((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string shape = "<cylinder radius=\"0.06\" length=\"0.12\"/>";
+    REQUIRE(xml.find(shape) != std::string::npos);
+    xml.replace(xml.find(shape), shape.size(), "<cylinder radius=\"0.06\" length=\"104\"/>");  // a fuzzer's find
+    TempUrdf f(xml);
+    CHECK_THROWS_WITH(load_urdf<6>(f.path, "base_link", "tool0"),
+                      Catch::Contains("link 'shoulder_link'") && Catch::Contains("cylinder") && Catch::Contains("max_spheres"));
+    UrdfOptions o;
+    o.max_spheres = 4000;
+    o.self_pair_samples = 0;
+    CHECK(load_urdf<6>(f.path, "base_link", "tool0", o).spheres.size() > 1024);
   }
   SECTION("DOF mismatch says how many were found") {
     TempUrdf f(two_link_urdf());

@@ -39,7 +39,12 @@ std::string temp_file(const std::uint8_t* data, std::size_t size, const char* ex
 void fuzz_urdf(const std::uint8_t* data, std::size_t size) {
   const std::string path = temp_file(data, size, ".urdf");
   try {
-    (void)fabrics::load_urdf<6>(path, "base_link", "tool0");  // the model validates itself
+    // The model validates itself. 50 pruning samples instead of 2000: the sampling costs samples ×
+    // self pairs, linear in a count the fuzzer need not explore (a 1,024-sphere model's 2000
+    // samples take longer than the 10 s timeout under the sanitizers); the parse is what is fuzzed.
+    fabrics::UrdfOptions o;
+    o.self_pair_samples = 50;
+    (void)fabrics::load_urdf<6>(path, "base_link", "tool0", o);
   } catch (const fabrics::Error&) {
   }
 }

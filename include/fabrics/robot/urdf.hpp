@@ -51,6 +51,11 @@ struct UrdfOptions {
   int self_pair_samples = 2000;
   /// Sphere pairs on links at least this far apart in the chain are checked for self-collision.
   int self_collision_link_gap = 2;
+  /// Most collision spheres a model may have (from the sphere file or generated from the collision
+  /// shapes). Every later cost grows with it — the self pairs with its square — and real arms need
+  /// tens to a few hundred (Panda 59, UR5e 46), so a shape that would need more (a link tens of
+  /// metres long, a box a micrometre thin) is refused, naming the link, before it is covered.
+  int max_spheres = 1024;
 };
 
 namespace internal {

@@ -14,6 +14,7 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <functional>
 #include <iterator>
@@ -308,8 +309,19 @@ FABRICS_COMPILED UrdfDescription read_urdf(const std::string& path, const std::s
     const internal::LinkPlacement& pl = placement.at(link);
     m.spheres.push_back(CollisionSphere{pl.owner, pl.X_owner_link * c, r});
   };
+  // The sphere count bounds every later cost: a shape is refused before it is covered when it would
+  // take the model past options.max_spheres (the count is estimated in doubles: no overflow).
+  auto check_count = [&](const std::string& link, double count, const char* shape) {
+    const double room = static_cast<double>(options.max_spheres) - static_cast<double>(m.spheres.size());
+    if (!(count <= room))
+      throw Error(who + ": link '" + link + "': its collision " + shape + " would need " +
+                  (std::isfinite(count) ? std::to_string(static_cast<long long>(std::min(count, 1e18))) : std::string("unboundedly many")) +
+                  " spheres, more than the model's limit of " + std::to_string(options.max_spheres) +
+                  " allows (UrdfOptions::max_spheres; or give a sphere file)");
+  };
   if (!options.spheres_file.empty()) {
     for (const NamedSphere& s : read_sphere_file(options.spheres_file)) {
+      check_count(s.link, 1, "sphere (from the sphere file)");
       if (!placement.count(s.link))
         throw Error("sphere file '" + options.spheres_file + "': unknown link '" + s.link + "' (not below '" + base_link + "')");
       add_sphere(s.link, s.center, s.radius);
@@ -327,12 +339,18 @@ FABRICS_COMPILED UrdfDescription read_urdf(const std::string& path, const std::s
             break;
           case urdf::Geometry::CYLINDER: {
             const auto& c = static_cast<const urdf::Cylinder&>(*col->geometry);
+            check_count(name, std::max(1.0, std::ceil(c.length / c.radius) + 1), "cylinder");
             cover = cover_cylinder(c.radius, c.length);
             break;
           }
           case urdf::Geometry::BOX: {
             const auto& b = static_cast<const urdf::Box&>(*col->geometry);
-            cover = cover_box(Eigen::Vector3d(b.dim.x, b.dim.y, b.dim.z));
+            const Eigen::Vector3d size(b.dim.x, b.dim.y, b.dim.z);
+            const double a = std::max(size.minCoeff(), 1e-6);
+            double count = 1;
+            for (int k = 0; k < 3; ++k) count *= std::max(1.0, std::ceil(size[k] / a - 1e-9));
+            check_count(name, count, "box");
+            cover = cover_box(size);
             break;
           }
           case urdf::Geometry::MESH: {
@@ -349,6 +367,7 @@ FABRICS_COMPILED UrdfDescription read_urdf(const std::string& path, const std::s
             break;
           }
         }
+        check_count(name, static_cast<double>(cover.size()), "shape");
         for (const Sphere& s : cover) add_sphere(name, X * s.first, s.second);
       }
     }
