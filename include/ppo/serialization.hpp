@@ -154,7 +154,13 @@ class JsonParser {
           case 't': out += '\t'; break;
           case 'u': {
             if (i_ + 4 > s_.size()) fail("short \\u escape");
-            const unsigned cp = static_cast<unsigned>(std::stoul(s_.substr(i_, 4), nullptr, 16));
+            unsigned cp = 0;  // exactly four hex digits (std::stoul would accept a sign or stop early, or throw its own exception)
+            for (std::size_t k = 0; k < 4; ++k) {
+              const char h = s_[i_ + k];
+              const int d = h >= '0' && h <= '9' ? h - '0' : h >= 'a' && h <= 'f' ? h - 'a' + 10 : h >= 'A' && h <= 'F' ? h - 'A' + 10 : -1;
+              if (d < 0) fail("\\u escape needs four hex digits");
+              cp = cp * 16 + static_cast<unsigned>(d);
+            }
             i_ += 4;
             if (cp < 0x80) out += static_cast<char>(cp);
             else if (cp < 0x800) out += static_cast<char>(0xC0 | (cp >> 6)), out += static_cast<char>(0x80 | (cp & 0x3F));
