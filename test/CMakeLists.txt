@@ -79,7 +79,7 @@ endif()
 
 # World, components, the controller and the simulator.
 add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> test_world.cpp test_controller.cpp test_energy.cpp test_components.cpp test_batch.cpp
-                                        test_sim.cpp test_reliability.cpp)
+                                        test_sim.cpp test_reliability.cpp test_approach.cpp)
 target_link_libraries(fabrics_controller_tests PRIVATE ${FABRICS_LIB} Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_controller_tests)

@@ -314,6 +314,7 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
     double closest = std::numeric_limits<double>::infinity();
     for (const Obstacle& o : w.obstacles()) {
       for (int s = 0; s < static_cast<int>(panda.spheres.size()); ++s) {
+        if (panda.spheres[s].link < 0 && !op.base_spheres) continue;  // no joint moves the base's spheres: not repelled
         const Eigen::Vector3d c = tick.sphere_center(s);
         const PointDistance pd = o.distance(c);
         const double x = pd.distance - panda.spheres[s].radius;

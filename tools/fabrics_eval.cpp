@@ -5,6 +5,7 @@
 //   fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]
 //                [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]
 //                [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]
+//                [--posture] [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]
 //                [--policy FILE.safetensors] [--record DIR [--three FILE]]
 // With --record DIR, every rollout's motion is recorded and DIR receives viewer.html (the rollout
 // viewer, three.js inlined: opens offline), rollouts.json (its data), summary.svg (success and
@@ -36,7 +37,7 @@ struct Args {
   std::string problems, robot, urdf, base, tip, records, json, row, policy, record_dir, three, sim = "dynamics";
   int jobs = 1, limit = -1;
   double time_limit = 20.0;
-  bool quiet = false, without_obstacles = false, posture = false;
+  bool quiet = false, without_obstacles = false, posture = false, approach_configuration = true, base_contacts = false, goal_approach = true;
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -45,7 +46,11 @@ struct Args {
                "usage: fabrics-eval --problems FILE.json [--robot NAME] [--urdf FILE --base LINK --tip LINK]\n"
                "                    [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]\n"
                "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles] [--posture]\n"
+               "                    [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]\n"
                "                    [--policy FILE.safetensors] [--record DIR [--three FILE]]\n"
+               "  --no-goal-approach: every pair keeps the full barrier and the guard's margin near the goal (GoalApproachParams off)\n"
+               "  --no-approach-configuration: the goal approach relieves only the goal frame's link (not the set's goal.configuration)\n"
+               "  --count-base-contacts: contacts of the base's spheres (link -1, which no joint moves) count as collisions\n"
                "  --record DIR: writes DIR/viewer.html (replay, opens offline), rollouts.json, summary.svg, step_times.svg\n"
                "  --policy: a trainer policy export (with FILE.safetensors.json beside it) steers the fabric\n"
                "  --without-obstacles: the same starts and goals with every obstacle removed\n"
@@ -79,6 +84,9 @@ Args parse(int argc, char** argv) {
     else if (k == "--row") a.row = value();
     else if (k == "--without-obstacles") a.without_obstacles = true;
     else if (k == "--posture") a.posture = true;
+    else if (k == "--no-approach-configuration") a.approach_configuration = false;
+    else if (k == "--no-goal-approach") a.goal_approach = false;
+    else if (k == "--count-base-contacts") a.base_contacts = true;
     else if (k == "--policy") a.policy = value();
     else if (k == "--record") a.record_dir = value();
     else if (k == "--three") a.three = value();
@@ -108,6 +116,10 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   opt.time_limit = a.time_limit;
   opt.without_obstacles = a.without_obstacles;
   opt.posture = a.posture;
+  opt.approach_configuration = a.approach_configuration;
+  opt.contacts.base_contacts = a.base_contacts;
+  FabricParams params;
+  params.obstacle.approach.enabled = a.goal_approach;
   opt.keypoints = KeypointBox::for_robot(model.name);
   const int n = a.limit >= 0 ? std::min<int>(a.limit, static_cast<int>(set.problems.size())) : static_cast<int>(set.problems.size());
   std::vector<ProblemResult> results(n);
@@ -136,7 +148,7 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   auto worker = [&] {
     for (int i; (i = next++) < n;) {
       try {
-        results[i] = evaluate_problem(model, FabricParams{}, set.problems[i], opt, recording ? &recs[i] : nullptr);
+        results[i] = evaluate_problem(model, params, set.problems[i], opt, recording ? &recs[i] : nullptr);
       } catch (const std::exception& e) {
         errors[i] = e.what();
       }
@@ -165,10 +177,13 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
     return std::string(b);
   };
   if (!a.row.empty()) {
-    std::printf("| %s | %d | %.0f %% | %.0f %% | %.0f %% (%.0f / %.0f) | %.0f µs | %s | %s | %s |\n", a.row.c_str(), s.problems,
-                100 * s.success_keypoint, 100 * s.success_strict, 100 * s.collision, 100 * s.collision_world,
-                100 * s.collision_self, 1e6 * s.reaction_time, opt_num(s.time_to_goal, "%.1f s").c_str(),
-                opt_num(s.path_length, "%.2f m").c_str(), opt_num(s.peak_jerk, "%.0f rad/s³").c_str());
+    std::printf("| %s | %d | %.0f %% | %.0f %% | %.0f %% (%.0f / %.0f) | %s / %s | %s / %s | %.0f µs | %s | %s | %s |\n", a.row.c_str(),
+                s.problems, 100 * s.success_keypoint, 100 * s.success_strict, 100 * s.collision, 100 * s.collision_world,
+                100 * s.collision_self, opt_num(100 * s.final_position_error, "%.1f").c_str(),
+                opt_num(100 * s.final_position_error_p90, "%.1f cm").c_str(), opt_num(s.final_angle_error * 180 / M_PI, "%.1f").c_str(),
+                opt_num(s.final_angle_error_p90 * 180 / M_PI, "%.1f°").c_str(), 1e6 * s.reaction_time,
+                opt_num(s.time_to_goal, "%.1f s").c_str(), opt_num(s.path_length, "%.2f m").c_str(),
+                opt_num(s.peak_jerk, "%.0f rad/s³").c_str());
   } else {
   std::printf("problem set   %s (%s, %d problems, --sim %s%s%s)\n", a.problems.c_str(), model.name.c_str(), s.problems, a.sim.c_str(),
               a.policy.empty() ? "" : ", policy ", a.policy.c_str());
@@ -182,6 +197,10 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   std::printf("| path length (median, successes) | %s m |\n", num(s.path_length, 3).c_str());
   std::printf("| peak joint jerk (median) | %s rad/s^3 |\n", num(s.peak_jerk, 3).c_str());
   std::printf("| goal clearance of goal.configuration (median) | %s m |\n", num(s.goal_clearance, 3).c_str());
+  std::printf("| final position error (median / p90) | %s / %s m |\n", num(s.final_position_error, 3).c_str(),
+              num(s.final_position_error_p90, 3).c_str());
+  std::printf("| final orientation error (median / p90) | %s / %s rad |\n", num(s.final_angle_error, 3).c_str(),
+              num(s.final_angle_error_p90, 3).c_str());
   }
 
   auto record = [&](const ProblemResult& r) {
@@ -231,7 +250,10 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
                        ",\"collision_self\":" + num(s.collision_self) + ",\"reaction_time\":" + num(s.reaction_time) +
                        ",\"time_to_goal\":" + num(s.time_to_goal) + ",\"path_length\":" + num(s.path_length) +
                        ",\"peak_jerk\":" + num(s.peak_jerk) +
-                       ",\"goal_clearance\":" + num(s.goal_clearance) + "}\n";
+                       ",\"goal_clearance\":" + num(s.goal_clearance) + ",\"final_position_error\":" + num(s.final_position_error) +
+                       ",\"final_position_error_p90\":" + num(s.final_position_error_p90) +
+                       ",\"final_angle_error\":" + num(s.final_angle_error) +
+                       ",\"final_angle_error_p90\":" + num(s.final_angle_error_p90) + "}\n";
     fabrics::write_file_atomic(a.json, text);
   }
   return 0;

@@ -26,8 +26,8 @@ $B/tools/fabrics-scenes --family wall --count "$COUNT" --seed 7 --out "$OUT/wall
 $B/tools/fabrics-scenes --family wall --count 100 --seed 8 --out "$OUT/wall_val.json"
 $B/examples/trainer --config "$CONFIG" --out "$OUT" --eval-problems "$OUT/wall_val.json" "${resume[@]}"
 {
-  echo "| problems | controller | n | success (keypoint < 0.08 m) | strict (1 cm / 15°) | collision (world / self) | reaction time | time to goal | path length | peak jerk |"
-  echo "|---|---|---|---|---|---|---|---|---|---|"
+  echo "| problems | controller | n | success (keypoint < 0.08 m) | strict (1 cm / 15°) | collision (world / self) | final position error (median / p90) | final orientation error (median / p90) | reaction time | time to goal | path length | peak jerk |"
+  echo "|---|---|---|---|---|---|---|---|---|---|---|---|"
   eval_row() {  # label file
     $B/tools/fabrics-eval --problems "$2" --sim ideal --jobs 2 --quiet --row "$1 | fabrics"
     $B/tools/fabrics-eval --problems "$2" --sim ideal --jobs 2 --quiet --row "$1 | policy + fabrics" --policy "$OUT/policy.safetensors"

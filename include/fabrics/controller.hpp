@@ -521,6 +521,7 @@ struct FabricParams {
     ee.validate();
     posture.validate();
     obstacle.validate("FabricParams::obstacle");
+    obstacle.approach.validate("FabricParams::obstacle");
     self.validate("FabricParams::self");
     limits.validate("FabricParams::limits");
     control.validate();
@@ -559,10 +560,13 @@ class FabricController : public DefaultComposition<N, Extra...> {
   /// Goal pose for the frame called \p frame_name (e.g. "panda_hand_tcp"). \throws Error on an unknown frame.
   void set_goal(const Eigen::Isometry3d& X_BG, const std::string& frame_name) { set_goal(X_BG, this->model().frame_index(frame_name)); }
   /// Goal pose for frame index \p frame. Ends any posture (a new goal never keeps pulling toward an
-  /// old goal's posture).
+  /// old goal's posture). The goal approach (GoalApproachParams) relieves the spheres of the
+  /// frame's link as they arrive at their goal positions; set_approach_configuration extends it
+  /// to every sphere.
   void set_goal(const Eigen::Isometry3d& X_BG, int frame) {
     ee().set_goal(X_BG, frame);
     joint().clear_posture();
+    obstacle_repulsion().set_goal_pose(X_BG, frame);
   }
   /// The current goal pose.
   [[nodiscard]] const Eigen::Isometry3d& goal() const { return ee().goal(); }
@@ -572,7 +576,8 @@ class FabricController : public DefaultComposition<N, Extra...> {
   /// configuration), rejecting configurations whose self-collision spheres overlap or that come
   /// closer than PostureParams::clearance to the world's obstacles; on success the joint attractor
   /// pulls toward the solution with PostureParams::forcing_gain until the next set_goal,
-  /// set_joint_target or set_joint_attractor_gains. With no solution only the goal is set. Costs
+  /// set_joint_target or set_joint_attractor_gains, and the goal approach knows every sphere's goal
+  /// position (set_approach_configuration). With no solution only the goal is set. Costs
   /// about 0.05–2 ms: call it when the goal changes, not every tick.
   /// \throws Error as set_goal, or if q_current is not finite.
   IkResult<N> set_goal_with_posture(const Eigen::Isometry3d& X_BG, const Vec<N>& q_current) {
@@ -580,6 +585,13 @@ class FabricController : public DefaultComposition<N, Extra...> {
   }
   /// As set_goal_with_posture for frame index \p frame.
   IkResult<N> set_goal_with_posture(const Eigen::Isometry3d& X_BG, const Vec<N>& q_current, int frame);
+
+  /// The configuration \p q_goal the arm will have at the goal (from a planner, a grasp database, an
+  /// IK of the user's own; set_goal_with_posture calls it with its solution): the goal approach then
+  /// relieves every sphere near its goal position, not only the goal frame's link's, so a goal whose
+  /// arm lies millimetres from an object is reached. It pulls nothing toward \p q_goal (the joint
+  /// attractor is unchanged). Call it after set_goal, which resets it. \throws Error if not finite.
+  void set_approach_configuration(const Vec<N>& q_goal) { obstacle_repulsion().set_goal_configuration(q_goal); }
 
   /// Joint-space target q_d of the joint attractor; ends any posture. \throws Error if not finite.
   void set_joint_target(const Vec<N>& q_target) { joint().set_target(q_target); }
@@ -599,6 +611,8 @@ class FabricController : public DefaultComposition<N, Extra...> {
   [[nodiscard]] const JointAttractor<N>& joint() const { return this->template component<1>(); }
   /// The obstacle repulsion.
   [[nodiscard]] const ObstacleRepulsion<N>& obstacles() const { return this->template component<2>(); }
+  /// The obstacle repulsion (its goal approach can be set directly).
+  [[nodiscard]] ObstacleRepulsion<N>& obstacle_repulsion() { return this->template component<2>(); }
   /// The self-collision repulsion.
   [[nodiscard]] const SelfRepulsion<N>& self_collision() const { return this->template component<3>(); }
   /// The joint-limit barriers.
@@ -621,7 +635,10 @@ IkResult<N> FabricController<N, Extra...>::set_goal_with_posture(const Eigen::Is
     return !self_spheres_overlap(m, kin) && !(world && sphere_clearance(m, kin, *world) < margin);
   };
   const IkResult<N> r = solve_ik(m, frame, X_BG, q_current, params_.posture.ik, clear);
-  if (r.success) joint().set_posture(r.q, params_.posture.forcing_gain);
+  if (r.success) {
+    joint().set_posture(r.q, params_.posture.forcing_gain);
+    set_approach_configuration(r.q);
+  }
   return r;
 }
 

@@ -334,3 +334,27 @@ def test_moving_obstacles_move():
         bad = world[1]
         bad.radius = -1.0
         world[1] = bad
+
+
+def test_goal_approach_parameters_and_configuration():
+    model = fabrics.robots.panda()
+    world, goal = reach_scene()
+    params = fabrics.FabricParams()
+    assert params.obstacle.approach.enabled and params.obstacle.approach.min_clearance > 0
+    params.obstacle.approach.outer_radius = 0.0  # below inner_radius
+    with pytest.raises(fabrics.Error, match="outer_radius"):
+        fabrics.FabricController(model, params)
+    fabric = fabrics.FabricController(model)
+    fabric.set_world(world)
+    fabric.set_goal(goal)
+    r = fabric.set_goal_with_posture(goal, model.q_neutral)
+    fabric.set_goal(goal)
+    fabric.set_approach_configuration(r.q)
+    with pytest.raises(ValueError, match="set_approach_configuration: q_goal"):
+        fabric.set_approach_configuration(np.zeros(6))
+    options = fabrics.EvalOptions()
+    assert options.approach_configuration and not options.base_contacts
+    results = [fabrics.evaluate_problem(model, fabrics.Problem("reach", world, model.q_neutral, fabrics.ProblemGoal(goal, "panda_hand")))]
+    s = fabrics.summarize(results)
+    assert s.final_position_error == results[0].final_position_error <= 0.01
+    assert s.final_position_error_p90 == pytest.approx(s.final_position_error)

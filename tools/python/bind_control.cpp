@@ -78,6 +78,11 @@ void bind_dof(py::module_& m) {
           "the goal changes. Releases the GIL.")
       .def("goal", [](const Ctrl& c) { return to_numpy(c.goal()); }, "The current goal pose (4x4).")
       .def(
+          "set_approach_configuration",
+          [](Ctrl& c, py::handle q) { c.set_approach_configuration(vector<N>(q, "set_approach_configuration: q_goal")); }, py::arg("q_goal"),
+          "The configuration the arm will have at the goal: the goal approach relieves every sphere near its goal position "
+          "(pulls nothing toward it). Call after set_goal, which resets it.")
+      .def(
           "set_joint_target", [](Ctrl& c, py::handle q) { c.set_joint_target(vector<N>(q, "set_joint_target: q_target")); }, py::arg("q_target"),
           "Joint-space target of the joint attractor; ends any posture.")
       .def("set_joint_attractor_gains", &Ctrl::set_joint_attractor_gains, py::arg("geometry"), py::arg("forcing"),
@@ -217,7 +222,19 @@ void bind_control(py::module_& m) {
   FIELD(rp, RepulsionParams, activation, "Pairs closer than this (m or rad) and approaching carry the barrier term.");
   FIELD(rp, RepulsionParams, forcing_range, "Pairs closer than this carry the forcing copy; also its cutoff.");
   FIELD(rp, RepulsionParams, approaching_first, "List the approaching pairs first in the batch (faster; same terms).");
-  py::class_<ObstacleRepulsionParams, RepulsionParams>(m, "ObstacleRepulsionParams", "Sphere-obstacle repulsion (thesis 3.3.3).").def(py::init<>());
+  py::class_<GoalApproachParams> ga(m, "GoalApproachParams", "The goal-aware final approach of the obstacle repulsion.");
+  ga.def(py::init<>());
+  FIELD(ga, GoalApproachParams, enabled, "Relieve the pairs the goal brings close.");
+  FIELD(ga, GoalApproachParams, reference, "Clearance (m) a relieved pair looks to have at the goal.");
+  FIELD(ga, GoalApproachParams, tolerance, "How far (m) below its goal clearance the guard lets a relieved pair come.");
+  FIELD(ga, GoalApproachParams, min_clearance, "Smallest clearance (m) the guard keeps for any pair.");
+  FIELD(ga, GoalApproachParams, inner_radius, "Full relief within this distance (m) of a sphere's goal position.");
+  FIELD(ga, GoalApproachParams, outer_radius, "No relief beyond this distance (m).");
+  FIELD(ga, GoalApproachParams, contact_band, "Pairs whose goal clearance is below -contact_band (m) are not relieved.");
+  py::class_<ObstacleRepulsionParams, RepulsionParams> orp(m, "ObstacleRepulsionParams", "Sphere-obstacle repulsion (thesis 3.3.3).");
+  orp.def(py::init<>());
+  FIELD(orp, ObstacleRepulsionParams, approach, "The goal approach (GoalApproachParams).");
+  FIELD(orp, ObstacleRepulsionParams, base_spheres, "Repel the base's spheres too (no joint moves them).");
   py::class_<SelfRepulsionParams, RepulsionParams>(m, "SelfRepulsionParams", "Self-collision repulsion.").def(py::init<>());
   py::class_<LimitRepulsionParams, RepulsionParams>(m, "LimitRepulsionParams", "Joint-limit barriers.").def(py::init<>());
 

@@ -233,7 +233,12 @@ void bind_eval(py::module_& m) {
       .def_readwrite("angle_tolerance", &EvalOptions::angle_tolerance, "Strict success: orientation error (rad).")
       .def_readwrite("keypoints", &EvalOptions::keypoints, "Keypoint box in the goal frame (KeypointBox).")
       .def_readwrite("without_obstacles", &EvalOptions::without_obstacles, "Drop the obstacles.")
-      .def_readwrite("posture", &EvalOptions::posture, "Set the goal with set_goal_with_posture.");
+      .def_readwrite("posture", &EvalOptions::posture, "Set the goal with set_goal_with_posture.")
+      .def_readwrite("approach_configuration", &EvalOptions::approach_configuration,
+                     "Give the goal approach the problem's goal.configuration (every sphere's goal position).")
+      .def_property(
+          "base_contacts", [](const EvalOptions& o) { return o.contacts.base_contacts; },
+          [](EvalOptions& o, bool v) { o.contacts.base_contacts = v; }, "Count contacts of the base's spheres (link -1) as collisions.");
 
   py::class_<ProblemResult>(m, "ProblemResult", "What one rollout gave (DESIGN.md's metrics).")
       .def_readonly("name", &ProblemResult::name, "Problem name.")
@@ -267,7 +272,11 @@ void bind_eval(py::module_& m) {
       .def_readonly("time_to_goal", &EvalSummary::time_to_goal, "Median time to strict goal over successes (s).")
       .def_readonly("path_length", &EvalSummary::path_length, "Median goal-frame path length over strict successes (m).")
       .def_readonly("peak_jerk", &EvalSummary::peak_jerk, "Median over problems of the peak jerk (rad/s^3).")
-      .def_readonly("goal_clearance", &EvalSummary::goal_clearance, "Median goal clearance over problems that give one (m).");
+      .def_readonly("goal_clearance", &EvalSummary::goal_clearance, "Median goal clearance over problems that give one (m).")
+      .def_readonly("final_position_error", &EvalSummary::final_position_error, "Median final position error (m).")
+      .def_readonly("final_position_error_p90", &EvalSummary::final_position_error_p90, "Its 90th percentile (m).")
+      .def_readonly("final_angle_error", &EvalSummary::final_angle_error, "Median final orientation error (rad).")
+      .def_readonly("final_angle_error_p90", &EvalSummary::final_angle_error_p90, "Its 90th percentile (rad).");
   m.def("summarize", &summarize, py::arg("results"), "Aggregates a list of ProblemResult into an EvalSummary.");
 
   bind_dof<6>(m);

@@ -246,6 +246,10 @@ void bind_robot(py::module_& m) {
   vector_property(obstacle, "size", &Obstacle::size, "Box side lengths (m), shape (3,).");
   vector_property(obstacle, "velocity", &Obstacle::v_WO, "Linear velocity of the obstacle's origin (m/s), shape (3,).");
   vector_property(obstacle, "angular_velocity", &Obstacle::w_WO, "Angular velocity (rad/s), shape (3,).");
+  obstacle.def_readwrite("allowed_contact", &Obstacle::allowed_contact,
+                         "Bit mask of the links that may touch it (bit k+1: link k, bit 0: the base; 0xffffffff: every link).")
+      .def("allow_contact", &Obstacle::allow_contact, py::arg("link"), "Allows link (-1: the base) to touch this obstacle.")
+      .def("allows_contact", &Obstacle::allows_contact, py::arg("link"), "Whether link (-1: the base) may touch it.");
 
   py::class_<World>(m, "World",
                     "The obstacles around the robot (static or moving with constant twists) and a clock. A controller or "

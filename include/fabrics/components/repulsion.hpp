@@ -49,12 +49,90 @@ struct RepulsionParams {
   }
 };
 
+/// The goal-aware final approach of ObstacleRepulsion (README "Reaching goals near obstacles").
+///
+/// A goal whose configuration lies a few millimetres from an object (a grasp, a tool at a fixture)
+/// cannot be reached through barriers that see that object as a wall, nor past a guard that keeps
+/// every pair GuardParams::margin clear. Each sphere with a known goal position c_g (the goal
+/// frame's link's spheres from the goal pose; every sphere once the goal configuration is known:
+/// FabricController::set_approach_configuration, set_goal_with_posture) is relieved, pair by pair,
+/// as it arrives: with g = the sphere's clearance at c_g from that obstacle (its pose now) and
+/// λ = 1 within inner_radius of c_g falling smoothly to 0 at outer_radius (times a factor that
+/// falls from 1 to 0 as g goes from +contact_band to −contact_band: a goal that touches the
+/// obstacle cannot be reached, and its pairs keep the barrier),
+///   - the barrier and its forcing copy read x̃ = goal_approach_map(x): x moved out by
+///     λ·max(0, reference − knee) beyond knee = max(g, min_clearance), unchanged at contact, C¹ in
+///     between: at the goal the pair looks `reference` clear, so the barriers neither hold the
+///     hand off nor make it creep, while the wall stays at contact;
+///   - the clearance guard keeps the pair min(margin, max(g − tolerance, min_clearance) + (1 − λ)·
+///     reference) clear: g − tolerance at the goal, the full margin away from it.
+/// Pairs the goal does not bring within `reference`, and spheres away from their goal positions,
+/// keep the full barrier and margin; no pair is ever let closer than min_clearance. λ is frozen
+/// within a tick (its dependence on q is not differentiated).
+struct GoalApproachParams {
+  /// Relieve the pairs the goal brings close (off: every pair keeps the barrier and the margin).
+  bool enabled = true;
+  /// Clearance (m) the barrier treats a relieved pair as having at the goal (beyond the forcing
+  /// copy's 5 cm ramp, where the barrier metric is small).
+  double reference = 0.3;
+  /// How far (m) below its goal clearance the guard lets a relieved pair come (the arm reaches
+  /// the goal from slightly off it).
+  double tolerance = 0.003;
+  /// Smallest clearance (m) the guard keeps for any pair, the goal's own included (sphere
+  /// tracking error of the simulated robot stays below it).
+  double min_clearance = 0.002;
+  /// Full relief within this distance (m) of the sphere's goal position.
+  double inner_radius = 0.03;
+  /// No relief beyond this distance (m) of the sphere's goal position.
+  double outer_radius = 0.3;
+  /// Pairs whose goal clearance g is below this (m) are relieved less, and not at all at g ≤
+  /// −contact_band: a goal that touches the obstacle itself cannot be reached without contact.
+  double contact_band = 0.001;
+
+  /// \throws Error naming the field (prefixed by \p who) that is out of range.
+  void validate(const std::string& who) const {
+    auto nonneg = [&](double v, const char* name) {
+      if (!(v >= 0 && std::isfinite(v))) throw Error(who + "::approach." + name + " must be >= 0");
+    };
+    nonneg(reference, "reference");
+    nonneg(tolerance, "tolerance");
+    if (!(min_clearance > 0 && std::isfinite(min_clearance))) throw Error(who + "::approach.min_clearance must be positive");
+    nonneg(inner_radius, "inner_radius");
+    if (!(contact_band > 0 && std::isfinite(contact_band))) throw Error(who + "::approach.contact_band must be positive");
+    if (!(outer_radius > inner_radius && std::isfinite(outer_radius)))
+      throw Error(who + "::approach.outer_radius must be finite and > inner_radius");
+  }
+};
+
+/// The goal approach's distance map x̃ = f(d) of one pair at geometric distance \p d (rate \p dd):
+/// f(d) = d + offset·S(d/knee) with S(u) = u²(3 − 2u) the smoothstep on [0, 1], so f(d) = d + offset
+/// beyond \p knee (the goal's own clearance: the goal looks `offset` farther), f(d) = d at and below
+/// contact (the barrier's wall stays where it was), C¹ in between. Returns f as the PairRelief of
+/// the pair (offset = f(d) − slope·d, slope = f′(d), bend = f″(d)·ḋ²; keep left at +∞).
+inline PairRelief goal_approach_map(double d, double dd, double knee, double offset) {
+  PairRelief rel;
+  if (d >= knee) {
+    rel.offset = offset;
+  } else if (d > 0) {
+    const double u = d / knee;
+    rel.slope = 1.0 + offset * 6.0 * u * (1.0 - u) / knee;
+    rel.bend = offset * (6.0 - 12.0 * u) / (knee * knee) * dd * dd;
+    rel.offset = d + offset * u * u * (3.0 - 2.0 * u) - rel.slope * d;
+  }
+  return rel;
+}
+
 /// Obstacle repulsion defaults: NVIDIA/UW's Franka values for the barrier (franka_fabric_config.yaml:
 /// k_b 10, k_r 800, α 20, x₀ 0.25, energy gain 1); a ramp of at most 2 N per pair fading within ~5 cm
 /// for the forcing; 0.5 m activation (NVIDIA's FABRICS: beyond it the barrier is small next to the
 /// attractors).
 struct ObstacleRepulsionParams : RepulsionParams {
   ObstacleRepulsionParams() : RepulsionParams({10.0, 800.0, 20.0, 0.25, 1e-3}, 1.0, {0.0, 2.0, 50.0, 0.05, 1e-3}, 0.5, 0.25) {}
+  /// The goal-aware final approach.
+  GoalApproachParams approach;
+  /// Repel the spheres no joint moves (the base's, link −1) too. Off by default: nothing the
+  /// controller does moves them (their Jacobian rows are zero), so their pairs only cost time.
+  bool base_spheres = false;
 };
 /// Self-collision defaults: as for obstacles, weaker and shorter-ranged; 0.3 m activation leaves
 /// enough ticks to brake when the hand sweeps past the shoulder at 1–2 m/s.
@@ -99,12 +177,14 @@ class BarrierPairs {
   /// Offers a pair at distance \p x with rate \p xd and curvature term \p jdot_qdot. It is kept when
   /// inside the activation range and approaching, or inside the forcing range; returns the index of
   /// its Jacobian row (to be filled by the caller through row()), or −1 when it carries no term.
-  int add(double x, double xd, double jdot_qdot) {
+  /// With a \p relief (the goal approach), x, ẋ and J̇q̇ are already mapped (PairRelief: x = slope·d
+  /// + offset), the ranges apply to x, and the caller scales the row by the slope.
+  int add(double x, double xd, double jdot_qdot, const PairRelief& relief = {}) {
     if (!(x < activation_)) return -1;
     if (!(xd < 0) && !(x < forcing_range_)) return -1;  // moving away outside the forcing range: off
     if (xd < 0) ++approaching_;
-    if (partition_ && !(xd < 0)) return kStaged + away_.push(x, xd, jdot_qdot);
-    return batch_.push(x, xd, jdot_qdot);
+    if (partition_ && !(xd < 0)) return kStaged + away_.push(x, xd, jdot_qdot, relief);
+    return batch_.push(x, xd, jdot_qdot, relief);
   }
   /// Ends an update: the staged pairs moving away follow the approaching ones (see the class comment;
   /// nothing to do without partition_approaching_first()).
@@ -171,13 +251,51 @@ class ObstacleRepulsion : public BarrierPairs<N> {
 
   /// \throws Error on a bad parameter.
   ObstacleRepulsion(const RobotModel<N>& model, const Params& p)
-      : Base(p, "ObstacleRepulsionParams", static_cast<int>(model.spheres.size()) * 16), model_(&model) {
+      : Base(p, "ObstacleRepulsionParams", static_cast<int>(model.spheres.size()) * 16),
+        model_(&model),
+        approach_((p.approach.validate("ObstacleRepulsionParams"), p.approach)),
+        first_link_(p.base_spheres ? -1 : 0) {
     const int S = static_cast<int>(model.spheres.size());
     radius_.resize(S);
     for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
-    for (Eigen::ArrayXd* a : {&px_, &py_, &pz_, &x_}) a->resize(S);
+    for (Eigen::ArrayXd* a : {&px_, &py_, &pz_, &x_, &lambda_}) a->resize(S);
+    lambda_.setZero();
+    goal_centers_.setZero(S, 3);
+    has_goal_.assign(static_cast<size_t>(S), 0);
     if (p.approaching_first) this->partition_approaching_first();
   }
+
+  /// The goal approach from a goal pose: the spheres on the link of frame \p frame get their goal
+  /// positions from \p X_BG (the pose of that frame at the goal); the others get none. Called by
+  /// FabricController::set_goal.
+  void set_goal_pose(const Eigen::Isometry3d& X_BG, int frame) {
+    const RobotModel<N>& m = *model_;
+    std::fill(has_goal_.begin(), has_goal_.end(), 0);
+    if (frame < 0 || frame >= static_cast<int>(m.frames.size())) throw Error("ObstacleRepulsion::set_goal_pose: no frame " + std::to_string(frame));
+    const Frame& f = m.frames[frame];
+    const Eigen::Isometry3d X_BL = X_BG * f.X_link_frame.inverse();  // the link's pose at the goal
+    for (size_t s = 0; s < m.spheres.size(); ++s) {
+      if (m.spheres[s].link != f.link || f.link < 0) continue;
+      goal_centers_.row(static_cast<Eigen::Index>(s)) = (X_BL * m.spheres[s].center).transpose();
+      has_goal_[s] = 1;
+    }
+  }
+  /// The goal approach from the configuration \p q_goal the arm will have at the goal: every
+  /// sphere gets its goal position. \throws Error if \p q_goal is not finite.
+  void set_goal_configuration(const Vec<N>& q_goal) {
+    if (!q_goal.allFinite()) throw Error("ObstacleRepulsion::set_goal_configuration: q_goal is not finite");
+    KinematicsData<N> kin(*model_);
+    forward_kinematics(*model_, kin, q_goal);
+    sphere_kinematics(*model_, kin);
+    goal_centers_ = kin.sphere_centers;
+    for (size_t s = 0; s < has_goal_.size(); ++s) has_goal_[s] = model_->spheres[s].link >= 0;
+  }
+  /// No goal positions: every pair keeps the full barrier and margin.
+  void clear_goal() { std::fill(has_goal_.begin(), has_goal_.end(), 0); }
+  /// Spheres with a goal position.
+  [[nodiscard]] int goal_spheres() const { return static_cast<int>(std::count(has_goal_.begin(), has_goal_.end(), 1)); }
+  /// The goal approach's relief weight λ of sphere \p s in the last update (0: none, 1: full).
+  [[nodiscard]] double approach_weight(int s) const { return lambda_[s]; }
   /// Room for every pair of \p world, so updates do not allocate.
   void reserve(const World& world) {
     this->reserve_pairs(static_cast<int>(model_->spheres.size()) * std::max<int>(1, static_cast<int>(world.size())));
@@ -189,11 +307,12 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     min_clearance_ = std::numeric_limits<double>::infinity();
     const World* world = tick.world();
     if (!world) return;
+    update_approach(tick);
     const double act = this->activation();
     for (const Obstacle& ob : world->obstacles()) {
       const Aabb box = ob.aabb();
-      for (int k = -1; k < N; ++k) {
-        if (tick.link_radius(k) < 0) continue;
+      for (int k = first_link_; k < N; ++k) {
+        if (tick.link_radius(k) < 0 || ob.allows_contact(k)) continue;
         const double reach = tick.link_radius(k) + act;
         if (box.squared_distance(tick.link_center(k)) > reach * reach) continue;  // broad phase: link
         const int s_begin = tick.kin.link_begin[k + 1], s_end = tick.kin.link_begin[k + 2];
@@ -217,10 +336,43 @@ class ObstacleRepulsion : public BarrierPairs<N> {
 
  private:
   /// Offers the pair of sphere \p s and \p ob whose surface query is \p sq.
-  void offer(const TickKinematics<N>& tick, int s, const SurfaceQuery& sq, const Eigen::Vector3d& rel) {
-    const double x = sq.distance - model_->spheres[s].radius;
-    const int row = this->add(x, sq.normal.dot(rel), sq.normal.dot(tick.sphere_accel(s)) + sq.curvature);
+  void offer(const TickKinematics<N>& tick, const Obstacle& ob, int s, const SurfaceQuery& sq, const Eigen::Vector3d& rel) {
+    const double r = model_->spheres[s].radius;
+    const double x = sq.distance - r;
+    const double xd = sq.normal.dot(rel), jdq = sq.normal.dot(tick.sphere_accel(s)) + sq.curvature;
+    if (lambda_[s] > 0) {  // the goal approach (GoalApproachParams)
+      const GoalApproachParams& a = approach_;
+      const double g = ob.signed_distance(Eigen::Vector3d(goal_centers_.row(s).transpose())) - r;
+      // a goal that itself touches the obstacle (g ≤ −contact_band) cannot be reached: no relief
+      const double lam = lambda_[s] * std::clamp((g + a.contact_band) / (2.0 * a.contact_band), 0.0, 1.0);
+      const double knee = std::max(g, a.min_clearance);
+      const double offset = lam * std::max(0.0, a.reference - knee);
+      PairRelief rel = goal_approach_map(x, xd, knee, offset);
+      rel.keep = std::max(g - a.tolerance, a.min_clearance) + (1.0 - lam) * a.reference;
+      const double xt = rel.slope * x + rel.offset;
+      const int row = this->add(xt, rel.slope * xd, rel.slope * jdq + rel.bend, rel);
+      if (row >= 0) {
+        tick.project(sq.normal, s, this->row(row));
+        if (rel.slope != 1.0) this->row(row) *= rel.slope;
+      }
+      return;
+    }
+    const int row = this->add(x, xd, jdq);
     if (row >= 0) tick.project(sq.normal, s, this->row(row));
+  }
+  /// The relief weights λ of this tick: smoothstep of the spheres' distances to their goal positions.
+  void update_approach(const TickKinematics<N>& tick) {
+    if (!approach_.enabled) return;
+    const double in = approach_.inner_radius, out = approach_.outer_radius;
+    for (Eigen::Index s = 0; s < lambda_.size(); ++s) {
+      if (!has_goal_[static_cast<size_t>(s)]) {
+        lambda_[s] = 0.0;
+        continue;
+      }
+      const double d = (tick.kin.sphere_centers.row(s) - goal_centers_.row(s)).norm();
+      const double u = std::clamp((out - d) / (out - in), 0.0, 1.0);
+      lambda_[s] = u * u * (3.0 - 2.0 * u);
+    }
   }
   /// Any shape: each sphere screened by the obstacle's bounding box, then queried.
   void add_pairs(const TickKinematics<N>& tick, const Obstacle& ob, const Aabb& box, int s_begin, int s_end) {
@@ -232,7 +384,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       const Eigen::Vector3d rel = tick.sphere_velocity(s) - ob.velocity_at(c);
       const SurfaceQuery sq = ob.surface(c, rel, r + act);  // normal and curvature only in range
       min_clearance_ = std::min(min_clearance_, sq.distance - r);
-      if (sq.full) offer(tick, s, sq, rel);
+      if (sq.full) offer(tick, ob, s, sq, rel);
     }
   }
   /// Boxes: the signed distances of a link's spheres in one pass in the box frame (q = |p| − h,
@@ -273,13 +425,18 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       const int s = s_begin + i;
       Eigen::Vector3d rel = tick.sphere_velocity(s);
       if (moving) rel -= ob.velocity_at(tick.sphere_center(s));
-      offer(tick, s, ob.surface_local(Eigen::Vector3d(px[i], py[i], pz[i]), rel), rel);
+      offer(tick, ob, s, ob.surface_local(Eigen::Vector3d(px[i], py[i], pz[i]), rel), rel);
     }
   }
 
   const RobotModel<N>* model_;
+  GoalApproachParams approach_;
+  int first_link_;               // −1: the base's spheres are repelled too
   Eigen::ArrayXd radius_;        // sphere radii, model order
   Eigen::ArrayXd px_, py_, pz_, x_;  // scratch of the box pass: box-frame centres, distances
+  Eigen::ArrayXd lambda_;        // this tick's relief weights of the goal approach
+  Eigen::Matrix<double, Eigen::Dynamic, 3> goal_centers_;  // spheres' goal positions (base frame)
+  std::vector<char> has_goal_;   // sphere s has a goal position
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };
 

@@ -61,16 +61,21 @@ namespace internal {
 template <int N>
 void guard_gather_one(ClearanceGuardData<N>& data, const PairBatch<N>& batch, int k, double capacity, double n2, double dt,
                       const GuardParams& p) {
-  const double x = batch.x(k), xd = batch.xd(k);
+  // in geometric units (the goal approach's relief, PairRelief): d = (x − offset)/slope, ḋ = ẋ/slope
+  const PairRelief rel = batch.relief(k);
+  const double xd = batch.xd(k) / rel.slope;
+  const double gap = (batch.x(k) - rel.offset) / rel.slope - std::min(p.margin, rel.keep);  // room to the margin
   if (!(capacity > 1e-9) || !(n2 > 1e-12)) return;  // a pair no joint can move
-  const double brake = p.brake_fraction * capacity;
+  const double brake = p.brake_fraction * capacity / rel.slope;
   const double v_in = std::max(0.0, -xd);  // cheap rejection: can stop from this speed with a step to spare
-  if (x - p.margin > v_in * dt + 0.5 * v_in * v_in / brake + 0.5 * brake * dt * dt) return;
-  data.pairs.push_back({&batch, k, -brake_limit(x - p.margin, -xd, dt, brake) - batch.jdot_qdot(k), 1.0 / n2});
+  if (gap > v_in * dt + 0.5 * v_in * v_in / brake + 0.5 * brake * dt * dt) return;
+  // the row is slope·∂d/∂q and ẍ = slope·d̈ + bend: J q̈ ≥ slope·(d̈ needed) + bend − J̇q̇
+  data.pairs.push_back({&batch, k, rel.slope * (-brake_limit(gap, -xd, dt, brake)) + rel.bend - batch.jdot_qdot(k), 1.0 / n2});
 }
 }  // namespace internal
 
-/// Gathers the pairs of \p batch that could not stop p.margin clear braking at
+/// Gathers the pairs of \p batch that could not stop p.margin clear (of the geometric distance,
+/// min(p.margin, keep) where the goal approach relieves the pair: PairRelief) braking at
 /// p.brake_fraction · Σⱼ|Jⱼ| \p bound ⱼ from their present rate (pairs no joint can move are
 /// skipped): each becomes J q̈ ≥ −brake_limit(x − margin, −ẋ) − J̇q̇. Approaching pairs are gathered
 /// first, then the others (the projections visit them in that order). Every row's capacity and

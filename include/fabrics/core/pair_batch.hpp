@@ -15,11 +15,23 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace fabrics {
 
 /// Marker base of structure-of-arrays distance batches (PairBatch).
 struct SoaBatchTag : BatchMapTag {};
+
+/// How a pair's distance x in a batch relates to its geometric distance d where a map x = f(d)
+/// relieves it (ObstacleRepulsion's goal approach; none for most pairs): locally x = slope·d +
+/// offset, ẋ = slope·ḋ, J = slope·∂d/∂q and J̇q̇ = slope·(∂d/∂q)˙q̇ + bend with bend = f″(d)ḋ²; the
+/// clearance guard keeps d ≥ min(its margin, keep).
+struct PairRelief {
+  double offset = 0.0;  ///< x − slope·d (m)
+  double slope = 1.0;   ///< f′(d) (> 0)
+  double bend = 0.0;    ///< f″(d)·ḋ² (m/s²)
+  double keep = std::numeric_limits<double>::infinity();  ///< geometric clearance the guard may let the pair come down to (m)
+};
 
 /// A runtime-sized batch of scalar distance states, stored as arrays. Capacity is reserved up
 /// front (reserve()); clear() and push() never allocate within it. Row k of J is ∂xₖ/∂q.
@@ -39,28 +51,42 @@ class PairBatch : public SoaBatchTag {
     if (capacity <= capacity_) return;
     capacity_ = capacity;
     const int n = size_;
-    const Eigen::ArrayXd x0 = x_.head(n), xd0 = xd_.head(n), c0 = jdq_.head(n);
+    const Eigen::ArrayXd x0 = x_.head(n), xd0 = xd_.head(n), c0 = jdq_.head(n), o0 = offset_.head(n), l0 = slope_.head(n),
+                         b0 = bend_.head(n), k0 = keep_.head(n);
     const Rows J0 = J_.topRows(n);
     x_.resize(capacity);
     xd_.resize(capacity);
     jdq_.resize(capacity);
+    offset_.resize(capacity);
+    slope_.resize(capacity);
+    bend_.resize(capacity);
+    keep_.resize(capacity);
     J_.resize(capacity, N);
     for (auto* s : {&s0_, &s1_, &s2_, &s3_}) s->resize(capacity);
     W_.resize(capacity, N);
     x_.head(n) = x0;
     xd_.head(n) = xd0;
     jdq_.head(n) = c0;
+    offset_.head(n) = o0;
+    slope_.head(n) = l0;
+    bend_.head(n) = b0;
+    keep_.head(n) = k0;
     J_.topRows(n) = J0;
   }
   /// Removes every pair (keeps the capacity).
   void clear() { size_ = approach_end_ = 0; }
   /// Appends a pair and returns its index; its Jacobian row is row(k) (to be filled by the caller).
+  /// \p relief says how x relates to the geometric distance (PairRelief; none by default).
   /// Past the capacity it grows (allocates): reserve enough outside the control loop.
-  int push(double x, double xd, double jdot_qdot) {
+  int push(double x, double xd, double jdot_qdot, const PairRelief& relief = {}) {
     if (size_ == capacity_) reserve(std::max(16, 2 * capacity_));
     x_[size_] = x;
     xd_[size_] = xd;
     jdq_[size_] = jdot_qdot;
+    offset_[size_] = relief.offset;
+    slope_[size_] = relief.slope;
+    bend_[size_] = relief.bend;
+    keep_[size_] = relief.keep;
     if (xd < 0) approach_end_ = size_ + 1;
     return size_++;
   }
@@ -72,6 +98,10 @@ class PairBatch : public SoaBatchTag {
     x_.segment(size_, n) = other.x_.head(n);
     xd_.segment(size_, n) = other.xd_.head(n);
     jdq_.segment(size_, n) = other.jdq_.head(n);
+    offset_.segment(size_, n) = other.offset_.head(n);
+    slope_.segment(size_, n) = other.slope_.head(n);
+    bend_.segment(size_, n) = other.bend_.head(n);
+    keep_.segment(size_, n) = other.keep_.head(n);
     J_.middleRows(size_, n) = other.J_.topRows(n);
     if (other.approach_end_ > 0) approach_end_ = size_ + other.approach_end_;
     size_ += n;
@@ -103,6 +133,10 @@ class PairBatch : public SoaBatchTag {
   [[nodiscard]] double xd(int k) const { return xd_[k]; }
   /// J̇q̇ of pair k.
   [[nodiscard]] double jdot_qdot(int k) const { return jdq_[k]; }
+  /// The relief of pair k (PairRelief: how x(k) relates to the geometric distance).
+  [[nodiscard]] PairRelief relief(int k) const { return PairRelief{offset_[k], slope_[k], bend_[k], keep_[k]}; }
+  /// The geometric distance of pair k: (x(k) − offset) / slope.
+  [[nodiscard]] double geometric_x(int k) const { return (x_[k] - offset_[k]) / slope_[k]; }
 
   /// Element \p k as a TaskState (the per-element path of generic terms).
   template <class Ctx>
@@ -145,7 +179,7 @@ class PairBatch : public SoaBatchTag {
 
  private:
   int size_ = 0, capacity_ = 0, approach_end_ = 0;
-  Eigen::ArrayXd x_, xd_, jdq_;
+  Eigen::ArrayXd x_, xd_, jdq_, offset_, slope_, bend_, keep_;
   Rows J_;
   mutable Eigen::ArrayXd s0_, s1_, s2_, s3_;
   mutable Rows W_;

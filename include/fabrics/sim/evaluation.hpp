@@ -71,6 +71,13 @@ struct EvalOptions {
   /// Set the goal with FabricController::set_goal_with_posture (a joint-space pull toward an IK
   /// solution of the goal that is clear of the obstacles) instead of set_goal.
   bool posture = false;
+  /// Give the controller the problem's goal.configuration, where the set has one, for the goal
+  /// approach (FabricController::set_approach_configuration: every sphere's goal position). It
+  /// pulls nothing toward that configuration; without it (or without a configuration in the set)
+  /// only the goal frame's link's spheres are relieved near the goal.
+  bool approach_configuration = true;
+  /// What counts as a collision (the base's spheres: not by default).
+  CollisionOptions contacts;
 };
 
 /// What one rollout gave.
@@ -118,30 +125,37 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
   ProblemResult r;
   r.name = problem.name;
   World world = opt.without_obstacles ? World() : problem.world;  // advanced in time: the rollout's own copy
+  if (!opt.without_obstacles) apply_allowed_contacts(model, problem, world);
   FabricController<N> fabric(model, params);
   fabric.set_world(&world);
   const int frame = model.frame_index(problem.goal.frame);
   FabricState<N> s;
   s.q = Eigen::Map<const Vec<N>>(problem.start.data());
+  const bool has_configuration = static_cast<int>(problem.goal.configuration.size()) == N;
+  bool posture_found = false;
   if (opt.posture)
-    (void)fabric.set_goal_with_posture(problem.goal.X_BG, s.q, frame);
+    posture_found = fabric.set_goal_with_posture(problem.goal.X_BG, s.q, frame).success;
   else
     fabric.set_goal(problem.goal.X_BG, frame);
-  Simulator<N> sim(model);
+  if (opt.approach_configuration && has_configuration && !posture_found)
+    fabric.set_approach_configuration(Eigen::Map<const Vec<N>>(problem.goal.configuration.data()));
+  SimParams<N> sim_params;
+  sim_params.contacts = opt.contacts;
+  Simulator<N> sim(model, sim_params);
   sim.set_world(opt.dynamics ? &world : nullptr);
   sim.reset(s.q, s.qd);
   KinematicsData<N> kin(model);
-  CollisionChecker<N> cc(model);
+  CollisionChecker<N> cc(model, opt.contacts);
   const double dt = 1.0 / opt.control_rate;
   const int sub = std::max(1, static_cast<int>(std::lround(dt * sim.params().rate)));
   const int ticks = static_cast<int>(std::ceil(opt.time_limit / dt - 1e-9));
   std::vector<double> step_times;
   step_times.reserve(ticks);
   Vec<N> qdd_prev = Vec<N>::Zero(), q_robot = s.q;
-  if (static_cast<int>(problem.goal.configuration.size()) == N) {
+  if (has_configuration) {
     forward_kinematics(model, kin, Vec<N>(Eigen::Map<const Vec<N>>(problem.goal.configuration.data())));
     sphere_kinematics(model, kin);
-    r.goal_clearance = sphere_clearance(model, kin, world);
+    r.goal_clearance = sphere_clearance(model, kin, world, opt.contacts);
   }
   forward_kinematics(model, kin, q_robot);
   Eigen::Vector3d p_prev = frame_pose(model, kin, frame).translation();
@@ -215,6 +229,10 @@ struct EvalSummary {
   double path_length = NAN;         ///< Median goal-frame path length over strict successes (m).
   double peak_jerk = 0;             ///< Median over problems of the peak jerk (rad/s³).
   double goal_clearance = NAN;      ///< Median goal clearance over problems that give one (m).
+  double final_position_error = NAN;      ///< Median over problems of the final position error (m).
+  double final_position_error_p90 = NAN;  ///< Its 90th percentile (m).
+  double final_angle_error = NAN;         ///< Median over problems of the final orientation error (rad).
+  double final_angle_error_p90 = NAN;     ///< Its 90th percentile (rad).
 };
 
 /// Aggregates \p results.
@@ -222,12 +240,16 @@ inline EvalSummary summarize(const std::vector<ProblemResult>& results) {
   EvalSummary s;
   s.problems = static_cast<int>(results.size());
   if (results.empty()) return s;
-  auto median = [](std::vector<double> v) {
+  // The p-quantile with linear interpolation between order statistics (p = 0.5: the median).
+  auto quantile = [](std::vector<double> v, double p) {
     if (v.empty()) return static_cast<double>(NAN);
     std::sort(v.begin(), v.end());
-    return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+    const double h = p * static_cast<double>(v.size() - 1);
+    const std::size_t lo = static_cast<std::size_t>(std::floor(h)), hi = std::min(lo + 1, v.size() - 1);
+    return v[lo] + (h - static_cast<double>(lo)) * (v[hi] - v[lo]);
   };
-  std::vector<double> rt, ttg, pl, jerk, gc;
+  auto median = [&](const std::vector<double>& v) { return quantile(v, 0.5); };
+  std::vector<double> rt, ttg, pl, jerk, gc, pe, ae;
   for (const ProblemResult& r : results) {
     s.success_keypoint += r.success_keypoint;
     s.success_strict += r.success_strict;
@@ -235,6 +257,8 @@ inline EvalSummary summarize(const std::vector<ProblemResult>& results) {
     s.collision_world += r.collision_world;
     s.collision_self += r.collision_self;
     rt.push_back(r.reaction_time);
+    pe.push_back(r.final_position_error);
+    ae.push_back(r.final_angle_error);
     jerk.push_back(r.peak_jerk);
     if (!std::isnan(r.goal_clearance)) gc.push_back(r.goal_clearance);
     if (r.success_strict) ttg.push_back(r.time_to_goal), pl.push_back(r.path_length);
@@ -246,6 +270,10 @@ inline EvalSummary summarize(const std::vector<ProblemResult>& results) {
   s.path_length = median(pl);
   s.peak_jerk = median(jerk);
   s.goal_clearance = median(gc);
+  s.final_position_error = median(pe);
+  s.final_position_error_p90 = quantile(pe, 0.9);
+  s.final_angle_error = median(ae);
+  s.final_angle_error_p90 = quantile(ae, 0.9);
   return s;
 }
 

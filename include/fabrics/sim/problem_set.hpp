@@ -11,7 +11,8 @@
 ///       "goal": {"frame": "panda_hand", "position": [..], "quaternion_wxyz": [..]} } ] }
 /// \endcode
 /// Extensions: obstacle type "capsule" (radius, length along z); optional "velocity" and
-/// "angular_velocity" (world frame, m/s and rad/s) for moving obstacles; optional goal
+/// "angular_velocity" (world frame, m/s and rad/s) for moving obstacles; optional "allowed_contact"
+/// (a list of link names that may touch the obstacle, or true for every link: AllowedContact); optional goal
 /// "configuration" (joint values the goal was made from). Loading validates every field and refuses
 /// a malformed file with its path, the problem (index and name) and the field; nothing half-loaded
 /// is returned. Saving is atomic (temporary file + rename). With problem_set_impl.hpp, the only library headers that include nlohmann/json.
@@ -34,13 +35,47 @@ struct ProblemGoal {
   std::vector<double> configuration;                     ///< Joint values that reach it (optional, may be empty).
 };
 
+/// An allowed-collision entry of a problem: robot links that may touch one obstacle (the
+/// gripper and its grasp target, a tool and its fixture). JSON: the obstacle's optional
+/// "allowed_contact", a list of link (or frame) names, or `true` for every link.
+struct AllowedContact {
+  int obstacle = 0;                ///< Index of the obstacle in the problem's world.
+  bool all_links = false;          ///< Every link of the robot may touch it.
+  std::vector<std::string> links;  ///< Names of the links (any frame of a link names it) that may touch it.
+};
+
 /// One motion problem: obstacles, start configuration, goal.
 struct Problem {
   std::string name;               ///< Unique name within its set.
   World world;                    ///< Obstacles (static or moving).
   std::vector<double> start;      ///< Start configuration (rad or m), one value per joint.
   ProblemGoal goal;               ///< Goal pose.
+  /// Contacts that are not collisions (none by default). Resolved against a robot by
+  /// apply_allowed_contacts, which sets Obstacle::allowed_contact.
+  std::vector<AllowedContact> allowed_contacts;
 };
+
+/// Sets Obstacle::allowed_contact in \p world (the problem's world or a copy of it) from
+/// \p problem's allowed-contact entries, resolving link names against \p model.
+/// \throws Error naming the problem, the obstacle and the unknown link.
+template <int N>
+void apply_allowed_contacts(const RobotModel<N>& model, const Problem& problem, World& world) {
+  for (const AllowedContact& a : problem.allowed_contacts) {
+    const std::string at = "problem '" + problem.name + "': obstacles[" + std::to_string(a.obstacle) + "].allowed_contact";
+    if (a.obstacle < 0 || a.obstacle >= world.size()) throw Error(at + ": no such obstacle");
+    Obstacle& o = world.obstacle(a.obstacle);
+    if (a.all_links) o.allowed_contact = Obstacle::kAllLinks;
+    for (const std::string& link : a.links) {
+      int f;
+      try {
+        f = model.frame_index(link);
+      } catch (const Error& e) {
+        throw Error(at + ": " + e.what());
+      }
+      o.allow_contact(model.frames[static_cast<std::size_t>(f)].link);
+    }
+  }
+}
 
 /// A named robot and its problems.
 struct ProblemSet {
@@ -67,6 +102,8 @@ struct ProblemSet {
       }
       if (!p.goal.configuration.empty() && static_cast<int>(p.goal.configuration.size()) != N)
         throw Error(at + ": 'goal.configuration' has " + std::to_string(p.goal.configuration.size()) + " values, expected " + std::to_string(N));
+      World w = p.world;
+      apply_allowed_contacts(model, p, w);  // every allowed-contact link name resolves
     }
   }
 };

@@ -134,8 +134,27 @@ inline ProblemSet parse_problem_set_json(const nlohmann::json& root, const std::
     if (pj.contains("obstacles")) {
       const nlohmann::json& obs = pj["obstacles"];
       if (!obs.is_array()) throw Error(at + ": field 'obstacles' must be an array");
-      for (std::size_t k = 0; k < obs.size(); ++k)
-        p.world.add(internal::parse_obstacle(obs[k], at + ": obstacles[" + std::to_string(k) + "]"));
+      for (std::size_t k = 0; k < obs.size(); ++k) {
+        const std::string oat = at + ": obstacles[" + std::to_string(k) + "]";
+        p.world.add(internal::parse_obstacle(obs[k], oat));
+        if (!obs[k].contains("allowed_contact")) continue;
+        const nlohmann::json& ac = obs[k]["allowed_contact"];
+        AllowedContact a;
+        a.obstacle = static_cast<int>(k);
+        if (ac.is_boolean()) {
+          if (!ac.get<bool>()) continue;
+          a.all_links = true;
+        } else if (ac.is_array()) {
+          for (const nlohmann::json& l : ac) {
+            if (!l.is_string() || l.get<std::string>().empty())
+              throw Error(oat + ": field 'allowed_contact' must be true or a list of link names");
+            a.links.push_back(l.get<std::string>());
+          }
+        } else {
+          throw Error(oat + ": field 'allowed_contact' must be true or a list of link names");
+        }
+        p.allowed_contacts.push_back(std::move(a));
+      }
     }
     p.start = internal::json_numbers(internal::json_field(pj, "start", at), "start", 0, at);
     if (p.start.empty()) throw Error(at + ": field 'start' is empty");
@@ -173,7 +192,8 @@ FABRICS_COMPILED std::string to_json(const ProblemSet& set) {
     nlohmann::json pj;
     pj["name"] = p.name;
     pj["obstacles"] = nlohmann::json::array();
-    for (const Obstacle& o : p.world.obstacles()) {
+    for (int k = 0; k < p.world.size(); ++k) {
+      const Obstacle& o = p.world.obstacles()[static_cast<std::size_t>(k)];
       nlohmann::json oj;
       switch (o.type) {
         case ShapeType::kBox: oj["type"] = "box", oj["size"] = internal::json_vec(o.size); break;
@@ -185,6 +205,15 @@ FABRICS_COMPILED std::string to_json(const ProblemSet& set) {
       if (o.type != ShapeType::kSphere) oj["quaternion_wxyz"] = internal::json_quat(o.X_WO.linear());
       if (!o.v_WO.isZero()) oj["velocity"] = internal::json_vec(o.v_WO);
       if (!o.w_WO.isZero()) oj["angular_velocity"] = internal::json_vec(o.w_WO);
+      for (const AllowedContact& a : p.allowed_contacts) {
+        if (a.obstacle != k) continue;
+        if (a.all_links) {
+          oj["allowed_contact"] = true;
+          break;
+        }
+        if (!oj.contains("allowed_contact")) oj["allowed_contact"] = nlohmann::json::array();
+        for (const std::string& l : a.links) oj["allowed_contact"].push_back(l);
+      }
       pj["obstacles"].push_back(oj);
     }
     pj["start"] = p.start;

@@ -156,14 +156,14 @@ Vec<N> uniform_configuration(const RobotModel<N>& model, SceneRng& rng) {
   return model.configuration_at(u);
 }
 // With \p kin placed by forward kinematics: no moving sphere below the base plane, no self contact,
-// and at least \p clearance from every obstacle (places the spheres).
+// and at least \p clearance from every obstacle, the base's spheres included (places the spheres).
 template <int N>
 bool free_at(const RobotModel<N>& model, KinematicsData<N>& kin, const CollisionChecker<N>& cc, const World& world, double clearance) {
   sphere_kinematics(model, kin);
   for (int s = 0; s < kin.sphere_centers.rows(); ++s)
     if (model.spheres[s].link >= 1 && kin.sphere_centers(s, 2) < model.spheres[s].radius) return false;  // below the floor
   if (cc.check_self(kin).any()) return false;
-  return !(world.size() && sphere_clearance(model, kin, world) < clearance);
+  return !(world.size() && sphere_clearance(model, kin, world, CollisionOptions{true}) < clearance);  // the base too: scenes leave it clear
 }
 }  // namespace internal
 

@@ -30,6 +30,7 @@ struct SimParams {
   double friction_velocity = 0.01;  ///< v_s (rad/s): smoothing of the friction sign, avoids chatter.
   bool torque_limits = true;        ///< Clamp commanded torques to ±τ_max.
   bool collisions = true;           ///< Run the FCL collision monitor every step.
+  CollisionOptions contacts;        ///< What the monitor counts (the base's spheres: not by default).
   /// Hard joint end stops at the position limits, as on the hardware: a joint reaching its limit
   /// stops there (inelastic: its velocity into the stop is removed). Without them a joint driven
   /// past its limit keeps going, and a long random-torque run can spin the arm up until the
@@ -109,7 +110,7 @@ class Simulator {
 
 template <int N>
 Simulator<N>::Simulator(const RobotModel<N>& model, SimParams<N> params)
-    : model_(&model), params_(params), dyn_(model), checker_(model) {
+    : model_(&model), params_(params), dyn_(model), checker_(model, params.contacts) {
   if (!(params_.rate > 0) || !std::isfinite(params_.rate)) throw Error("Simulator: rate must be positive and finite");
   if (!(params_.friction_velocity > 0)) throw Error("Simulator: friction_velocity must be positive");
   if (!params_.kp.allFinite() || !params_.kd.allFinite() || (params_.kp.array() < 0).any() || (params_.kd.array() < 0).any())

@@ -13,14 +13,27 @@
 
 namespace fabrics {
 
+/// What counts as a contact with the world (CollisionChecker, sphere_clearance).
+struct CollisionOptions {
+  /// Count the spheres no joint moves (the base's, link −1). Off by default: a robot mounted on a
+  /// table or plate touches it from the first instant, and nothing the motion does changes that
+  /// (README "Reaching goals near obstacles"). Obstacle::allowed_contact excludes other links,
+  /// obstacle by obstacle.
+  bool base_contacts = false;
+};
+
 /// Smallest distance (m) between the robot's collision spheres placed by \p kin (sphere_kinematics)
-/// and the obstacles of \p world; +∞ for an empty world (as ComponentStats::min_clearance).
+/// and the obstacles of \p world; +∞ for an empty world (as ComponentStats::min_clearance). The
+/// pairs \p options and Obstacle::allowed_contact exclude are not measured.
 template <int N>
-double sphere_clearance(const RobotModel<N>& model, const KinematicsData<N>& kin, const World& world) {
+double sphere_clearance(const RobotModel<N>& model, const KinematicsData<N>& kin, const World& world, const CollisionOptions& options = {}) {
   double best = std::numeric_limits<double>::infinity();
   for (const Obstacle& o : world.obstacles())
-    for (int s = 0; s < kin.sphere_centers.rows(); ++s)
+    for (int s = 0; s < kin.sphere_centers.rows(); ++s) {
+      const int link = model.spheres[s].link;
+      if ((link < 0 && !options.base_contacts) || o.allows_contact(link)) continue;
       best = std::min(best, o.signed_distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())) - model.spheres[s].radius);
+    }
   return best;
 }
 

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <fabrics/robot/kinematics.hpp>
+#include <fabrics/world/clearance.hpp>
 #include <fabrics/world/world.hpp>
 
 #include <memory>
@@ -37,10 +38,13 @@ template <int N>
 class CollisionChecker {
  public:
   /// Builds FCL spheres for every collision sphere of \p model.
-  explicit CollisionChecker(const RobotModel<N>& model);
+  explicit CollisionChecker(const RobotModel<N>& model, const CollisionOptions& options = {});
+  /// What it counts.
+  [[nodiscard]] const CollisionOptions& options() const { return options_; }
 
   /// Contacts of the spheres placed by \p kin (after forward_kinematics and sphere_kinematics)
-  /// with the obstacles of \p world. Zero-volume obstacles are skipped by FCL but still tested
+  /// with the obstacles of \p world, but for those of links the obstacle allows
+  /// (Obstacle::allowed_contact) and, unless CollisionOptions::base_contacts, of the base. Zero-volume obstacles are skipped by FCL but still tested
   /// analytically (a point or segment touching a sphere counts).
   [[nodiscard]] CollisionReport check_world(const KinematicsData<N>& kin, const World& world) const;
 
@@ -60,6 +64,7 @@ class CollisionChecker {
   static std::shared_ptr<fcl::CollisionGeometry<double>> make_geometry(const Obstacle& o);
 
   const RobotModel<N>* model_;
+  CollisionOptions options_;
   std::vector<std::shared_ptr<fcl::Sphere<double>>> spheres_;
 };
 

@@ -16,7 +16,7 @@ namespace fabrics {
 // CollisionChecker's members, out of the class so that `extern template` (fabrics/instantiate.hpp) covers them.
 
 template <int N>
-CollisionChecker<N>::CollisionChecker(const RobotModel<N>& model) : model_(&model) {
+CollisionChecker<N>::CollisionChecker(const RobotModel<N>& model, const CollisionOptions& options) : model_(&model), options_(options) {
   for (const CollisionSphere& s : model.spheres) spheres_.push_back(std::make_shared<fcl::Sphered>(s.radius));
 }
 
@@ -33,6 +33,8 @@ CollisionReport CollisionChecker<N>::check_world(const KinematicsData<N>& kin, c
     for (int s = 0; s < S; ++s) {
       const Eigen::Vector3d c = kin.sphere_centers.row(s).transpose();
       const double r = model_->spheres[s].radius;
+      const int link = model_->spheres[s].link;
+      if ((link < 0 && !options_.base_contacts) || ob.allows_contact(link)) continue;
       if (box.squared_distance(c) > r * r) continue;  // broad phase
       if (!made) {
         geom = make_geometry(ob);

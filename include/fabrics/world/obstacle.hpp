@@ -4,6 +4,8 @@
 /// point. Frames: world = robot base frame. Units: m, m/s, rad/s.
 #pragma once
 
+#include <cstdint>
+
 #include <fabrics/core/types.hpp>
 
 #include <Eigen/Geometry>
@@ -59,6 +61,21 @@ struct Obstacle {
   Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();    ///< pose in the world
   Eigen::Vector3d v_WO = Eigen::Vector3d::Zero();            ///< velocity of the origin (m/s)
   Eigen::Vector3d w_WO = Eigen::Vector3d::Zero();            ///< angular velocity (rad/s)
+  /// Robot links allowed to touch this obstacle (an allowed-collision entry, e.g. the gripper and
+  /// its grasp target): bit k + 1 for the link joint k moves, bit 0 for the base (link −1);
+  /// kAllLinks for every link. Pairs of an allowed link are neither repelled nor counted as
+  /// collisions. 0 (none) by default.
+  std::uint32_t allowed_contact = 0;
+  /// Every link may touch the obstacle.
+  static constexpr std::uint32_t kAllLinks = 0xffffffffu;
+
+  /// Whether the spheres of link \p link (−1: the base) may touch this obstacle.
+  [[nodiscard]] bool allows_contact(int link) const { return link + 1 < 32 && ((allowed_contact >> (link + 1)) & 1u); }
+  /// Allows link \p link (−1: the base) to touch this obstacle.
+  void allow_contact(int link) {
+    if (link < -1 || link + 1 >= 32) throw Error("Obstacle::allow_contact: link " + std::to_string(link) + " out of range");
+    allowed_contact |= 1u << (link + 1);
+  }
 
   /// A box of full side lengths \p size at pose \p X_WO.
   static Obstacle box(const Eigen::Vector3d& size, const Eigen::Isometry3d& X_WO) {
