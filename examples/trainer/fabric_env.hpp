@@ -273,13 +273,15 @@ class FabricEnv {
     return reset_to((*pool_)[i]);
   }
 
-  /// Starts an episode on \p problem (copied). \throws Error naming the problem for a wrong start size or frame.
+  /// Starts an episode on \p problem (copied, its allowed contacts applied). \throws Error naming the problem for a
+  /// wrong start size, frame or allowed-contact link.
   Obs reset_to(const fabrics::Problem& problem) {
     if (static_cast<int>(problem.start.size()) != N)
       throw Error("FabricEnv: problem '" + problem.name + "' start has " + std::to_string(problem.start.size()) +
                   " values, expected " + std::to_string(N));
     finish_episode();
     *world_ = problem.world;
+    fabrics::apply_allowed_contacts(*model_, problem, *world_);  // the problem's allowed contacts are not collisions
     moving_ = false;
     for (const auto& o : world_->obstacles()) moving_ |= o.v_WO.squaredNorm() > 0 || o.w_WO.squaredNorm() > 0;
     frame_ = model_->frame_index(problem.goal.frame);

@@ -358,3 +358,19 @@ def test_goal_approach_parameters_and_configuration():
     s = fabrics.summarize(results)
     assert s.final_position_error == results[0].final_position_error <= 0.01
     assert s.final_position_error_p90 == pytest.approx(s.final_position_error)
+
+
+def test_allowed_contacts_are_not_collisions():
+    model = fabrics.robots.panda()
+    world, goal = reach_scene()
+    problem = fabrics.Problem("reach", world, model.q_neutral, fabrics.ProblemGoal(goal, "panda_hand"))
+    problem.allowed_contacts = [fabrics.AllowedContact(0, ["panda_hand"])]
+    assert problem.allowed_contacts[0].links == ["panda_hand"] and not problem.allowed_contacts[0].all_links
+    r = fabrics.evaluate_problem(model, problem)
+    assert r.success_strict and not r.collision_world
+    problem.allowed_contacts = [fabrics.AllowedContact(0, ["panda_nohand"])]
+    with pytest.raises(fabrics.Error, match="panda_nohand"):
+        fabrics.evaluate_problem(model, problem)
+    o = fabrics.Obstacle.sphere(0.05, [0.5, 0.0, 0.5])
+    o.allow_contact(6)
+    assert o.allows_contact(6) and not o.allows_contact(5) and o.allowed_contact == 1 << 7

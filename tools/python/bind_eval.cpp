@@ -173,6 +173,15 @@ void bind_eval(py::module_& m) {
           },
           "Joint values that reach the goal (may be empty).");
 
+  py::class_<AllowedContact>(m, "AllowedContact", "Robot links that may touch one obstacle of a problem (not collisions).")
+      .def(py::init([](int obstacle, const std::vector<std::string>& links, bool all_links) {
+             return AllowedContact{obstacle, all_links, links};
+           }),
+           py::arg("obstacle"), py::arg("links") = std::vector<std::string>{}, py::arg("all_links") = false,
+           "Links (or frames) that may touch obstacle (its index in the problem's world); all_links for every link.")
+      .def_readwrite("obstacle", &AllowedContact::obstacle, "Index of the obstacle in the problem's world.")
+      .def_readwrite("all_links", &AllowedContact::all_links, "Every link may touch it.")
+      .def_readwrite("links", &AllowedContact::links, "Names of the links (or of their frames) that may touch it.");
   py::class_<Problem>(m, "Problem", "One motion problem: obstacles, start configuration, goal.")
       .def(py::init([](const std::string& name, const World& w, py::handle start, const ProblemGoal& goal) {
              Problem p;
@@ -193,7 +202,9 @@ void bind_eval(py::module_& m) {
             p.start.assign(v.data(), v.data() + v.size());
           },
           "Start configuration (rad or m).")
-      .def_readwrite("goal", &Problem::goal, "The goal (ProblemGoal, edited in place).");
+      .def_readwrite("goal", &Problem::goal, "The goal (ProblemGoal, edited in place).")
+      .def_readwrite("allowed_contacts", &Problem::allowed_contacts,
+                     "Contacts that are not collisions (a list of AllowedContact; assign the whole list).");
 
   py::class_<ProblemSet>(m, "ProblemSet", "A named robot and its problems (DESIGN.md's problem-set format).")
       .def(py::init([](const std::string& robot, const std::vector<Problem>& problems) { return ProblemSet{robot, problems}; }),
