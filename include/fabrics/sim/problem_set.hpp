@@ -102,8 +102,10 @@ struct ProblemSet {
       }
       if (!p.goal.configuration.empty() && static_cast<int>(p.goal.configuration.size()) != N)
         throw Error(at + ": 'goal.configuration' has " + std::to_string(p.goal.configuration.size()) + " values, expected " + std::to_string(N));
-      World w = p.world;
-      apply_allowed_contacts(model, p, w);  // every allowed-contact link name resolves
+      if (!p.allowed_contacts.empty()) {  // every allowed-contact link name resolves
+        World w = p.world;
+        apply_allowed_contacts(model, p, w);
+      }
     }
   }
 };

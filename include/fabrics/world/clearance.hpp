@@ -20,6 +20,8 @@ struct CollisionOptions {
   /// (README "Reaching goals near obstacles"). Obstacle::allowed_contact excludes other links,
   /// obstacle by obstacle.
   bool base_contacts = false;
+  /// Whether contacts of link \p link's spheres (−1: the base) with \p o count.
+  [[nodiscard]] bool counts(const Obstacle& o, int link) const { return (link >= 0 || base_contacts) && !o.allows_contact(link); }
 };
 
 /// Smallest distance (m) between the robot's collision spheres placed by \p kin (sphere_kinematics)
@@ -30,8 +32,7 @@ double sphere_clearance(const RobotModel<N>& model, const KinematicsData<N>& kin
   double best = std::numeric_limits<double>::infinity();
   for (const Obstacle& o : world.obstacles())
     for (int s = 0; s < kin.sphere_centers.rows(); ++s) {
-      const int link = model.spheres[s].link;
-      if ((link < 0 && !options.base_contacts) || o.allows_contact(link)) continue;
+      if (!options.counts(o, model.spheres[s].link)) continue;
       best = std::min(best, o.signed_distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())) - model.spheres[s].radius);
     }
   return best;

@@ -33,8 +33,7 @@ CollisionReport CollisionChecker<N>::check_world(const KinematicsData<N>& kin, c
     for (int s = 0; s < S; ++s) {
       const Eigen::Vector3d c = kin.sphere_centers.row(s).transpose();
       const double r = model_->spheres[s].radius;
-      const int link = model_->spheres[s].link;
-      if ((link < 0 && !options_.base_contacts) || ob.allows_contact(link)) continue;
+      if (!options_.counts(ob, model_->spheres[s].link)) continue;
       if (box.squared_distance(c) > r * r) continue;  // broad phase
       if (!made) {
         geom = make_geometry(ob);
