@@ -2,24 +2,15 @@
 // context header), so a figure is read beside the build that produced it.
 #pragma once
 
+#include <fabrics/version.hpp>
+
 #include <benchmark/benchmark.h>
 
 namespace fabrics::bench {
 
-/// The widest x86 vector extension the translation unit was compiled for.
-inline const char* compiled_isa() {
-#if defined(__AVX512F__)
-  return "AVX-512F (+AVX2, FMA)";
-#elif defined(__AVX2__) && defined(__FMA__)
-  return "AVX2 + FMA";
-#elif defined(__AVX__)
-  return "AVX";
-#elif defined(__SSE2__)
-  return "SSE2 (portable x86-64)";
-#else
-  return "no x86 vector extension";
-#endif
-}
+/// The widest x86 vector extension the translation unit was compiled for (FABRICS_COMPILED_ISA,
+/// expanded here, with internal linkage: each benchmark translation unit its own).
+static inline const char* compiled_isa() { return FABRICS_COMPILED_ISA; }
 
 /// Registers the context line before the benchmarks run.
 [[maybe_unused]] static const bool kIsaContext = (benchmark::AddCustomContext("isa", compiled_isa()), true);

@@ -5,6 +5,8 @@
 //   reach [trajectory.csv]
 #include <fabrics/fabrics.hpp>
 
+#include "reach_scene.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -16,14 +18,10 @@ int main(int argc, char** argv) {
   const RobotModel<7> panda = robots::panda();
 
   // A 4 cm thick, 30 cm wide, 30 cm tall box stands on the floor between the hand and a goal on
-  // its far side: the hand has to go over it and come down behind it.
-  World world;
-  Eigen::Isometry3d X_box = Eigen::Isometry3d::Identity();
-  X_box.translation() = Eigen::Vector3d(0.45, 0.0, 0.15);
-  world.add(Obstacle::box(Eigen::Vector3d(0.04, 0.3, 0.3), X_box));
-  Eigen::Isometry3d X_goal = Eigen::Isometry3d::Identity();
-  X_goal.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();  // hand pointing down
-  X_goal.translation() = Eigen::Vector3d(0.62, 0.0, 0.35);
+  // its far side: the hand has to go over it and come down behind it (reach_scene.hpp).
+  const examples::ReachScene scene;
+  const World& world = scene.world;
+  const Eigen::Isometry3d& X_goal = scene.X_goal;
 
   FabricController<7> fabric(panda);
   fabric.set_world(world);

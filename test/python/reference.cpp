@@ -10,6 +10,7 @@
 #include <fabrics/io.hpp>
 #include <fabrics/sim/evaluation.hpp>
 
+#include "../../examples/reach_scene.hpp"
 #include "../../examples/trainer/config.hpp"
 
 #include <nlohmann/json.hpp>
@@ -88,16 +89,10 @@ json result_json(const ProblemResult& r) {
 /// The reach example's scene (examples/reach.cpp): a box between the hand and a goal behind it.
 json reach_json(int steps) {
   const RobotModel<7> panda = robots::panda();
-  World world;
-  Eigen::Isometry3d X_box = Eigen::Isometry3d::Identity();
-  X_box.translation() = Eigen::Vector3d(0.45, 0.0, 0.15);
-  world.add(Obstacle::box(Eigen::Vector3d(0.04, 0.3, 0.3), X_box));
-  Eigen::Isometry3d X_goal = Eigen::Isometry3d::Identity();
-  X_goal.linear() = Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
-  X_goal.translation() = Eigen::Vector3d(0.62, 0.0, 0.35);
+  const examples::ReachScene scene;
   FabricController<7> fabric(panda);
-  fabric.set_world(world);
-  fabric.set_goal(X_goal, "panda_hand");
+  fabric.set_world(scene.world);
+  fabric.set_goal(scene.X_goal, scene.goal_frame);
   FabricState<7> s;
   s.q = panda.q_neutral;
   json q = json::array(), qd = json::array();

@@ -141,16 +141,16 @@ void bind_dof(py::module_& m) {
         "Kinematics of a RobotModel6 or RobotModel7 (a Kinematics6 or Kinematics7).");
   m.def(
       "frame_pose", [](const Model& r, py::handle q, py::handle f) {
-        Kin k(r);
-        k.update(vector<N>(q, "frame_pose: q"), Vec<N>::Zero(), false);
-        return to_numpy(frame_pose(r, k.data, frame_arg(r, f)));
+        KinematicsData<N> kin(r);  // the frames only: no sphere pass
+        forward_kinematics(r, kin, vector<N>(q, "frame_pose: q"));
+        return to_numpy(frame_pose(r, kin, frame_arg(r, f)));
       },
       py::arg("model"), py::arg("q"), py::arg("frame") = py::none(), "4x4 pose of a frame (None: the tip) at q, base frame.");
   m.def(
       "frame_jacobian", [](const Model& r, py::handle q, py::handle f) {
-        Kin k(r);
-        k.update(vector<N>(q, "frame_jacobian: q"), Vec<N>::Zero(), false);
-        return to_numpy(frame_jacobian(r, k.data, frame_arg(r, f)));
+        KinematicsData<N> kin(r);  // the frames only: no sphere pass
+        forward_kinematics(r, kin, vector<N>(q, "frame_jacobian: q"));
+        return to_numpy(frame_jacobian(r, kin, frame_arg(r, f)));
       },
       py::arg("model"), py::arg("q"), py::arg("frame") = py::none(), "6xN geometric Jacobian [linear; angular] of a frame at q.");
 

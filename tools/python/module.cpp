@@ -33,15 +33,7 @@ PYBIND11_MODULE(fabrics, m) {
       "build_info",
       [] {
         py::dict d;
-#if defined(__AVX512F__)
-        d["isa"] = "AVX-512F (+AVX2, FMA)";
-#elif defined(__AVX2__) && defined(__FMA__)
-        d["isa"] = "AVX2 + FMA";
-#elif defined(__SSE2__)
-        d["isa"] = "SSE2 (portable x86-64)";
-#else
-        d["isa"] = "no x86 vector extension";
-#endif
+        d["isa"] = FABRICS_COMPILED_ISA;
 #ifdef NDEBUG
         d["assertions"] = false;
 #else
