@@ -95,6 +95,35 @@ else()
   set(FABRICS_LIB fabrics::fabrics)
 endif()
 
+# fabrics_planner — sampling planners beside the fabric (README "A planner beside the fabric"):
+# plan_joint_path (fabrics/plan/ompl_planner.hpp: OMPL's AIT* and RRT-Connect over the project's
+# own collision model) compiled once for N = 6 and 7, where OMPL is found (Debian libompl-dev,
+# which tools/install_deps.sh installs). Optional: the header-only library never needs OMPL, and
+# without it fabrics-eval's --planner says it is not built and the planner tests are not built.
+# Its users include only fabrics/plan/path.hpp (OMPL- and Boost-free), which declares the function.
+option(FABRICS_WITH_OMPL "Build the OMPL planners (fabrics_planner) where OMPL is found" ON)
+set(FABRICS_HAVE_OMPL OFF)
+if(FABRICS_WITH_OMPL)
+  find_package(ompl QUIET)
+endif()
+if(OMPL_FOUND)
+  set(src ${CMAKE_CURRENT_BINARY_DIR}/planner/planner.cpp)
+  file(CONFIGURE OUTPUT ${src} CONTENT "// Written by fabrics' CMakeLists.txt.\n#include <fabrics/plan/ompl_planner.hpp>\nnamespace fabrics {\n\
+template PlanResult<6> plan_joint_path<6>(const RobotModel<6>&, const World&, const Vec<6>&, const std::vector<double>&, const Eigen::Isometry3d&, int, const PlannerOptions&);\n\
+template PlanResult<7> plan_joint_path<7>(const RobotModel<7>&, const World&, const Vec<7>&, const std::vector<double>&, const Eigen::Isometry3d&, int, const PlannerOptions&);\n}\n")
+  add_library(fabrics_planner STATIC ${src})
+  target_include_directories(fabrics_planner SYSTEM PRIVATE ${OMPL_INCLUDE_DIR})
+  # libompl itself: it links its Boost libraries (Debian's OMPL_LIBRARIES also names their
+  # development .so files, which libompl-dev does not install)
+  list(GET OMPL_LIBRARIES 0 FABRICS_OMPL_LIBRARY)
+  target_link_libraries(fabrics_planner PUBLIC ${FABRICS_LIB} ${FABRICS_OMPL_LIBRARY})
+  target_compile_definitions(fabrics_planner PUBLIC FABRICS_HAVE_OMPL)
+  set(FABRICS_HAVE_OMPL ON)
+  message(STATUS "fabrics: OMPL ${OMPL_VERSION} found: fabrics_planner (AIT*, RRT-Connect)")
+else()
+  message(STATUS "fabrics: OMPL not found: no planners (install libompl-dev; tools/install_deps.sh does)")
+endif()
+
 # fabrics::ppo — header-only PPO (Eigen and std::thread only; knows nothing of fabrics).
 add_library(fabrics_ppo INTERFACE)
 add_library(fabrics::ppo ALIAS fabrics_ppo)

@@ -85,6 +85,19 @@ target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT
 fabrics_test_target(fabrics_controller_tests)
 catch_discover_tests(fabrics_controller_tests)
 
+# The planners beside the fabric (fabrics_planner, top-level CMakeLists.txt), where OMPL is found.
+# Without it the rest of the suite is unchanged, and fabrics-eval --planner says it is not built.
+if(FABRICS_HAVE_OMPL)
+  add_executable(fabrics_plan_tests $<TARGET_OBJECTS:fabrics_catch_main> test_plan.cpp)
+  target_link_libraries(fabrics_plan_tests PRIVATE fabrics_planner Catch2::Catch2)
+  target_compile_options(fabrics_plan_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
+  fabrics_test_target(fabrics_plan_tests)
+  catch_discover_tests(fabrics_plan_tests)
+elseif(NOT FABRICS_SANITIZE)
+  add_test(NAME tools.eval_planner_not_built COMMAND fabrics-eval --problems none.json --planner rrtconnect)
+  set_tests_properties(tools.eval_planner_not_built PROPERTIES PASS_REGULAR_EXPRESSION "--planner: not built")
+endif()
+
 # The batched barrier kernels again, built for this machine (-march=native: AVX2/FMA or AVX-512
 # lanes where it has them), so the kernels of its widest instruction set are tested where they run.
 # Header-only (no fabrics::instantiations, which is portable unless FABRICS_NATIVE); its tests are

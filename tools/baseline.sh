@@ -10,21 +10,7 @@ jobs=${1:-2}
 build=${FABRICS_BUILD:-build/release}
 bin=$build/tools
 out=$build/baseline
-data=../shared/data/problems/mbm/panda
-mkdir -p "$out"
-sets=()
-if [ -d "$data" ]; then
-  for s in bookshelf_small bookshelf_tall bookshelf_thin box cage table_pick; do
-    "$bin/fabrics-mbm-import" --scene-dir "$data/${s}_panda" --out "$out/mbm_${s}.json" >/dev/null
-    sets+=("mbm_${s}")
-  done
-else
-  echo "baseline: $data not found: MotionBenchMaker scenes skipped" >&2
-fi
-for f in forest shelves flying flying-moving; do
-  "$bin/fabrics-scenes" --family "$f" --count 100 --seed 1 --out "$out/$f.json" >/dev/null
-  sets+=("$f")
-done
+mapfile -t sets < <(tools/problem_sets.sh "$bin" "$out")
 echo "| problem set | problems | success (keypoint < 0.08 m) | success (1 cm / 15°) | collision (world / self) | final position error (median / p90) | final orientation error (median / p90) | reaction time | time to goal | path length | peak jerk |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for s in "${sets[@]}"; do

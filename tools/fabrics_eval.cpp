@@ -7,15 +7,22 @@
 //                [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]
 //                [--posture] [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]
 //                [--policy FILE.safetensors] [--record DIR [--three FILE]]
+//                [--planner aitstar|rrtconnect [--planning-time S] [--follow scaling|fabric] [--plan-seed K]]
 // With --record DIR, every rollout's motion is recorded and DIR receives viewer.html (the rollout
 // viewer, three.js inlined: opens offline), rollouts.json (its data), summary.svg (success and
 // collision rates) and step_times.svg (histogram of the control steps' wall times).
 // With --policy, a policy exported by the example trainer (and its FILE.safetensors.json) steers the
 // fabric; reaction time is then one policy inference plus the BPS update (median per step).
+// With --planner (built where OMPL is found), each problem is planned first (fabrics/plan) and the
+// path executed time-scaled (--follow scaling, default) or by the fabric following it (--follow
+// fabric); reaction time is then the planning time, the time to the first action.
 #include <fabrics/fabrics.hpp>
 #include <fabrics/sim/evaluation.hpp>
 
 #include "../examples/trainer/config.hpp"
+#ifdef FABRICS_HAVE_OMPL
+#include <fabrics/plan/plan_evaluation.hpp>
+#endif
 
 #include <nlohmann/json.hpp>
 #include "plots.hpp"
@@ -34,9 +41,10 @@
 namespace {
 
 struct Args {
-  std::string problems, robot, urdf, base, tip, records, json, row, policy, record_dir, three, sim = "dynamics";
+  std::string problems, robot, urdf, base, tip, records, json, row, policy, record_dir, three, sim = "dynamics", planner, follow = "scaling";
   int jobs = 1, limit = -1;
-  double time_limit = 20.0;
+  double time_limit = 20.0, planning_time = 1.0;
+  unsigned long plan_seed = 1;
   bool quiet = false, without_obstacles = false, posture = false, approach_configuration = true, base_contacts = false, goal_approach = true;
 };
 
@@ -48,6 +56,9 @@ struct Args {
                "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles] [--posture]\n"
                "                    [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]\n"
                "                    [--policy FILE.safetensors] [--record DIR [--three FILE]]\n"
+               "                    [--planner aitstar|rrtconnect [--planning-time S] [--follow scaling|fabric] [--plan-seed K]]\n"
+               "  --planner: plan each problem with OMPL's AIT* or RRT-Connect (S s each, default 1), then execute the path\n"
+               "             time-scaled within the limits (--follow scaling) or with the fabric following it (--follow fabric)\n"
                "  --no-goal-approach: every pair keeps the full barrier and the guard's margin near the goal (GoalApproachParams off)\n"
                "  --no-approach-configuration: the goal approach relieves only the goal frame's link (not the set's goal.configuration)\n"
                "  --count-base-contacts: contacts of the base's spheres (link -1, which no joint moves) count as collisions\n"
@@ -90,6 +101,10 @@ Args parse(int argc, char** argv) {
     else if (k == "--policy") a.policy = value();
     else if (k == "--record") a.record_dir = value();
     else if (k == "--three") a.three = value();
+    else if (k == "--planner") a.planner = value();
+    else if (k == "--planning-time") a.planning_time = std::atof(value().c_str());
+    else if (k == "--follow") a.follow = value();
+    else if (k == "--plan-seed") a.plan_seed = std::strtoul(value().c_str(), nullptr, 10);
     else if (k == "--help" || k == "-h") usage("help");
     else usage("unknown option '" + k + "'");
   }
@@ -97,6 +112,15 @@ Args parse(int argc, char** argv) {
   if (a.sim != "dynamics" && a.sim != "ideal") usage("--sim must be dynamics or ideal");
   if (a.jobs < 1) usage("--jobs must be at least 1");
   if (!(a.time_limit > 0)) usage("--time-limit must be positive");
+  if (!a.planner.empty()) {
+#ifndef FABRICS_HAVE_OMPL
+    usage("--planner: not built (fabrics-eval was configured without OMPL; install libompl-dev, e.g. tools/install_deps.sh, and reconfigure)");
+#endif
+    if (a.planner != "aitstar" && a.planner != "rrtconnect") usage("--planner must be aitstar or rrtconnect");
+    if (a.follow != "scaling" && a.follow != "fabric") usage("--follow must be scaling or fabric");
+    if (!(a.planning_time > 0)) usage("--planning-time must be positive");
+    if (!a.policy.empty()) usage("--planner and --policy exclude each other");
+  }
   return a;
 }
 
@@ -148,7 +172,20 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   auto worker = [&] {
     for (int i; (i = next++) < n;) {
       try {
-        results[i] = evaluate_problem(model, params, set.problems[i], opt, recording ? &recs[i] : nullptr);
+        if (a.planner.empty()) {
+          results[i] = evaluate_problem(model, params, set.problems[i], opt, recording ? &recs[i] : nullptr);
+        } else {
+#ifdef FABRICS_HAVE_OMPL
+          PlannerOptions popt;
+          popt.planner = planner_kind(a.planner);
+          popt.time = a.planning_time;
+          popt.contacts = opt.contacts;
+          popt.seed = a.plan_seed;
+          results[i] = evaluate_planned(model, params, set.problems[i], opt, popt,
+                                        a.follow == "fabric" ? PlanExecution::kFabric : PlanExecution::kTimeScaling, 0.3,
+                                        recording ? &recs[i] : nullptr).result;
+#endif
+        }
       } catch (const std::exception& e) {
         errors[i] = e.what();
       }
@@ -176,12 +213,20 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
     std::snprintf(b, sizeof b, fmt, x);
     return std::string(b);
   };
+  auto reaction = [](double t) {  // µs for a control step, s for a planner's planning time
+    char b[64];
+    if (t < 0.01)
+      std::snprintf(b, sizeof b, "%.0f µs", 1e6 * t);
+    else
+      std::snprintf(b, sizeof b, "%.2f s", t);
+    return std::string(b);
+  };
   if (!a.row.empty()) {
-    std::printf("| %s | %d | %.0f %% | %.0f %% | %.0f %% (%.0f / %.0f) | %s / %s | %s / %s | %.0f µs | %s | %s | %s |\n", a.row.c_str(),
+    std::printf("| %s | %d | %.0f %% | %.0f %% | %.0f %% (%.0f / %.0f) | %s / %s | %s / %s | %s | %s | %s | %s |\n", a.row.c_str(),
                 s.problems, 100 * s.success_keypoint, 100 * s.success_strict, 100 * s.collision, 100 * s.collision_world,
                 100 * s.collision_self, opt_num(100 * s.final_position_error, "%.1f").c_str(),
                 opt_num(100 * s.final_position_error_p90, "%.1f cm").c_str(), opt_num(s.final_angle_error * 180 / M_PI, "%.1f").c_str(),
-                opt_num(s.final_angle_error_p90 * 180 / M_PI, "%.1f°").c_str(), 1e6 * s.reaction_time,
+                opt_num(s.final_angle_error_p90 * 180 / M_PI, "%.1f°").c_str(), reaction(s.reaction_time).c_str(),
                 opt_num(s.time_to_goal, "%.1f s").c_str(), opt_num(s.path_length, "%.2f m").c_str(),
                 opt_num(s.peak_jerk, "%.0f rad/s³").c_str());
   } else {
@@ -191,8 +236,9 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   std::printf("| success (keypoint error < %.2f m) | %.1f %% |\n", opt.keypoint_threshold, 100 * s.success_keypoint);
   std::printf("| success (1 cm / 15 deg) | %.1f %% |\n", 100 * s.success_strict);
   std::printf("| collision (world / self) | %.1f %% (%.1f / %.1f) |\n", 100 * s.collision, 100 * s.collision_world, 100 * s.collision_self);
-  std::printf("| reaction time (median %s) | %.1f us |\n", a.policy.empty() ? "fabric step" : "policy inference + BPS update",
-              1e6 * s.reaction_time);
+  std::printf("| reaction time (median %s) | %s |\n",
+              !a.planner.empty() ? "planning time" : a.policy.empty() ? "fabric step" : "policy inference + BPS update",
+              reaction(s.reaction_time).c_str());
   std::printf("| time to goal (median, successes) | %s s |\n", num(s.time_to_goal, 3).c_str());
   std::printf("| path length (median, successes) | %s m |\n", num(s.path_length, 3).c_str());
   std::printf("| peak joint jerk (median) | %s rad/s^3 |\n", num(s.peak_jerk, 3).c_str());

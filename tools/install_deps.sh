@@ -7,7 +7,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 pkgs=(build-essential cmake libeigen3-dev libfcl-dev libccd-dev liburdfdom-dev nlohmann-json3-dev libyaml-cpp-dev catch2
-      libbenchmark-dev libopenmpi-dev openmpi-bin
+      libbenchmark-dev libopenmpi-dev openmpi-bin libompl-dev
       python3-dev pybind11-dev python3-numpy python3-pytest python3-setuptools python3-wheel python3-pip)
 optional=()
 while [ $# -gt 0 ]; do

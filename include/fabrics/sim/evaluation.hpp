@@ -115,30 +115,24 @@ inline void record_pose(ProblemResult& r, Eigen::Vector3d& p_prev, const Eigen::
     r.success_strict = true, r.time_to_goal = t;
 }
 
-/// Rolls out \p problem with a FabricController of \p params on \p model. With \p rec, the motion is
-/// recorded every \p record_every control ticks (and at the first and last) for replay.
-template <int N>
-ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& params, const Problem& problem,
-                               const EvalOptions& opt, Recording* rec = nullptr, int record_every = 2) {
+/// The rollout loop shared by every way of driving the arm (evaluate_problem's fabric, the
+/// planners of fabrics/plan/plan_evaluation.hpp): from the problem's start, \p step(s, dt) gives the
+/// commanded state one control tick later; the simulator tracks it (or ideal tracking places the
+/// arm there) in \p world, which is advanced in time; contacts end the rollout, strict success
+/// ends it too. \p world is the rollout's own copy (allowed contacts applied). reaction_time is the
+/// median wall time of one \p step call. With \p rec, the motion is recorded every
+/// \p record_every ticks (and at the first and last).
+template <int N, class Step>
+ProblemResult evaluate_rollout(const RobotModel<N>& model, const Problem& problem, const EvalOptions& opt, World& world, Step&& step,
+                               Recording* rec = nullptr, int record_every = 2) {
   if (static_cast<int>(problem.start.size()) != N)
     throw Error("evaluate_problem '" + problem.name + "': start has " + std::to_string(problem.start.size()) + " values, expected " + std::to_string(N));
   ProblemResult r;
   r.name = problem.name;
-  World world = opt.without_obstacles ? World() : problem.world;  // advanced in time: the rollout's own copy
-  if (!opt.without_obstacles) apply_allowed_contacts(model, problem, world);
-  FabricController<N> fabric(model, params);
-  fabric.set_world(&world);
   const int frame = model.frame_index(problem.goal.frame);
   FabricState<N> s;
   s.q = Eigen::Map<const Vec<N>>(problem.start.data());
   const bool has_configuration = static_cast<int>(problem.goal.configuration.size()) == N;
-  bool posture_found = false;
-  if (opt.posture)
-    posture_found = fabric.set_goal_with_posture(problem.goal.X_BG, s.q, frame).success;
-  else
-    fabric.set_goal(problem.goal.X_BG, frame);
-  if (opt.approach_configuration && has_configuration && !posture_found)
-    fabric.set_approach_configuration(Eigen::Map<const Vec<N>>(problem.goal.configuration.data()));
   SimParams<N> sim_params;
   sim_params.contacts = opt.contacts;
   Simulator<N> sim(model, sim_params);
@@ -170,7 +164,7 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
   };
   for (int tick = 0; tick < ticks; ++tick) {
     const auto t0 = std::chrono::steady_clock::now();
-    const FabricState<N> next = fabric.step(s, dt);
+    const FabricState<N> next = step(static_cast<const FabricState<N>&>(s), dt);
     step_times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (tick > 0) r.peak_jerk = std::max(r.peak_jerk, ((next.qdd - qdd_prev) / dt).cwiseAbs().maxCoeff());
     qdd_prev = next.qdd;
@@ -214,6 +208,40 @@ ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& p
   std::sort(step_times.begin(), step_times.end());
   r.reaction_time = step_times.empty() ? 0 : step_times[step_times.size() / 2];
   return r;
+}
+
+/// The rollout's own copy of the problem's world: empty with EvalOptions::without_obstacles, else
+/// the problem's obstacles with its allowed contacts applied.
+template <int N>
+World rollout_world(const RobotModel<N>& model, const Problem& problem, const EvalOptions& opt) {
+  World world = opt.without_obstacles ? World() : problem.world;
+  if (!opt.without_obstacles) apply_allowed_contacts(model, problem, world);
+  return world;
+}
+
+/// Rolls out \p problem with a FabricController of \p params on \p model (evaluate_rollout with the
+/// fabric's step). With \p rec, the motion is recorded every \p record_every control ticks (and at
+/// the first and last) for replay.
+template <int N>
+ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& params, const Problem& problem,
+                               const EvalOptions& opt, Recording* rec = nullptr, int record_every = 2) {
+  if (static_cast<int>(problem.start.size()) != N)
+    throw Error("evaluate_problem '" + problem.name + "': start has " + std::to_string(problem.start.size()) + " values, expected " + std::to_string(N));
+  World world = rollout_world(model, problem, opt);
+  FabricController<N> fabric(model, params);
+  fabric.set_world(&world);
+  const int frame = model.frame_index(problem.goal.frame);
+  const Vec<N> start = Eigen::Map<const Vec<N>>(problem.start.data());
+  const bool has_configuration = static_cast<int>(problem.goal.configuration.size()) == N;
+  bool posture_found = false;
+  if (opt.posture)
+    posture_found = fabric.set_goal_with_posture(problem.goal.X_BG, start, frame).success;
+  else
+    fabric.set_goal(problem.goal.X_BG, frame);
+  if (opt.approach_configuration && has_configuration && !posture_found)
+    fabric.set_approach_configuration(Eigen::Map<const Vec<N>>(problem.goal.configuration.data()));
+  return evaluate_rollout(model, problem, opt, world, [&](const FabricState<N>& s, double dt) { return fabric.step(s, dt); }, rec,
+                          record_every);
 }
 
 /// Aggregate metrics of a problem set.
