@@ -7,6 +7,8 @@
 #include <fabrics/robots/robots.hpp>
 #include <fabrics/world/collision.hpp>
 
+#include "common.hpp"
+
 #include <catch2/catch.hpp>
 
 #include <cstdio>
@@ -27,6 +29,11 @@ Vec<7> window_goal() {
 /// from the ready pose hits the wall, and RRT-Connect finds the way through in well under a second
 /// (at 10 cm it often needs more than 5 s: the classic narrow-passage weakness of sampling).
 constexpr double kWindowMargin = 0.15;
+
+/// Planning time (s) the tests give a planner: 5 s plain; under the sanitizers (about 25× slower
+/// validity checks) 30 s, and only RRT-Connect, which stops at its first path (AIT* is anytime:
+/// it would spend the whole budget).
+constexpr double kPlanTime = test::kSanitized ? 30.0 : 5.0;
 
 /// A 2 cm wall across x = 0.55 m (1.2 m wide, 1.2 m tall) with a window cut around the arm at the
 /// goal configuration, \p margin (m) of room around its spheres: from the ready pose the arm must
@@ -94,10 +101,12 @@ TEST_CASE("planner: a path through a window in a wall, every state of it collisi
   for (int k = 0; k <= 200; ++k) straight_blocked |= in_contact(m, cc, w, start + (goal - start) * (k / 200.0));
   REQUIRE(straight_blocked);
 
-  for (const PlannerKind kind : {PlannerKind::kRrtConnect, PlannerKind::kAitStar}) {
+  std::vector<PlannerKind> kinds{PlannerKind::kRrtConnect};
+  if (!test::kSanitized) kinds.push_back(PlannerKind::kAitStar);
+  for (const PlannerKind kind : kinds) {
     PlannerOptions opt;
     opt.planner = kind;
-    opt.time = 5.0;
+    opt.time = kPlanTime;
     opt.seed = 7;
     const std::vector<double> qg(goal.data(), goal.data() + 7);
     const PlanResult<7> r = plan_joint_path<7>(m, w, start, qg, Eigen::Isometry3d::Identity(), m.tip_frame, opt);
@@ -106,7 +115,7 @@ TEST_CASE("planner: a path through a window in a wall, every state of it collisi
     REQUIRE(r.path.size() >= 2);
     CHECK((r.path.front() - start).norm() < 1e-9);
     CHECK((r.path.back() - goal).norm() < 1e-9);
-    CHECK(r.planning_time <= opt.time + 1.0);
+    CHECK(r.planning_time <= opt.time + 1.0 + (test::kSanitized ? 10.0 : 0.0));
     CHECK(r.length == Approx(path_length(r.path)));
     CHECK(r.length >= (goal - start).norm() - 1e-9);  // no path is shorter than the straight line
     // every state, at 1 mrad along each segment, passes the evaluator's collision check and the limits
@@ -236,7 +245,7 @@ TEST_CASE("planner: planned rollouts reach the goal behind the window without co
   const Problem p = window_problem(m, window_scene(m, kWindowMargin));
   EvalOptions opt;
   PlannerOptions popt;
-  popt.time = 5.0;
+  popt.time = kPlanTime;
   popt.seed = 7;
   for (const PlanExecution exec : {PlanExecution::kTimeScaling, PlanExecution::kFabric}) {
     const PlannedResult<7> r = evaluate_planned<7>(m, FabricParams{}, p, opt, popt, exec);
