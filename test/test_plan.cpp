@@ -188,6 +188,8 @@ TEST_CASE("planner: robot_sweep_bound bounds how far any sphere moves per radian
   }
   CHECK(worst <= bound);
   CHECK(worst > 0.2 * bound);  // and not uselessly loose
+  std::printf("robot_sweep_bound(panda) = %.3f m/rad (worst of 2000 random steps %.3f m/rad); planner step %.4f rad\n", bound, worst,
+              0.024 / bound);
 }
 
 TEST_CASE("planner: the time scaling starts and ends at rest, passes every waypoint and keeps the limits", "[plan]") {

@@ -33,8 +33,7 @@ template <int N>
 PlannedResult<N> evaluate_planned(const RobotModel<N>& model, const FabricParams& params, const Problem& problem, const EvalOptions& opt,
                                   const PlannerOptions& popt, PlanExecution exec, double lookahead = 0.3, Recording* rec = nullptr,
                                   int record_every = 2) {
-  if (static_cast<int>(problem.start.size()) != N)
-    throw Error("evaluate_planned '" + problem.name + "': start has " + std::to_string(problem.start.size()) + " values, expected " + std::to_string(N));
+  check_start<N>(problem, "evaluate_planned");
   PlannedResult<N> out;
   World world = rollout_world(model, problem, opt);
   const Vec<N> start = Eigen::Map<const Vec<N>>(problem.start.data());

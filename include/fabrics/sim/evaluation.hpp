@@ -115,6 +115,14 @@ inline void record_pose(ProblemResult& r, Eigen::Vector3d& p_prev, const Eigen::
     r.success_strict = true, r.time_to_goal = t;
 }
 
+/// \throws Error, naming \p who and the problem, unless the problem's start has N values.
+template <int N>
+void check_start(const Problem& problem, const char* who) {
+  if (static_cast<int>(problem.start.size()) != N)
+    throw Error(std::string(who) + " '" + problem.name + "': start has " + std::to_string(problem.start.size()) + " values, expected " +
+                std::to_string(N));
+}
+
 /// The rollout loop shared by every way of driving the arm (evaluate_problem's fabric, the
 /// planners of fabrics/plan/plan_evaluation.hpp): from the problem's start, \p step(s, dt) gives the
 /// commanded state one control tick later; the simulator tracks it (or ideal tracking places the
@@ -125,8 +133,7 @@ inline void record_pose(ProblemResult& r, Eigen::Vector3d& p_prev, const Eigen::
 template <int N, class Step>
 ProblemResult evaluate_rollout(const RobotModel<N>& model, const Problem& problem, const EvalOptions& opt, World& world, Step&& step,
                                Recording* rec = nullptr, int record_every = 2) {
-  if (static_cast<int>(problem.start.size()) != N)
-    throw Error("evaluate_problem '" + problem.name + "': start has " + std::to_string(problem.start.size()) + " values, expected " + std::to_string(N));
+  check_start<N>(problem, "evaluate_rollout");
   ProblemResult r;
   r.name = problem.name;
   const int frame = model.frame_index(problem.goal.frame);
@@ -225,8 +232,7 @@ World rollout_world(const RobotModel<N>& model, const Problem& problem, const Ev
 template <int N>
 ProblemResult evaluate_problem(const RobotModel<N>& model, const FabricParams& params, const Problem& problem,
                                const EvalOptions& opt, Recording* rec = nullptr, int record_every = 2) {
-  if (static_cast<int>(problem.start.size()) != N)
-    throw Error("evaluate_problem '" + problem.name + "': start has " + std::to_string(problem.start.size()) + " values, expected " + std::to_string(N));
+  check_start<N>(problem, "evaluate_problem");
   World world = rollout_world(model, problem, opt);
   FabricController<N> fabric(model, params);
   fabric.set_world(&world);
