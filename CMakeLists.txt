@@ -153,6 +153,17 @@ else()
   message(STATUS "fabrics: MPI not found: no fabrics::ppo_mpi (install libopenmpi-dev openmpi-bin)")
 endif()
 
+# trainer_core — the example trainer's compiled part (examples/trainer): its environment
+# (FabricEnv<6>, FabricEnv<7>), configuration, networks and policy evaluation, compiled once for
+# the trainer, fabrics-eval --policy, the Python module and the tests that link it, instead of in
+# each of their translation units. Not installed (the trainer is an example, not the library).
+add_library(trainer_core STATIC EXCLUDE_FROM_ALL examples/trainer/fabric_env.cpp examples/trainer/config.cpp)
+set_target_properties(trainer_core PROPERTIES POSITION_INDEPENDENT_CODE ON)  # the Python module links it
+target_link_libraries(trainer_core PUBLIC ${FABRICS_LIB} fabrics::ppo Threads::Threads)
+if(FABRICS_NATIVE)  # as fabrics::instantiations: the binaries that link it are built native
+  target_compile_options(trainer_core PRIVATE -march=native)
+endif()
+
 # Install + export: find_package(fabrics CONFIG REQUIRED) from another project.
 install(DIRECTORY include/fabrics include/ppo DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} COMPONENT fabrics)
 install(TARGETS fabrics_core fabrics_fabrics fabrics_ppo ${FABRICS_MPI_TARGETS} ${FABRICS_INSTANTIATION_TARGETS} EXPORT fabricsTargets

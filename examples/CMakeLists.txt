@@ -10,7 +10,7 @@ add_executable(ppo_point_mass ppo_point_mass.cpp)
 target_link_libraries(ppo_point_mass PRIVATE fabrics::ppo)
 # The example trainer: fabrics + ppo (the only place they meet).
 add_executable(trainer trainer/trainer.cpp)
-target_link_libraries(trainer PRIVATE ${FABRICS_LIB} fabrics::ppo Threads::Threads)
+target_link_libraries(trainer PRIVATE trainer_core)
 if(TARGET fabrics::ppo_mpi)  # mpirun -np K trainer …
   target_link_libraries(trainer PRIVATE fabrics::ppo_mpi)
   target_compile_definitions(trainer PRIVATE FABRICS_TRAINER_MPI)

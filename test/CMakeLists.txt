@@ -212,7 +212,7 @@ endif()
 
 # The example trainer's environment, config and a short training run (fabrics + ppo).
 add_executable(fabrics_trainer_tests $<TARGET_OBJECTS:fabrics_catch_main> test_trainer.cpp)
-target_link_libraries(fabrics_trainer_tests PRIVATE ${FABRICS_LIB} fabrics::ppo Catch2::Catch2)
+target_link_libraries(fabrics_trainer_tests PRIVATE trainer_core Catch2::Catch2)
 fabrics_test_target(fabrics_trainer_tests)
 catch_discover_tests(fabrics_trainer_tests)
 if(FABRICS_BUILD_EXAMPLES AND NOT FABRICS_SANITIZE)  # the trainer CLI, its --resume and fabrics-eval --policy end to end
@@ -236,7 +236,7 @@ endif()
 # python3-numpy is missing the tests are skipped, saying so.
 if(FABRICS_HAVE_PYTHON AND NOT FABRICS_SANITIZE)
   add_executable(fabrics_py_reference python/reference.cpp)
-  target_link_libraries(fabrics_py_reference PRIVATE ${FABRICS_LIB} fabrics::ppo Threads::Threads)
+  target_link_libraries(fabrics_py_reference PRIVATE trainer_core)
   fabrics_test_target(fabrics_py_reference)
   execute_process(COMMAND ${Python_EXECUTABLE} -c "import numpy, pytest" RESULT_VARIABLE no_pytest OUTPUT_QUIET ERROR_QUIET)
   set(py_env "PYTHONPATH=${FABRICS_PYTHON_OUTPUT_DIR}" "FABRICS_PY_REFERENCE=$<TARGET_FILE:fabrics_py_reference>"

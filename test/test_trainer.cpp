@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <random>
 
+#include <nlohmann/json.hpp>
+
 #include <fabrics/robots/robots.hpp>
 #include <fabrics/sim/scenes.hpp>
 

@@ -10,7 +10,7 @@ install(TARGETS fabrics-model-gen RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 set(FABRICS_THREE_JS ${CMAKE_CURRENT_SOURCE_DIR}/node_modules/three/build/three.min.js CACHE FILEPATH
     "three.min.js inlined into the rollout viewer (fabrics-eval --record, fabrics-view)")
 add_executable(fabrics-eval fabrics_eval.cpp)
-target_link_libraries(fabrics-eval PRIVATE ${FABRICS_LIB} fabrics::ppo Threads::Threads)
+target_link_libraries(fabrics-eval PRIVATE trainer_core)
 if(FABRICS_HAVE_OMPL)  # --planner (top-level CMakeLists.txt: fabrics_planner)
   target_link_libraries(fabrics-eval PRIVATE fabrics_planner)
 endif()

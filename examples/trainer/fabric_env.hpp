@@ -68,40 +68,7 @@ struct Grid {
 /// \p out. Inside an obstacle the vector points to its surface (the closest surface point). An
 /// empty world gives zero vectors. Vectors longer than \p cap are scaled to length cap, so far
 /// obstacles do not dominate the input statistics.
-inline void basis_point_set(const fabrics::World& world, const Grid& g, double cap, float* out) {
-  const int P = g.size();
-  const auto& obs = world.obstacles();
-  const int n_obs = static_cast<int>(obs.size());
-  std::array<fabrics::Aabb, 64> small;  // bounding boxes on the stack for up to 64 obstacles
-  std::vector<fabrics::Aabb> large;
-  fabrics::Aabb* box = small.data();
-  if (n_obs > static_cast<int>(small.size())) large.resize(n_obs), box = large.data();
-  for (int i = 0; i < n_obs; ++i) box[i] = obs[i].aabb();
-  int last = -1;  // nearest obstacle of the previous point: neighbours usually share it, so it
-                  // bounds the search at once and the boxes prune the rest
-  for (int i = 0; i < g.resolution; ++i)
-    for (int j = 0; j < g.resolution; ++j)
-      for (int k = 0; k < g.resolution; ++k) {
-        const int n = g.index(i, j, k);
-        const Eigen::Vector3d b = g.node(i, j, k);
-        Eigen::Vector3d v = Eigen::Vector3d::Zero();
-        if (n_obs > 0) {
-          int which = last >= 0 ? last : 0;
-          fabrics::PointDistance best = obs[which].distance(b);
-          for (int o = 0; o < n_obs; ++o) {
-            if (o == which) continue;
-            if (best.distance > 0 && box[o].squared_distance(b) >= best.distance * best.distance) continue;
-            fabrics::PointDistance d = obs[o].distance(b);
-            if (d.distance < best.distance) best = d, which = o;
-          }
-          last = which;
-          v = best.closest - b;
-          const double len = v.norm();
-          if (len > cap) v *= cap / len;
-        }
-        for (int c = 0; c < 3; ++c) out[c * P + n] = static_cast<float>(v[c]);
-      }
-}
+void basis_point_set(const fabrics::World& world, const Grid& g, double cap, float* out);
 
 /// The exploration map (thesis 3.4.2) and its count-based intrinsic reward (eq. 3.17–3.18): visit
 /// counts n of the cells of a grid, per episode.
@@ -219,22 +186,7 @@ class FabricEnv {
 
   /// An environment over \p model (shared, read-only) drawing episodes from \p pool (may be empty
   /// for evaluation-only use). \throws Error for inconsistent rates or grids.
-  FabricEnv(std::shared_ptr<const fabrics::RobotModel<N>> model, EnvConfig cfg, ProblemPool pool = nullptr)
-      : model_(std::move(model)), cfg_(std::move(cfg)), pool_(std::move(pool)), fabric_(*model_, cfg_.fabric),
-        kin_(*model_), checker_(*model_), map_(cfg_.explore, cfg_.intrinsic_decay, cfg_.intrinsic_offset) {
-    if (!(cfg_.policy_rate > 0 && cfg_.control_rate >= cfg_.policy_rate && cfg_.episode_time > 0))
-      throw Error("EnvConfig: need 0 < policy_rate <= control_rate and episode_time > 0");
-    if (cfg_.bps.resolution < 1 || cfg_.explore.resolution < 1) throw Error("EnvConfig: grid resolutions must be positive");
-    if (!((cfg_.bps.hi - cfg_.bps.lo).minCoeff() > 0) || !((cfg_.explore.hi - cfg_.explore.lo).minCoeff() > 0))
-      throw Error("EnvConfig: grid boxes must have hi > lo on every axis");
-    metrics_.keypoints = cfg_.keypoints;
-    metrics_.keypoint_threshold = cfg_.success_threshold;
-    ticks_per_action_ = static_cast<int>(std::lround(cfg_.control_rate / cfg_.policy_rate));
-    max_actions_ = static_cast<int>(std::ceil(cfg_.episode_time * cfg_.policy_rate - 1e-9));
-    spheres_ = static_cast<int>(model_->spheres.size());
-    visited_now_.reserve(ticks_per_action_);
-    obs_.setZero(obs_dim());
-  }
+  FabricEnv(std::shared_ptr<const fabrics::RobotModel<N>> model, EnvConfig cfg, ProblemPool pool = nullptr);
 
   // --- sizes ---------------------------------------------------------------------------------------
   /// Width of the static BPS block (3·R³).
@@ -266,100 +218,16 @@ class FabricEnv {
 
   // --- ppo Env concept -----------------------------------------------------------------------------
   /// Starts an episode on a problem of the pool picked by \p seed. \throws Error with no pool.
-  Obs reset(std::uint64_t seed) {
-    if (!pool_ || pool_->empty()) throw Error("FabricEnv::reset: no problem pool (use reset_to)");
-    fabrics::SceneRng rng(seed);
-    const auto i = static_cast<std::size_t>(rng.next() % pool_->size());
-    return reset_to((*pool_)[i]);
-  }
+  Obs reset(std::uint64_t seed);
 
   /// Starts an episode on \p problem (copied, its allowed contacts applied). \throws Error naming the problem for a
   /// wrong start size, frame or allowed-contact link.
-  Obs reset_to(const fabrics::Problem& problem) {
-    if (static_cast<int>(problem.start.size()) != N)
-      throw Error("FabricEnv: problem '" + problem.name + "' start has " + std::to_string(problem.start.size()) +
-                  " values, expected " + std::to_string(N));
-    finish_episode();
-    *world_ = problem.world;
-    fabrics::apply_allowed_contacts(*model_, problem, *world_);  // the problem's allowed contacts are not collisions
-    moving_ = false;
-    for (const auto& o : world_->obstacles()) moving_ |= o.v_WO.squaredNorm() > 0 || o.w_WO.squaredNorm() > 0;
-    frame_ = model_->frame_index(problem.goal.frame);
-    goal_ = problem.goal.X_BG;
-    goal_kp_ = cfg_.keypoints.corners(goal_);
-    fabric_.set_world(world_.get());
-    fabric_.set_goal(goal_, frame_);
-    fabric_.set_joint_target(model_->q_neutral);
-    fabric_.set_joint_attractor_gains(cfg_.fabric.joint.geometry_gain, cfg_.fabric.joint.forcing_gain);
-    state_ = {};
-    state_.q = Eigen::Map<const fabrics::Vec<N>>(problem.start.data());
-    q_robot_ = state_.q;
-    if (cfg_.dynamics) {
-      if (!sim_) sim_.emplace(*model_);
-      sim_->set_world(world_.get());
-      sim_->reset(state_.q, state_.qd);
-    }
-    map_.reset();
-    actions_ = 0;
-    switch_on_ = false;
-    ever_success_ = false;
-    in_episode_ = true;
-    result_ = {};
-    result_.name = problem.name;
-    qdd_prev_.setZero();
-    first_tick_ = true;
-    fabrics::forward_kinematics(*model_, kin_, q_robot_);
-    fabrics::sphere_kinematics(*model_, kin_);
-    p_prev_ = fabrics::frame_pose(*model_, kin_, frame_).translation();
-    ticks_ = 0;
-    if (rec_) {
-      *rec_ = fabrics::Recording();
-      rec_->dt = rec_every_ / cfg_.control_rate;
-      rec_->add(0.0, kin_, *world_, p_prev_);
-    }
-    update_bps();
-    map_.mark(cfg_.explore.cell_of(p_prev_));  // the start cell counts as visited (no reward)
-    build_observation();
-    return obs_;
-  }
+  Obs reset_to(const fabrics::Problem& problem);
 
   /// Applies \p action (clipped to ±1) for one policy step (ticks_per_action() fabric steps) and
   /// returns the next observation, the reward, terminated (a world or self collision) and truncated
   /// (the episode's time is up). \throws Error for a wrong size, a non-finite action, or no episode.
-  ppo::StepResult step(const Eigen::VectorXf& action) {
-    if (!in_episode_) throw Error("FabricEnv::step: call reset() first");
-    if (action.size() != act_dim()) throw Error("FabricEnv::step: action has " + std::to_string(action.size()) + " values, expected " + std::to_string(act_dim()));
-    if (!action.allFinite()) throw Error("FabricEnv::step: action is not finite");
-    const Eigen::VectorXd a = action.cast<double>().cwiseMax(-1.0).cwiseMin(1.0);
-    apply_action(a);
-    const double dt = 1.0 / cfg_.control_rate;
-    visited_now_.clear();
-    bool hit = false;
-    for (int t = 0; t < ticks_per_action_ && !hit; ++t) {
-      hit = tick(dt);
-      const int c = cfg_.explore.cell_of(ee_position_);
-      if (c >= 0 && std::find(visited_now_.begin(), visited_now_.end(), c) == visited_now_.end()) visited_now_.push_back(c);
-    }
-    ++actions_;
-    // Rewards (Table 3.5).
-    double reward = 0;
-    const double intrinsic = map_.visit(visited_now_, goal_.translation());
-    const bool task = stage_ == 2;
-    const double d = cfg_.keypoints.error(fabrics::frame_pose(*model_, current_kin(), frame_), goal_);
-    const bool success = !hit && d < cfg_.success_threshold;
-    ever_success_ |= success;
-    if (cfg_.intrinsic_reward) reward += cfg_.intrinsic_weight * intrinsic;
-    if (task) reward += cfg_.dense_reward ? -cfg_.dense_weight * d : (success ? cfg_.success_reward : 0.0);
-    if (hit) reward += cfg_.collision_penalty;
-    const bool truncated = !hit && actions_ >= max_actions_;
-    if (hit || truncated) {
-      stats_.collisions += hit;
-      finish_episode();
-    }
-    if (!hit) update_bps_if_moving();
-    build_observation();
-    return {obs_, static_cast<float>(reward), hit, truncated};
-  }
+  ppo::StepResult step(const Eigen::VectorXf& action);
 
   // --- evaluation ----------------------------------------------------------------------------------
   /// Metrics of the current (or last) episode, as fabrics::evaluate_problem reports them: success at
@@ -397,114 +265,18 @@ class FabricEnv {
  private:
   const fabrics::KinematicsData<N>& current_kin() const { return cfg_.dynamics ? sim_->kinematics_data() : kin_; }
 
-  void finish_episode() {
-    if (!in_episode_) return;
-    in_episode_ = false;
-    stats_.episodes += 1;
-    stats_.successes += ever_success_;
-    stats_.switched += switch_on_;
-    stats_.unique_cells += map_.unique();
-  }
+  void finish_episode();
 
-  void apply_action(const Eigen::VectorXd& a) {
-    const bool want = a[act_dim() - 1] > cfg_.switch_threshold || actions_ >= cfg_.switch_deadline * max_actions_;
-    if (stage_ == 2 && want && !switch_on_) {
-      switch_on_ = true;
-      fabric_.set_goal(goal_, frame_);
-      fabric_.set_joint_attractor_gains(0.0, 0.0);
-    }
-    if (switch_on_) return;
-    const Eigen::Isometry3d X = fabrics::frame_pose(*model_, current_kin(), frame_);
-    Eigen::Isometry3d T = X;
-    T.translation() = (X.translation() + cfg_.translation_scale * a.head<3>()).cwiseMax(cfg_.bps.lo).cwiseMin(cfg_.bps.hi);
-    const Eigen::Vector3d r = cfg_.rotation_scale * a.segment<3>(3);
-    if (r.norm() > 1e-12) T.linear() = (Eigen::AngleAxisd(r.norm(), r.normalized()).toRotationMatrix() * X.linear());
-    fabric_.set_goal(T, frame_);
-    if (cfg_.joint_action) {
-      const fabrics::Vec<N> u = 0.5 * (a.segment<N>(6).array() + 1.0);  // [−1, 1] → [0, 1] of each range
-      fabric_.set_joint_target(model_->configuration_at(u));
-    }
-  }
+  void apply_action(const Eigen::VectorXd& a);
 
   // One fabric step (and the simulator's substeps); metrics; true on a collision.
   // Metrics stop at strict success or a collision, as in fabrics::evaluate_problem; the episode goes on.
-  bool tick(double dt) {
-    const fabrics::FabricState<N> next = fabric_.step(state_, dt);
-    const bool measuring = !result_.success_strict && !result_.collision_world && !result_.collision_self;
-    if (!first_tick_ && measuring) result_.peak_jerk = std::max(result_.peak_jerk, ((next.qdd - qdd_prev_) / dt).cwiseAbs().maxCoeff());
-    first_tick_ = false;
-    qdd_prev_ = next.qdd;
-    bool hit = false;
-    if (cfg_.dynamics) {
-      const int sub = std::max(1, static_cast<int>(std::lround(dt * sim_->params().rate)));
-      for (int k = 1; k <= sub && !hit; ++k) {
-        const double w = static_cast<double>(k) / sub;
-        fabrics::FabricState<N> d;
-        d.q = (1 - w) * state_.q + w * next.q;
-        d.qd = (1 - w) * state_.qd + w * next.qd;
-        d.qdd = (next.qd - state_.qd) / dt;
-        const fabrics::SimReport& rep = sim_->track(d);
-        hit = rep.contacts.any();
-        if (measuring) result_.collision_world |= rep.contacts.world_contacts > 0, result_.collision_self |= rep.contacts.self_contacts > 0;
-      }
-      q_robot_ = sim_->q();
-    } else {
-      world_->advance(dt);
-      q_robot_ = next.q;
-      fabrics::forward_kinematics(*model_, kin_, q_robot_);
-      fabrics::sphere_kinematics(*model_, kin_);
-      const fabrics::CollisionReport rep = checker_.check(kin_, *world_);
-      hit = rep.any();
-      if (measuring) result_.collision_world |= rep.world_contacts > 0, result_.collision_self |= rep.self_contacts > 0;
-    }
-    state_ = next;
-    const Eigen::Isometry3d X = fabrics::frame_pose(*model_, current_kin(), frame_);
-    ee_position_ = X.translation();
-    ++ticks_;
-    if (rec_ && (hit || ticks_ % rec_every_ == 0)) rec_->add(ticks_ * dt, current_kin(), *world_, ee_position_);
-    if (!measuring) return hit;
-    result_.duration += dt;
-    if (hit) return true;
-    fabrics::record_pose(result_, p_prev_, X, goal_, result_.duration, metrics_);
-    return false;
-  }
+  bool tick(double dt);
 
-  void update_bps() {
-    const auto t0 = std::chrono::steady_clock::now();
-    basis_point_set(*world_, cfg_.bps, cfg_.bps_cap, obs_.data());
-    bps_seconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  }
-  void update_bps_if_moving() {
-    if (moving_) update_bps();
-    else bps_seconds_ = 0;
-  }
+  void update_bps();
+  void update_bps_if_moving();
 
-  void build_observation() {
-    float* o = obs_.data() + bps_size();
-    if (cfg_.exploration_map) {
-      map_.write(o);
-      o += cfg_.explore.size();
-    }
-    const fabrics::KinematicsData<N>& kin = current_kin();
-    auto put3 = [&](const Eigen::Vector3d& v) {
-      for (int c = 0; c < 3; ++c) *o++ = static_cast<float>(v[c]);
-    };
-    for (const auto& p : goal_kp_) put3(p);
-    for (int j = 0; j < N; ++j) *o++ = static_cast<float>(q_robot_[j]);
-    const Eigen::Isometry3d X = fabrics::frame_pose(*model_, kin, frame_);
-    ee_position_ = X.translation();
-    for (const auto& p : cfg_.keypoints.corners(X)) put3(p);
-    for (int j = 0; j < N; ++j) *o++ = static_cast<float>(state_.q[j]);
-    for (int j = 0; j < N; ++j) *o++ = static_cast<float>(state_.qd[j]);
-    for (int j = 0; j < N; ++j) *o++ = static_cast<float>(state_.qdd[j]);
-    for (int s = 0; s < spheres_; ++s) {  // dynamic BPS: sphere centres' distances to the nearest obstacle
-      const double d = world_->size() ? world_->distance(Eigen::Vector3d(kin.sphere_centers.row(s).transpose())) : INFINITY;
-      *o++ = static_cast<float>(std::min(d, cfg_.bps_cap));
-    }
-    *o++ = switch_on_ ? 1.0f : 0.0f;
-    *o++ = static_cast<float>(static_cast<double>(actions_) / max_actions_);
-    if (!obs_.allFinite()) throw Error("FabricEnv: non-finite observation in problem '" + result_.name + "'");
-  }
+  void build_observation();
 
   std::shared_ptr<const fabrics::RobotModel<N>> model_;
   EnvConfig cfg_;
@@ -531,5 +303,11 @@ class FabricEnv {
   fabrics::Recording* rec_ = nullptr;
   int rec_every_ = 2, ticks_ = 0;
 };
+
+// The members are defined in fabric_env_impl.hpp and compiled once, for the bundled robots' DOFs,
+// in fabric_env.cpp (CMake target trainer_core): a file that includes this header compiles none of
+// them.
+extern template class FabricEnv<6>;
+extern template class FabricEnv<7>;
 
 }  // namespace trainer

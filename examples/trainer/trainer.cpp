@@ -26,6 +26,11 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
+#include <fabrics/io.hpp>
+#include <ppo/ppo.hpp>
+
 #include "config.hpp"
 #include "../../tools/plots.hpp"
 

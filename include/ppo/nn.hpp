@@ -157,18 +157,21 @@ class Layer {
 
 namespace internal {
 /// An orthogonal (rows × cols) matrix scaled by \p gain (Saxe et al. 2014, as torch.nn.init.orthogonal_):
-/// QR of a Gaussian matrix with the signs of R's diagonal folded into Q.
-inline Eigen::MatrixXd orthogonal(Index rows, Index cols, double gain, Rng& rng) {
+/// QR of a Gaussian matrix with the signs of R's diagonal folded into Q. A template (of the one
+/// type Eigen::MatrixXd) so that only a file that builds a layer compiles Eigen's QR, not every
+/// file that includes this header.
+template <class Matrix = Eigen::MatrixXd>
+Matrix orthogonal(Index rows, Index cols, double gain, Rng& rng) {
   const bool tall = rows >= cols;
-  Eigen::MatrixXd a(tall ? rows : cols, tall ? cols : rows);
+  Matrix a(tall ? rows : cols, tall ? cols : rows);
   for (Index j = 0; j < a.cols(); ++j)
     for (Index i = 0; i < a.rows(); ++i) a(i, j) = rng.normal();
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
-  Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(a.rows(), a.cols());
-  const Eigen::MatrixXd r = qr.matrixQR().topRows(a.cols()).triangularView<Eigen::Upper>();
+  Eigen::HouseholderQR<Matrix> qr(a);
+  Matrix q = qr.householderQ() * Matrix::Identity(a.rows(), a.cols());
+  const Matrix r = qr.matrixQR().topRows(a.cols()).template triangularView<Eigen::Upper>();
   for (Index j = 0; j < q.cols(); ++j)
     if (r(j, j) < 0) q.col(j) *= -1.0;
-  return gain * (tall ? q : Eigen::MatrixXd(q.transpose()));
+  return gain * (tall ? q : Matrix(q.transpose()));
 }
 }  // namespace internal
 

@@ -25,7 +25,7 @@ set(FABRICS_PYTHON_OUTPUT_DIR ${PROJECT_BINARY_DIR}/python)  # setup.py looks fo
 set(FABRICS_PYTHON_OUTPUT_DIR ${FABRICS_PYTHON_OUTPUT_DIR} PARENT_SCOPE)
 set_target_properties(fabrics_python PROPERTIES OUTPUT_NAME fabrics LIBRARY_OUTPUT_DIRECTORY ${FABRICS_PYTHON_OUTPUT_DIR}
                                                 CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
-target_link_libraries(fabrics_python PRIVATE ${FABRICS_LIB} fabrics::ppo Threads::Threads)
+target_link_libraries(fabrics_python PRIVATE trainer_core)
 target_compile_options(fabrics_python PRIVATE -Wall -Wextra)
 
 # `cmake --install` puts the module where the system's python3 finds it: the interpreter's platlib
