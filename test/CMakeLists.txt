@@ -143,6 +143,10 @@ add_test(NAME tools.eval_cli
          COMMAND ${CMAKE_COMMAND} -DIMPORT=$<TARGET_FILE:fabrics-mbm-import> -DSCENES=$<TARGET_FILE:fabrics-scenes>
                  -DEVAL=$<TARGET_FILE:fabrics-eval> -DMBM_DIR=${FABRICS_DATA_DIR}/problems/mbm/panda/box_panda
                  -DWORK=${CMAKE_CURRENT_BINARY_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli.cmake)
+# fabrics-mbm-import marks the object between the fingers at the goal as the hand's allowed contact.
+add_test(NAME tools.mbm_grasp_targets
+         COMMAND ${CMAKE_COMMAND} -DIMPORT=$<TARGET_FILE:fabrics-mbm-import> -DWORK=${CMAKE_CURRENT_BINARY_DIR}
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/mbm_grasp.cmake)
 endif()
 
 # Fuzz targets (test/fuzz/fuzz_targets.cpp): every build replays their corpus — the seeds and every

@@ -2,9 +2,17 @@
 // requestNNNN.yaml) → a fabrics problem set (DESIGN.md JSON). Goal joint configurations become goal
 // poses of --frame by forward kinematics (and are kept as goal.configuration).
 //
-//   fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot panda]
+//   fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot panda] [--no-grasp-targets]
 //   fabrics-mbm-import --scene-dir DIR --out FILE.json --urdf ur5.urdf --base offset_link --tip tool0
-//                      [--frame NAME] [--name ROBOT]
+//                      [--frame NAME] [--name ROBOT] [--no-grasp-targets]
+//
+// Grasp targets. MotionBenchMaker's goals are grasps: the goal configuration closes the gripper
+// around an object (e.g. the cage scene's Cube1), collision-free for the real meshes but touching it
+// for our collision spheres, which enclose the meshes. The set marks no target, so the importer
+// finds it: an obstacle that the spheres of the goal frame's link touch at the goal configuration
+// (signed distance below the radius) becomes an allowed contact of that link alone (the problem's
+// "allowed_contact"; every other link, and every other obstacle, still counts and is still
+// repelled). --no-grasp-targets imports no allowed contacts.
 //
 // Format (../shared/data/README.md): world.collision_objects[] with primitives and primitive_poses
 // (box dimensions are full side lengths, cylinder dimensions [height, radius], sphere [radius]),
@@ -29,16 +37,34 @@ namespace {
 [[noreturn]] void usage(const std::string& why) {
   std::fprintf(stderr,
                "fabrics-mbm-import: %s\n"
-               "usage: fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot %s] [--frame NAME]\n"
+               "usage: fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot %s] [--frame NAME] [--no-grasp-targets]\n"
                "       fabrics-mbm-import --scene-dir DIR --out FILE.json --urdf FILE --base LINK --tip LINK [--frame NAME] [--name ROBOT]\n"
+               "                          [--no-grasp-targets]\n"
                "  (--urdf: any 6- or 7-DOF chain)\n",
                why.c_str(), fabrics::robot_names("|").c_str());
   std::exit(2);
 }
 
+/// The obstacles of \p world that the spheres of link \p link touch in the sphere positions of
+/// \p kin: the grasp targets of a goal configuration (see the file comment).
+template <int N>
+std::vector<int> touched_by_link(const fabrics::RobotModel<N>& model, const fabrics::KinematicsData<N>& kin, int link,
+                                 const fabrics::World& world) {
+  std::vector<int> touched;
+  for (int o = 0; o < static_cast<int>(world.size()); ++o)
+    for (std::size_t i = 0; i < model.spheres.size(); ++i)
+      if (model.spheres[i].link == link &&
+          world.obstacles()[static_cast<std::size_t>(o)].signed_distance(kin.sphere_centers.row(static_cast<Eigen::Index>(i)).transpose()) <
+              model.spheres[i].radius) {
+        touched.push_back(o);
+        break;
+      }
+  return touched;
+}
+
 template <int N>
 fabrics::ProblemSet import(const fabrics::RobotModel<N>& model, const std::string& robot_name, const std::string& dir,
-                           const std::string& frame) {
+                           const std::string& frame, bool grasp_targets, int& marked) {
   using namespace fabrics;
   std::vector<std::string> scenes;
   DIR* d = opendir(dir.c_str());
@@ -76,6 +102,12 @@ fabrics::ProblemSet import(const fabrics::RobotModel<N>& model, const std::strin
     p.goal.frame = frame;
     p.goal.X_BG = frame_pose(model, kin, f);
     p.goal.configuration.assign(q1.data(), q1.data() + N);
+    const int link = model.frames[static_cast<std::size_t>(f)].link;
+    if (grasp_targets && link >= 0) {
+      sphere_kinematics(model, kin);
+      for (int o : touched_by_link(model, kin, link, p.world))
+        p.allowed_contacts.push_back({o, false, {model.link_names[static_cast<std::size_t>(link)]}}), ++marked;
+    }
     set.problems.push_back(std::move(p));
   }
   return set;
@@ -85,6 +117,8 @@ fabrics::ProblemSet import(const fabrics::RobotModel<N>& model, const std::strin
 
 int main(int argc, char** argv) {
   std::string dir, out, robot = "panda", urdf, base, tip, frame, name;
+  bool grasp_targets = true;
+  int marked = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
     auto value = [&]() -> std::string {
@@ -99,6 +133,7 @@ int main(int argc, char** argv) {
     else if (k == "--tip") tip = value();
     else if (k == "--frame") frame = value();
     else if (k == "--name") name = value();
+    else if (k == "--no-grasp-targets") grasp_targets = false;
     else usage("unknown option '" + k + "'");
   }
   if (dir.empty() || out.empty()) usage("--scene-dir and --out are required");
@@ -107,15 +142,16 @@ int main(int argc, char** argv) {
     if (!urdf.empty()) {
       if (base.empty() || tip.empty()) usage("--urdf needs --base and --tip");
       set = fabrics::with_urdf(urdf, base, tip, fabrics::UrdfOptions{},
-                               [&](const auto& m) { return import(m, name.empty() ? m.name : name, dir, frame.empty() ? tip : frame); });
+                               [&](const auto& m) { return import(m, name.empty() ? m.name : name, dir, frame.empty() ? tip : frame, grasp_targets, marked); });
     } else {
       const fabrics::RobotEntry* entry = fabrics::find_robot(robot);
       if (!entry) usage("--robot must be one of " + fabrics::robot_names() + ", or give --urdf FILE --base LINK --tip LINK");
       const std::string goal_frame = frame.empty() ? entry->goal_frame : frame;
-      set = fabrics::with_robot(robot, [&](const auto& m) { return import(m, robot, dir, goal_frame); });
+      set = fabrics::with_robot(robot, [&](const auto& m) { return import(m, robot, dir, goal_frame, grasp_targets, marked); });
     }
     fabrics::save_problem_set(set, out);
-    std::printf("fabrics-mbm-import: %zu problems from %s → %s\n", set.problems.size(), dir.c_str(), out.c_str());
+    std::printf("fabrics-mbm-import: %zu problems from %s → %s (%d grasp targets marked as allowed contacts of the goal frame's link%s)\n",
+                set.problems.size(), dir.c_str(), out.c_str(), marked, grasp_targets ? "" : ": --no-grasp-targets");
   } catch (const std::exception& e) {
     std::fprintf(stderr, "fabrics-mbm-import: %s\n", e.what());
     return 1;
