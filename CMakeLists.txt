@@ -157,7 +157,15 @@ endif()
 # (FabricEnv<6>, FabricEnv<7>), configuration, networks and policy evaluation, compiled once for
 # the trainer, fabrics-eval --policy, the Python module and the tests that link it, instead of in
 # each of their translation units. Not installed (the trainer is an example, not the library).
-add_library(trainer_core STATIC EXCLUDE_FROM_ALL examples/trainer/fabric_env.cpp examples/trainer/config.cpp)
+# Part of `all` in the project's own builds (top level, or with tests or examples), so it compiles
+# early, beside the other libraries, instead of last before the trainer tests; left out of `all`
+# where the project is a subdirectory of another.
+if(FABRICS_TOP_LEVEL OR FABRICS_BUILD_TESTS OR FABRICS_BUILD_EXAMPLES)
+  set(FABRICS_TRAINER_CORE_ALL "")
+else()
+  set(FABRICS_TRAINER_CORE_ALL EXCLUDE_FROM_ALL)
+endif()
+add_library(trainer_core STATIC ${FABRICS_TRAINER_CORE_ALL} examples/trainer/fabric_env.cpp examples/trainer/config.cpp)
 set_target_properties(trainer_core PROPERTIES POSITION_INDEPENDENT_CODE ON)  # the Python module links it
 target_link_libraries(trainer_core PUBLIC ${FABRICS_LIB} fabrics::ppo Threads::Threads)
 if(FABRICS_NATIVE)  # as fabrics::instantiations: the binaries that link it are built native
