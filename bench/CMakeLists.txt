@@ -24,9 +24,12 @@ target_link_libraries(bench_ppo_native PRIVATE fabrics::ppo benchmark::benchmark
 target_compile_options(bench_ppo_native PRIVATE -march=native)
 
 # The example trainer: environment step, BPS, reaction time, whole PPO updates.
-add_executable(bench_trainer bench_trainer.cpp)
+# Header-only like every benchmark: each compiles the trainer's sources (trainer_core's files) with
+# its own flags, so the native one never links portable code.
+set(FABRICS_TRAINER_SOURCES ${PROJECT_SOURCE_DIR}/examples/trainer/fabric_env.cpp ${PROJECT_SOURCE_DIR}/examples/trainer/config.cpp)
+add_executable(bench_trainer bench_trainer.cpp ${FABRICS_TRAINER_SOURCES})
 target_link_libraries(bench_trainer PRIVATE fabrics::fabrics fabrics::ppo benchmark::benchmark)
-add_executable(bench_trainer_native bench_trainer.cpp)
+add_executable(bench_trainer_native bench_trainer.cpp ${FABRICS_TRAINER_SOURCES})
 target_link_libraries(bench_trainer_native PRIVATE fabrics::fabrics fabrics::ppo benchmark::benchmark)
 target_compile_options(bench_trainer_native PRIVATE -march=native)
 
