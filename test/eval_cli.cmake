@@ -35,3 +35,8 @@ execute_process(COMMAND ${EVAL} --problems ${WORK}/bad.json --quiet RESULT_VARIA
 if(rc EQUAL 0 OR NOT err MATCHES "missing field 'goal'")
   message(FATAL_ERROR "a malformed file was not refused clearly: ${err}")
 endif()
+# A negative --posture-gain is refused by name.
+execute_process(COMMAND ${EVAL} --problems ${WORK}/set.json --posture-gain -1 --quiet RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(rc EQUAL 0 OR NOT err MATCHES "--posture-gain must be")
+  message(FATAL_ERROR "--posture-gain -1 was not refused clearly: ${err}")
+endif()

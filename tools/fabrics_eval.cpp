@@ -5,7 +5,7 @@
 //   fabrics-eval --problems FILE.json [--robot panda|ur5e] [--urdf FILE --base LINK --tip LINK]
 //                [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]
 //                [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]
-//                [--posture] [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]
+//                [--posture] [--posture-gain G] [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]
 //                [--policy FILE.safetensors] [--record DIR [--three FILE]]
 //                [--planner aitstar|rrtconnect [--planning-time S] [--follow scaling|fabric] [--plan-seed K]]
 // With --record DIR, every rollout's motion is recorded and DIR receives viewer.html (the rollout
@@ -31,6 +31,7 @@
 #include <sys/stat.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <mutex>
@@ -43,9 +44,9 @@ namespace {
 struct Args {
   std::string problems, robot, urdf, base, tip, records, json, row, policy, record_dir, three, sim = "dynamics", planner, follow = "scaling";
   int jobs = 1, limit = -1;
-  double time_limit = 20.0, planning_time = 1.0;
+  double time_limit = 20.0, planning_time = 1.0, posture_gain = 0;
   unsigned long plan_seed = 1;
-  bool quiet = false, without_obstacles = false, posture = false, approach_configuration = true, base_contacts = false, goal_approach = true;
+  bool quiet = false, without_obstacles = false, posture = false, approach_configuration = true, base_contacts = false, goal_approach = true, posture_gain_set = false;
 };
 
 [[noreturn]] void usage(const std::string& why) {
@@ -54,11 +55,12 @@ struct Args {
                "usage: fabrics-eval --problems FILE.json [--robot NAME] [--urdf FILE --base LINK --tip LINK]\n"
                "                    [--sim dynamics|ideal] [--jobs N] [--time-limit S] [--records FILE.jsonl]\n"
                "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles] [--posture]\n"
-               "                    [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]\n"
+               "                    [--posture-gain G] [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]\n"
                "                    [--policy FILE.safetensors] [--record DIR [--three FILE]]\n"
                "                    [--planner aitstar|rrtconnect [--planning-time S] [--follow scaling|fabric] [--plan-seed K]]\n"
                "  --planner: plan each problem with OMPL's AIT* or RRT-Connect (S s each, default 1), then execute the path\n"
                "             time-scaled within the limits (--follow scaling) or with the fabric following it (--follow fabric)\n"
+               "  --posture-gain G: the posture's joint-space pull (N m, PostureParams::forcing_gain; --posture and --follow fabric use it)\n"
                "  --no-goal-approach: every pair keeps the full barrier and the guard's margin near the goal (GoalApproachParams off)\n"
                "  --no-approach-configuration: the goal approach relieves only the goal frame's link (not the set's goal.configuration)\n"
                "  --count-base-contacts: contacts of the base's spheres (link -1, which no joint moves) count as collisions\n"
@@ -103,6 +105,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--three") a.three = value();
     else if (k == "--planner") a.planner = value();
     else if (k == "--planning-time") a.planning_time = std::atof(value().c_str());
+    else if (k == "--posture-gain") a.posture_gain = std::atof(value().c_str()), a.posture_gain_set = true;
     else if (k == "--follow") a.follow = value();
     else if (k == "--plan-seed") a.plan_seed = std::strtoul(value().c_str(), nullptr, 10);
     else if (k == "--help" || k == "-h") usage("help");
@@ -112,6 +115,7 @@ Args parse(int argc, char** argv) {
   if (a.sim != "dynamics" && a.sim != "ideal") usage("--sim must be dynamics or ideal");
   if (a.jobs < 1) usage("--jobs must be at least 1");
   if (!(a.time_limit > 0)) usage("--time-limit must be positive");
+  if (a.posture_gain_set && !(a.posture_gain >= 0 && std::isfinite(a.posture_gain))) usage("--posture-gain must be a finite gain >= 0");
   if (!a.planner.empty()) {
 #ifndef FABRICS_HAVE_OMPL
     usage("--planner: not built (fabrics-eval was configured without OMPL; install libompl-dev, e.g. tools/install_deps.sh, and reconfigure)");
@@ -144,6 +148,7 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
   opt.contacts.base_contacts = a.base_contacts;
   FabricParams params;
   params.obstacle.approach.enabled = a.goal_approach;
+  if (a.posture_gain_set) params.posture.forcing_gain = a.posture_gain;
   opt.keypoints = KeypointBox::for_robot(model.name);
   const int n = a.limit >= 0 ? std::min<int>(a.limit, static_cast<int>(set.problems.size())) : static_cast<int>(set.problems.size());
   std::vector<ProblemResult> results(n);
