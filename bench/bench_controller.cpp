@@ -61,15 +61,19 @@ void run(benchmark::State& st, const RobotModel<N>& model, const World& world, b
   FabricController<N> fabric(model, params);
   const std::vector<FabricState<N>> states = rollout(fabric, model, world);
   size_t i = 0;
-  double pairs = 0, self = 0, limited = 0, evaluations = 0;
+  double pairs = 0, self = 0, limited = 0, evaluations = 0, reused = 0;
   for (auto _ : st) {
     benchmark::DoNotOptimize(fabric.step(states[i], 1.0 / 60.0).q.data());
     pairs += fabric.diagnostics().components.obstacle_pairs;
     self += fabric.diagnostics().components.self_pairs;
     limited += fabric.diagnostics().alpha_limit > 0;
     evaluations += fabric.diagnostics().energy_evaluations;
+    reused += fabric.diagnostics().reused_evaluation;
     if (++i == states.size()) i = 0;
   }
+  // steps whose own evaluation was the previous energy check's (ControlParams::reuse_evaluation):
+  // the replayed states are the rollout's, each the step before's result
+  st.counters["reused"] = benchmark::Counter(reused, benchmark::Counter::kAvgIterations);
   st.counters["energy_evaluations"] = benchmark::Counter(evaluations, benchmark::Counter::kAvgIterations);
   st.counters["obstacle_pairs"] = benchmark::Counter(pairs, benchmark::Counter::kAvgIterations);
   st.counters["self_pairs"] = benchmark::Counter(self, benchmark::Counter::kAvgIterations);

@@ -9,6 +9,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <cstdio>
 
 using namespace fabrics;
@@ -215,4 +216,72 @@ TEST_CASE("energy check: the checked step does not allocate, and refuses bad par
   bad = FabricParams{};
   bad.control.max_energy_halvings = 50;
   CHECK_THROWS_WITH(FabricController<7>(m, bad), Catch::Contains("max_energy_halvings"));
+}
+
+TEST_CASE("energy check: reusing the check's evaluation (first same as last) changes no step, and is dropped whenever an input changed",
+          "[controller][energy][reuse]") {
+  // Two controllers, one reusing the check's evaluation and one evaluating every step afresh, fed
+  // the same states, goals and worlds: every returned state and diagnostic must agree bit for bit,
+  // the reuse must happen on most ticks of a static scene, and never on a tick after the goal, a
+  // component or an obstacle changed.
+  const RobotModel<7>& m = bundled_panda();
+  Rng rng(3107);
+  KinematicsData<7> kin(m);
+  for (const bool raw : {false, true}) {
+    FabricParams on = raw ? raw_params(true) : FabricParams{};
+    FabricParams off = on;
+    off.control.reuse_evaluation = false;
+    World w = random_boxes(rng, kin);
+    FabricController<7> a(m, on), b(m, off);
+    a.set_world(w);
+    b.set_world(w);
+    FabricState<7> sa, sb;
+    sa.q = sb.q = m.q_neutral;
+    const Eigen::Isometry3d G0 = ee_pose(m, m.q_neutral) * Eigen::Translation3d(0.15, -0.2, 0.1);
+    const Eigen::Isometry3d G1 = ee_pose(m, m.q_neutral) * Eigen::Translation3d(-0.1, 0.25, 0.05);
+    a.set_goal(G0);
+    b.set_goal(G0);
+    int reused = 0, stale = 0, differ = 0;
+    const int ticks = 600;
+    for (int k = 0; k < ticks; ++k) {
+      bool changed = false;
+      if (k == 200) {  // a new goal through the controller
+        a.set_goal(G1);
+        b.set_goal(G1);
+        changed = true;
+      }
+      if (k == 300) {  // a component changed through its reference
+        a.joint().set_target(m.q_neutral);
+        b.joint().set_target(m.q_neutral);
+        changed = true;
+      }
+      if (k >= 400 && k % 50 == 0) {  // an obstacle moved by hand, behind the controller's back
+        w.obstacle(0).X_WO.translation().y() += 0.01;
+        changed = true;
+      }
+      if (k >= 450 && k < 470) {  // a moving obstacle: the world changes every tick
+        w.obstacle(1).v_WO = Eigen::Vector3d(0, 0, -0.1);
+        w.advance(kDt);
+        changed = true;
+      } else {
+        w.obstacle(1).v_WO.setZero();
+      }
+      sa = a.step(sa, kDt);
+      sb = b.step(sb, kDt);
+      const FabricDiagnostics &da = a.diagnostics(), &db = b.diagnostics();
+      reused += da.reused_evaluation;
+      stale += changed && da.reused_evaluation;
+      differ += std::memcmp(sa.q.data(), sb.q.data(), sizeof(double) * 7) != 0 ||
+                std::memcmp(sa.qd.data(), sb.qd.data(), sizeof(double) * 7) != 0 ||
+                std::memcmp(sa.qdd.data(), sb.qdd.data(), sizeof(double) * 7) != 0 || da.energy != db.energy ||
+                da.potential != db.potential || da.components.obstacle_pairs != db.components.obstacle_pairs ||
+                da.components.min_clearance != db.components.min_clearance;
+      CHECK_FALSE(db.reused_evaluation);
+    }
+    std::printf("reuse of the check's evaluation (%s): %d of %d steps reused, %d differing steps\n", raw ? "raw fabric" : "default",
+                reused, ticks, differ);
+    CHECK(differ == 0);
+    CHECK(stale == 0);
+    CHECK(reused > ticks / 4);  // the scene is static on most ticks, and the check accepts most steps
+  }
 }

@@ -307,7 +307,7 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
     rep.update(tick);
     const PairBatch<7>& b = rep.pairs();
     struct Want {
-      double x, xd;
+      double x, xd, jdq;
       Eigen::Matrix<double, 1, 7> row;
     };
     std::vector<Want> approaching, away;  // the batch lists the approaching pairs first, each group in order
@@ -319,9 +319,10 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
         const PointDistance pd = o.distance(c);
         const double x = pd.distance - panda.spheres[s].radius;
         closest = std::min(closest, x);
-        const double xd = pd.normal.dot(tick.sphere_velocity(s) - o.velocity_at(c));
+        const Eigen::Vector3d rel = tick.sphere_velocity(s) - o.velocity_at(c);
+        const double xd = pd.normal.dot(rel);
         if (!(x < op.activation) || (!(xd < 0) && !(x < op.forcing_range))) continue;
-        Want want{x, xd, {}};
+        Want want{x, xd, pd.normal.dot(tick.sphere_accel(s)) + rel.dot(pd.hessian * rel), {}};
         tick.project(pd.normal, s, want.row);
         (xd < 0 ? approaching : away).push_back(want);
       }
@@ -332,10 +333,76 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
     for (int k = 0; k < b.size(); ++k) {
       CHECK(b.x(k) == Approx(approaching[k].x).margin(1e-12));
       CHECK(b.xd(k) == Approx(approaching[k].xd).margin(1e-12));
+      CHECK(b.jdot_qdot(k) == Approx(approaching[k].jdq).epsilon(1e-12).margin(1e-12));
       CHECK((b.row(k) - approaching[k].row).norm() < 1e-12);
     }
     if (closest < op.activation) CHECK(rep.min_clearance() == Approx(closest).margin(1e-12));
     kept += b.size();
   }
   CHECK(kept > 200);  // the scenes put many pairs in range
+}
+
+TEST_CASE("the self batch holds exactly the sphere pairs its rule selects", "[world][components]") {
+  // The self pass screens link pairs, gathers the pairs in range and evaluates them in one
+  // branch-free pass; its rows skip the joints both links share (they move the pair rigidly).
+  // Every pair the rule keeps must be there, grouped by link pair, the approaching ones first,
+  // with the distance, rate, J̇q̇ and row of the plain per-pair formulas.
+  const RobotModel<7> panda = robots::panda();
+  Rng rng(406);
+  const SelfRepulsionParams sp;
+  std::vector<std::pair<int, int>> sorted = panda.self_pairs;  // the component's order: by link pair
+  auto key = [&](const std::pair<int, int>& q) {
+    const int a = panda.spheres[q.first].link, b = panda.spheres[q.second].link;
+    return std::make_pair(std::min(a, b), std::max(a, b));
+  };
+  std::stable_sort(sorted.begin(), sorted.end(), [&](const auto& x, const auto& y) { return key(x) < key(y); });
+  int kept = 0, approaching_total = 0;
+  for (int t = 0; t < 40; ++t) {
+    const Vec<7> q = panda.configuration_at(random_mat<7, 1>(rng, 0.0, 1.0)), qd = random_mat<7, 1>(rng, -2, 2);
+    TickKinematics<7> tick(panda);
+    tick.update(q, qd);
+    SelfRepulsion<7> rep(panda, sp);
+    rep.update(tick);
+    const PairBatch<7>& b = rep.pairs();
+    struct Want {
+      double x, xd, jdq;
+      Eigen::Matrix<double, 1, 7> row;
+    };
+    // A pair whose rate is 0 to rounding (spheres on the first joint's axis, say) is approaching
+    // or not by the last bit of its rate: such pairs are left out of the comparison.
+    auto tie = [](double xd) { return std::abs(xd) < 1e-12; };
+    std::vector<Want> approaching, away;
+    for (const auto& [a, c] : sorted) {
+      const Eigen::Vector3d delta = tick.sphere_center(a) - tick.sphere_center(c);
+      const double rho = delta.norm();
+      const double x = rho - panda.spheres[a].radius - panda.spheres[c].radius;
+      const Eigen::Vector3d n = delta / rho, dv = tick.sphere_velocity(a) - tick.sphere_velocity(c);
+      const double xd = n.dot(dv);
+      if (tie(xd) || !(x < sp.activation) || (!(xd < 0) && !(x < sp.forcing_range))) continue;
+      Want want{x, xd, n.dot(tick.sphere_accel(a) - tick.sphere_accel(c)) + (dv.squaredNorm() - xd * xd) / rho, {}};
+      tick.project(n, a, c, want.row);
+      (xd < 0 ? approaching : away).push_back(want);
+    }
+    std::vector<int> got;  // the batch's rows, ties left out
+    int got_approaching = 0;
+    for (int k = 0; k < b.size(); ++k) {
+      if (tie(b.xd(k))) continue;
+      got.push_back(k);
+      got_approaching += k < b.approach_end();
+    }
+    REQUIRE(got.size() == approaching.size() + away.size());
+    CHECK(got_approaching == static_cast<int>(approaching.size()));
+    approaching_total += static_cast<int>(approaching.size());
+    approaching.insert(approaching.end(), away.begin(), away.end());
+    for (size_t g = 0; g < got.size(); ++g) {
+      const int k = got[g];
+      CHECK(b.x(k) == Approx(approaching[g].x).margin(1e-12));
+      CHECK(b.xd(k) == Approx(approaching[g].xd).margin(1e-12));
+      CHECK(b.jdot_qdot(k) == Approx(approaching[g].jdq).epsilon(1e-12).margin(1e-12));
+      CHECK((b.row(k) - approaching[g].row).norm() < 1e-12);
+    }
+    kept += b.size();
+  }
+  CHECK(kept > 1000);  // random configurations fold the arm: many pairs in range
+  CHECK(approaching_total > 300);
 }

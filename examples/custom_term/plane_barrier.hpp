@@ -27,6 +27,9 @@ class PlaneBarrier : public fabrics::BarrierPairs<N> {
     /// Barrier geometry, forcing and ranges, as for obstacles.
     fabrics::ObstacleRepulsionParams barrier;
   };
+  /// update() reads only the tick and this object (ControlParams::reuse_evaluation may reuse the
+  /// energy check's evaluation; leave it out for a term that reads data of its own each tick).
+  static constexpr bool tick_only = true;
 
   /// \throws fabrics::Error on a bad parameter.
   PlaneBarrier(const fabrics::RobotModel<N>& model, const Params& p)

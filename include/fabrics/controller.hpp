@@ -26,6 +26,7 @@
 #include <fabrics/world/clearance.hpp>
 #include <fabrics/world/world.hpp>
 
+#include <cstring>
 #include <memory>
 #include <tuple>
 #include <utility>
@@ -75,6 +76,16 @@ struct ControlParams {
   double energy_tolerance = 1e-9;
   /// How often the raw fabric's tick may be halved (4: at most 16 sub-steps of Δt/16).
   int max_energy_halvings = 4;
+  /// First same as last: the energy check evaluates the fabric at the state it returns, so when the
+  /// next step() is given exactly that state (bit for bit, as in a loop that feeds the fabric its
+  /// own state) and nothing else the fabric reads has changed, that evaluation is the next step's
+  /// and is not repeated. The world's obstacles are compared with a copy taken at the evaluation;
+  /// the goal, posture, world and components change only through the controller (set_goal…,
+  /// set_world, the non-const component<C>(), each of which drops the evaluation). The results are
+  /// the same bit for bit with it off; it applies only when every component declares `static
+  /// constexpr bool tick_only = true` (its update() reads nothing but the tick and its own
+  /// members; the built-in components do).
+  bool reuse_evaluation = true;
 
   /// \throws Error naming the field that is out of range.
   void validate() const {
@@ -102,6 +113,7 @@ struct FabricDiagnostics {
   double energy_next = 0.0;
   int energy_evaluations = 0;   ///< fabric evaluations the energy check took this tick
   int energy_substeps = 1;      ///< sub-steps the tick was split into (raw fabric)
+  bool reused_evaluation = false; ///< the step's own evaluation was the previous check's (ControlParams::reuse_evaluation)
   bool energy_projected = false;  ///< the check scaled the velocity down
   bool energy_stopped = false;    ///< the check's last resort: the arm stopped where it was
   ComponentStats components;    ///< active barriers and minimum clearances
@@ -154,10 +166,13 @@ class ComposedController {
   ComposedController& operator=(ComposedController&&) noexcept;  ///< Moves the controller (cheap).
   ~ComposedController();                                         ///< Frees the parts.
 
-  /// The component of type \p C (the first of that type in the list).
+  /// The component of type \p C (the first of that type in the list). Drops the evaluation the next
+  /// step() could reuse (ControlParams::reuse_evaluation): change a component through this
+  /// reference before the next step(), not later.
   template <class C>
   [[nodiscard]] C& component() {
     static_assert(internal::index_of<C, Components...>() < sizeof...(Components), "component<C>(): C is not one of the components");
+    reusable_ = false;
     return slot<internal::index_of<C, Components...>()>();
   }
   /// As component().
@@ -166,9 +181,10 @@ class ComposedController {
     static_assert(internal::index_of<C, Components...>() < sizeof...(Components), "component<C>(): C is not one of the components");
     return slot<internal::index_of<C, Components...>()>();
   }
-  /// The \p I-th component.
+  /// The \p I-th component (as component<C>(), drops the reusable evaluation).
   template <std::size_t I>
   [[nodiscard]] auto& component() {
+    reusable_ = false;
     return slot<I>();
   }
   /// The \p I-th component.
@@ -258,10 +274,19 @@ class ComposedController {
   /// Room for every pair the guard may gather, so steps do not allocate.
   void reserve_guard();
 
+  /// Whether the last check's evaluation (Evaluator::ws_next) may stand for step(\p state)'s.
+  bool can_reuse(const FabricState<N>& state) const;
+
+  /// Every component's update() reads only the tick and its own members (ControlParams::reuse_evaluation).
+  static constexpr bool kTickOnly = (internal::is_tick_only<Components>::value && ...);
+
   std::unique_ptr<Parts> parts_;          // components and kinematics (never move: the tree references them)
   std::unique_ptr<Evaluator> evaluator_;  // destroyed before parts_
   ControlParams control_;
   FabricDiagnostics diag_;
+  bool reusable_ = false;                 // ws_next and the components hold the evaluation at (reuse_q_, reuse_qd_)
+  Vec<N> reuse_q_ = Vec<N>::Zero(), reuse_qd_ = Vec<N>::Zero();
+  std::vector<Obstacle> reuse_world_;     // the world's obstacles at that evaluation
 };
 
 // ComposedController's heavy members, out of the class (the .hxx pattern): in-class bodies are
@@ -302,6 +327,8 @@ ComposedController<N, Components...>::~ComposedController() = default;
 
 template <int N, class... Components>
 void ComposedController<N, Components...>::set_world(const World* world) {
+  reusable_ = false;
+  reuse_world_.reserve(world ? world->obstacles().capacity() : 0);
   parts_->tick.set_world(world);
   if (world) for_each([&](auto& c) {
       if constexpr (internal::has_reserve<std::decay_t<decltype(c)>>::value) c.reserve(*world);
@@ -319,8 +346,12 @@ FabricState<N> ComposedController<N, Components...>::step(const FabricState<N>& 
   if (!(dt > 0 && std::isfinite(dt))) throw Error("FabricController::step: dt must be positive and finite");
   if (!state.q.allFinite() || !state.qd.allFinite()) throw Error("FabricController::step: state q or qd is not finite");
   Evaluator& e = *evaluator_;
-  if (!evaluate_at(state.q, state.qd, e.ws))
+  diag_.reused_evaluation = can_reuse(state);
+  if (diag_.reused_evaluation)
+    e.ws = e.ws_next;  // the components and the kinematics hold this state already
+  else if (!evaluate_at(state.q, state.qd, e.ws))
     throw Error("FabricController::step: the fabric is not finite (check the world's obstacles and the goal)");
+  reusable_ = false;  // ws_next is spent
   const Workspace<N>& ws = e.ws;
   diag_.energy = ws.L;
   diag_.potential = ws.psi;
@@ -349,7 +380,35 @@ bool ComposedController<N, Components...>::evaluate_at(const Vec<N>& q, const Ve
   parts_->tick.update(q, qd);
   for_each([&](auto& c) { c.update(parts_->tick); });
   const Workspace<N>& w = evaluator_->tree.evaluate(JointState<N>{q, qd}, ws);
-  return w.f.allFinite() && w.M.allFinite() && std::isfinite(w.L) && std::isfinite(w.psi);
+  const bool finite = w.f.allFinite() && w.M.allFinite() && std::isfinite(w.L) && std::isfinite(w.psi);
+  reusable_ = false;
+  if (kTickOnly && control_.reuse_evaluation && finite && &ws == &evaluator_->ws_next) {  // the check's: the next step may reuse it
+    reuse_q_ = q;
+    reuse_qd_ = qd;
+    const World* world = parts_->tick.world();
+    if (world) reuse_world_ = world->obstacles();  // within the room set_world reserved: no allocation
+    reusable_ = true;
+  }
+  return finite;
+}
+
+template <int N, class... Components>
+bool ComposedController<N, Components...>::can_reuse(const FabricState<N>& state) const {
+  if (!kTickOnly || !control_.reuse_evaluation || !reusable_) return false;
+  if (std::memcmp(state.q.data(), reuse_q_.data(), sizeof(double) * N) != 0 ||
+      std::memcmp(state.qd.data(), reuse_qd_.data(), sizeof(double) * N) != 0)
+    return false;
+  const World* world = parts_->tick.world();
+  if (!world) return true;
+  const std::vector<Obstacle>& now = world->obstacles();
+  if (now.size() != reuse_world_.size()) return false;
+  for (size_t i = 0; i < now.size(); ++i) {
+    const Obstacle &a = now[i], &b = reuse_world_[i];
+    if (a.type != b.type || a.radius != b.radius || a.length != b.length || a.allowed_contact != b.allowed_contact ||
+        a.size != b.size || a.X_WO.matrix() != b.X_WO.matrix() || a.v_WO != b.v_WO || a.w_WO != b.w_WO)
+      return false;
+  }
+  return true;
 }
 
 // The energy check (README "Guarantees": Stability). E = Hₑ + ψ with Hₑ = Lₑ, 2-homogeneous in q̇,

@@ -54,6 +54,7 @@ template <int N>
 class EeAttractor {
  public:
   using Params = EeAttractorParams;                                 ///< its parameters
+  static constexpr bool tick_only = true;  ///< update() reads only the tick and its own members
   using PointTerm = Term<AttractorGeometry<3>, TanhMassEnergy<3>>;  ///< one point's geometry + energy
   static constexpr int kPoints = 3;                                 ///< attractor points
 
@@ -164,6 +165,7 @@ template <int N>
 class JointAttractor {
  public:
   using Params = JointAttractorParams;                           ///< its parameters
+  static constexpr bool tick_only = true;  ///< update() reads only the tick and its own members
   using JointTerm = Term<AttractorGeometry<N>, IsotropicEnergy<N>>;  ///< geometry + energy
 
   /// Attractor toward model.q_neutral. \throws Error on a bad parameter.

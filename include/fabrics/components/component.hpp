@@ -18,8 +18,12 @@
 ///     const PairBatch<N>& guard_pairs() const;            // distance pairs the clearance guard watches
 ///     void report(ComponentStats& stats) const;           // diagnostics of the tick
 ///     void reserve(const World& world);                   // grow buffers outside the control loop
+///     static constexpr bool tick_only = true;             // update() reads only the tick and own members
 ///   };
 /// \endcode
+/// `tick_only` lets the controller reuse the energy check's evaluation (ControlParams::reuse_evaluation):
+/// declare it only where update() reads nothing but the tick (kinematics, world) and the
+/// component's own members, which change only between steps through the controller.
 /// geometry() and forcing() return expressions that reference the component's own leaves (built
 /// once, when the controller assembles its tree; a component never moves afterwards). check_component
 /// states each requirement in a sentence at the user's line. Units: SI.
@@ -85,6 +89,8 @@ class TickKinematics {
   [[nodiscard]] Eigen::Vector3d sphere_center(int s) const { return kin.sphere_centers.row(s).transpose(); }
   /// Velocity J_s q̇ of sphere \p s's centre (m/s).
   [[nodiscard]] Eigen::Vector3d sphere_velocity(int s) const { return sphere_vel_.row(s).transpose(); }
+  /// Every sphere's centre velocity, one row per sphere (S × 3, column-major: each axis contiguous).
+  [[nodiscard]] const Eigen::Matrix<double, Eigen::Dynamic, 3>& sphere_velocities() const { return sphere_vel_; }
   /// J̇_s q̇ of sphere \p s's centre (m/s²).
   [[nodiscard]] Eigen::Vector3d sphere_accel(int s) const { return kin.sphere_jdot_qdot.row(s).transpose(); }
   /// nᵀ J_s: the Jacobian of sphere \p s's centre along the unit vector \p n, written into \p row.
@@ -163,6 +169,10 @@ template <class C, class = void>
 struct has_report : std::false_type {};
 template <class C>
 struct has_report<C, std::void_t<decltype(std::declval<const C&>().report(std::declval<ComponentStats&>()))>> : std::true_type {};
+template <class C, class = void>
+struct is_tick_only : std::false_type {};
+template <class C>
+struct is_tick_only<C, std::enable_if_t<C::tick_only>> : std::true_type {};
 template <class C, class = void>
 struct has_reserve : std::false_type {};
 template <class C>

@@ -9,9 +9,135 @@
 #include <fabrics/components/component.hpp>
 
 #include <algorithm>
+#include <array>
 #include <vector>
 
 namespace fabrics {
+
+namespace internal {
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wignored-attributes"  // packet types (__m128d, ...) as template arguments
+#endif
+inline namespace FABRICS_SIMD_NAMESPACE {  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
+/// Least lane.
+inline double lanes_min(const DoublePacket& v) { return ep::predux_min(v); }
+/// A double's own value.
+inline double lanes_min(double v) { return v; }
+
+/// The self pairs' scalars over \p n pairs in range, from gathered differences a − b of the two
+/// spheres: centres g[0..2], velocities g[3..5], J̇q̇ g[6..8], radius sums g[9] and squared centre
+/// distances g[10]. Writes the unit normals (a − b)/ρ, distances x = ρ − r_a − r_b (+∞ where the
+/// centres coincide: no direction, no term), rates ẋ and J̇q̇ = nᵀ(J̇q̇_a − J̇q̇_b) + (‖Δv‖² − ẋ²)/ρ;
+/// returns the least ρ − r_a − r_b.
+inline double self_pair_scalars(int n, const std::array<Eigen::ArrayXd, 11>& g, double* nx, double* ny, double* nz, double* x,
+                                double* xd, double* jdq) {
+  double best = std::numeric_limits<double>::infinity();
+  for_lanes(n, [&](int i, auto tag) {
+    using L = decltype(tag);
+    auto in = [&](int a) { return load<L>(g[a].data() + i); };
+    const L rho = ep::psqrt(in(10)), rr = in(9);
+    const L apart = ep::pcmp_le(ep::pset1<L>(1e-9), rho);
+    const L inv = ep::pand(apart, ep::pdiv(ep::pset1<L>(1.0), rho));
+    const L ux = ep::pmul(in(0), inv), uy = ep::pmul(in(1), inv), uz = ep::pmul(in(2), inv);
+    const L vx = in(3), vy = in(4), vz = in(5);
+    const L rate = ep::padd(ep::padd(ep::pmul(ux, vx), ep::pmul(uy, vy)), ep::pmul(uz, vz));
+    const L v2 = ep::padd(ep::padd(ep::pmul(vx, vx), ep::pmul(vy, vy)), ep::pmul(vz, vz));
+    const L na = ep::padd(ep::padd(ep::pmul(ux, in(6)), ep::pmul(uy, in(7))), ep::pmul(uz, in(8)));
+    const L xk = ep::psub(rho, rr);
+    best = std::min(best, lanes_min(xk));
+    store(nx + i, ux);
+    store(ny + i, uy);
+    store(nz + i, uz);
+    store(x + i, ep::pselect(apart, xk, ep::pset1<L>(std::numeric_limits<double>::infinity())));
+    store(xd + i, rate);
+    store(jdq + i, ep::padd(na, ep::pmul(ep::psub(v2, ep::pmul(rate, rate)), inv)));
+  });
+  return best;
+}
+
+/// A box's signed distances over \p n gathered sphere centres c[0..2] with radii c[3]: the
+/// centres in the box frame (rotation \p R, translation \p t) into l[0..2] and x = d − r into
+/// \p x, with d = ‖max(q, 0)‖ + min(max qₖ, 0), q = |l| − h.
+inline void box_distances(int n, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& h,
+                          const std::array<Eigen::ArrayXd, 4>& c, std::array<Eigen::ArrayXd, 3>& l, double* x) {
+  for_lanes(n, [&](int i, auto tag) {
+    using L = decltype(tag);
+    auto k = [](double v) { return ep::pset1<L>(v); };
+    const L zero = ep::pzero(tag);
+    const L dx = ep::psub(load<L>(c[0].data() + i), k(t.x())), dy = ep::psub(load<L>(c[1].data() + i), k(t.y())),
+            dz = ep::psub(load<L>(c[2].data() + i), k(t.z()));
+    // Rᵀ d
+    const L lx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), dx), ep::pmul(k(R(1, 0)), dy)), ep::pmul(k(R(2, 0)), dz));
+    const L ly = ep::padd(ep::padd(ep::pmul(k(R(0, 1)), dx), ep::pmul(k(R(1, 1)), dy)), ep::pmul(k(R(2, 1)), dz));
+    const L lz = ep::padd(ep::padd(ep::pmul(k(R(0, 2)), dx), ep::pmul(k(R(1, 2)), dy)), ep::pmul(k(R(2, 2)), dz));
+    const L qx = ep::psub(ep::pabs(lx), k(h.x())), qy = ep::psub(ep::pabs(ly), k(h.y())), qz = ep::psub(ep::pabs(lz), k(h.z()));
+    const L ox = ep::pmax(qx, zero), oy = ep::pmax(qy, zero), oz = ep::pmax(qz, zero);
+    const L qm = ep::pmax(ep::pmax(qx, qy), qz);
+    const L d = ep::padd(ep::psqrt(ep::padd(ep::padd(ep::pmul(ox, ox), ep::pmul(oy, oy)), ep::pmul(oz, oz))), ep::pmin(qm, zero));
+    store(l[0].data() + i, lx);
+    store(l[1].data() + i, ly);
+    store(l[2].data() + i, lz);
+    store(x + i, ep::psub(d, load<L>(c[3].data() + i)));
+  });
+}
+
+/// Obstacle::surface_local for boxes over \p n gathered spheres in range, without a branch: from
+/// box-frame centres g[0..2], velocities relative to the surface g[3..5] (world) and sphere J̇q̇
+/// g[6..8] (world), the world normals (inside: the nearest face's, the first on ties; outside: to
+/// the closest point), rates ẋ = nᵀv and J̇q̇ = nᵀ(J̇q̇) + vᵀ∇²d v (0 inside and over a face: flat).
+inline void box_surface_scalars(int n, const Eigen::Matrix3d& R, const Eigen::Vector3d& h, const std::array<Eigen::ArrayXd, 10>& g,
+                                double* nx, double* ny, double* nz, double* xd, double* jdq) {
+  for_lanes(n, [&](int i, auto tag) {
+    using L = decltype(tag);
+    auto k = [](double v) { return ep::pset1<L>(v); };
+    auto in = [&](int a) { return load<L>(g[a].data() + i); };
+    const L zero = ep::pzero(tag), one = k(1.0);
+    const L lx = in(0), ly = in(1), lz = in(2);
+    const L qx = ep::psub(ep::pabs(lx), k(h.x())), qy = ep::psub(ep::pabs(ly), k(h.y())), qz = ep::psub(ep::pabs(lz), k(h.z()));
+    const L ox = ep::pcmp_lt(zero, qx), oy = ep::pcmp_lt(zero, qy), oz = ep::pcmp_lt(zero, qz);  // outside along each axis
+    const L out = ep::por(ep::por(ox, oy), oz);
+    // the differences to the closest point (0 along the axes within the box)
+    const L ex = ep::psub(lx, ep::pmin(ep::pmax(lx, k(-h.x())), k(h.x())));
+    const L ey = ep::psub(ly, ep::pmin(ep::pmax(ly, k(-h.y())), k(h.y())));
+    const L ez = ep::psub(lz, ep::pmin(ep::pmax(lz, k(-h.z())), k(h.z())));
+    const L dist = ep::psqrt(ep::padd(ep::padd(ep::pmul(ex, ex), ep::pmul(ey, ey)), ep::pmul(ez, ez)));
+    const L inv = ep::pand(out, ep::pdiv(one, dist));
+    // inside: ±e_k of the largest q
+    const L fx = ep::pand(ep::pcmp_le(qy, qx), ep::pcmp_le(qz, qx));
+    const L fy = ep::pandnot(ep::pcmp_le(qz, qy), fx);
+    const L fz = ep::pandnot(ep::pandnot(ep::ptrue(tag), fx), fy);
+    auto face = [&](const L& f, const L& l) { return ep::pand(f, ep::pselect(ep::pcmp_le(zero, l), one, k(-1.0))); };
+    const L ux = ep::pselect(out, ep::pmul(ex, inv), face(fx, lx));
+    const L uy = ep::pselect(out, ep::pmul(ey, inv), face(fy, ly));
+    const L uz = ep::pselect(out, ep::pmul(ez, inv), face(fz, lz));
+    // the velocity in the box frame: Rᵀ v
+    const L rx = in(3), ry = in(4), rz = in(5);
+    const L bx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), rx), ep::pmul(k(R(1, 0)), ry)), ep::pmul(k(R(2, 0)), rz));
+    const L by = ep::padd(ep::padd(ep::pmul(k(R(0, 1)), rx), ep::pmul(k(R(1, 1)), ry)), ep::pmul(k(R(2, 1)), rz));
+    const L bz = ep::padd(ep::padd(ep::pmul(k(R(0, 2)), rx), ep::pmul(k(R(1, 2)), ry)), ep::pmul(k(R(2, 2)), rz));
+    const L bx2 = ep::pmul(bx, bx), by2 = ep::pmul(by, by), bz2 = ep::pmul(bz, bz);
+    const L along = ep::padd(ep::padd(ep::pandnot(bx2, ox), ep::pandnot(by2, oy)), ep::pandnot(bz2, oz));  // axes within the box
+    const L nv = ep::padd(ep::padd(ep::pmul(ux, bx), ep::pmul(uy, by)), ep::pmul(uz, bz));
+    // more than one axis outside: an edge or a corner, curved
+    const L edge = ep::por(ep::por(ep::pand(ox, oy), ep::pand(ox, oz)), ep::pand(oy, oz));
+    const L curvature =
+        ep::pand(edge, ep::pmul(ep::psub(ep::psub(ep::padd(ep::padd(bx2, by2), bz2), ep::pmul(nv, nv)), along), inv));
+    const L wx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), ux), ep::pmul(k(R(0, 1)), uy)), ep::pmul(k(R(0, 2)), uz));
+    const L wy = ep::padd(ep::padd(ep::pmul(k(R(1, 0)), ux), ep::pmul(k(R(1, 1)), uy)), ep::pmul(k(R(1, 2)), uz));
+    const L wz = ep::padd(ep::padd(ep::pmul(k(R(2, 0)), ux), ep::pmul(k(R(2, 1)), uy)), ep::pmul(k(R(2, 2)), uz));
+    store(nx + i, wx);
+    store(ny + i, wy);
+    store(nz + i, wz);
+    store(xd + i, ep::padd(ep::padd(ep::pmul(wx, rx), ep::pmul(wy, ry)), ep::pmul(wz, rz)));
+    store(jdq + i, ep::padd(ep::padd(ep::padd(ep::pmul(wx, in(6)), ep::pmul(wy, in(7))), ep::pmul(wz, in(8))), curvature));
+  });
+}
+}  // namespace FABRICS_SIMD_NAMESPACE
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+}  // namespace internal
 
 /// Parameters of one repulsion component: barrier geometry and energy, forcing copy, ranges.
 struct RepulsionParams {
@@ -163,6 +289,7 @@ class BarrierPairs {
       : term_((p.validate(who), BarrierGeometry(BarrierPotential(p.barrier))), BarrierEnergy(p.metric, p.barrier.floor, p.activation)),
         forcing_(with_cutoff(p.forcing, p.forcing_range)),
         batch_(capacity),
+        sel_(2 * static_cast<size_t>(std::max(capacity, 0))),
         activation_(p.activation),
         forcing_range_(p.forcing_range) {}
   BarrierPairs(const BarrierPairs&) = delete;  // the controller's tree references it
@@ -186,6 +313,54 @@ class BarrierPairs {
     if (partition_ && !(xd < 0)) return kStaged + away_.push(x, xd, jdot_qdot, relief);
     return batch_.push(x, xd, jdot_qdot, relief);
   }
+  /// Offers \p n candidate pairs at once, in structure-of-arrays form: distances \p x, rates \p xd,
+  /// curvature terms \p jdq and, where given, their reliefs (as add()'s arguments). The rule of add()
+  /// is decided for all of them before any is stored, as masks (no branch per pair on the rule),
+  /// and the kept pairs are stored in candidate order. `fill(idx, m, rows)` then writes the
+  /// Jacobian rows of the m candidates idx[0..m) into the (m × N) block \p rows (each joint's
+  /// column contiguous; scaled by the slope where a relief maps x), once for the approaching
+  /// pairs and once for the others. The same pairs, values and order as add() once per candidate.
+  template <class FillRows>
+  void add_all(int n, const double* x, const double* xd, const double* jdq, FillRows&& fill, const PairRelief* relief = nullptr) {
+    if (n <= 0) return;
+    if (static_cast<int>(sel_.size()) < 2 * n) sel_.resize(2 * static_cast<size_t>(n));  // beyond the reserved room: grows
+    int* first = sel_.data();
+    int* second = first + n;
+    int n1 = 0, n2 = 0, approaching = 0;
+    const double act = activation_, range = forcing_range_;
+    if (partition_) {  // approaching → the batch, moving away → staged
+      for (int i = 0; i < n; ++i) {
+        const bool closing = xd[i] < 0, keep = x[i] < act && (closing || x[i] < range);
+        first[n1] = i;
+        n1 += keep && closing;
+        second[n2] = i;
+        n2 += keep && !closing;
+      }
+      approaching = n1;
+    } else {  // one list in candidate order
+      for (int i = 0; i < n; ++i) {
+        const bool closing = xd[i] < 0, keep = x[i] < act && (closing || x[i] < range);
+        first[n1] = i;
+        n1 += keep;
+        approaching += keep && closing;
+      }
+    }
+    approaching_ += approaching;
+    auto store = [&](PairBatch<N>& b, const int* idx, int m) {
+      if (m == 0) return;
+      const int begin = b.size();
+      for (int k = 0; k < m; ++k) {
+        const int i = idx[k];
+        if (relief)
+          b.push(x[i], xd[i], jdq[i], relief[i]);
+        else
+          b.push(x[i], xd[i], jdq[i]);
+      }
+      fill(idx, m, b.rows(begin, m));
+    };
+    store(batch_, first, n1);
+    if (partition_) store(away_, second, n2);
+  }
   /// Ends an update: the staged pairs moving away follow the approaching ones (see the class comment;
   /// nothing to do without partition_approaching_first()).
   void finish() {
@@ -198,6 +373,7 @@ class BarrierPairs {
   void reserve_pairs(int capacity) {
     batch_.reserve(capacity);
     if (partition_) away_.reserve(capacity);
+    if (sel_.size() < 2 * static_cast<size_t>(capacity)) sel_.resize(2 * static_cast<size_t>(capacity));
   }
 
   /// The batch of the last update.
@@ -233,6 +409,7 @@ class BarrierPairs {
   BarrierPotential forcing_;
   PairBatch<N> batch_;
   PairBatch<N> away_;  // this update's pairs moving away, until finish()
+  std::vector<int> sel_;  // add_all's kept candidates: approaching ones, then (partitioned) the others
   double activation_, forcing_range_;
   int approaching_ = 0;
   bool partition_ = false;
@@ -248,6 +425,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
 
  public:
   using Params = ObstacleRepulsionParams;  ///< its parameters
+  static constexpr bool tick_only = true;  ///< update() reads only the tick and its own members
 
   /// \throws Error on a bad parameter.
   ObstacleRepulsion(const RobotModel<N>& model, const Params& p)
@@ -258,7 +436,13 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     const int S = static_cast<int>(model.spheres.size());
     radius_.resize(S);
     for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
-    for (Eigen::ArrayXd* a : {&px_, &py_, &pz_, &x_, &lambda_}) a->resize(S);
+    for (Eigen::ArrayXd* a : {&x_, &lambda_, &nx_, &ny_, &nz_, &cand_x_, &cand_xd_, &cand_jdq_}) a->resize(S);
+    for (Eigen::ArrayXd& a : c_) a.resize(S);
+    for (Eigen::ArrayXd& a : l_) a.resize(S);
+    for (Eigen::ArrayXd& a : g_) a.resize(S);
+    for (std::vector<int>* v : {&spheres_, &sel_, &cand_s_, &link_}) v->resize(static_cast<size_t>(S));
+    for (int s = 0; s < S; ++s) link_[s] = model.spheres[s].link;
+    relief_.resize(static_cast<size_t>(S));
     lambda_.setZero();
     goal_centers_.setZero(S, 3);
     has_goal_.assign(static_cast<size_t>(S), 0);
@@ -311,16 +495,18 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     const double act = this->activation();
     for (const Obstacle& ob : world->obstacles()) {
       const Aabb box = ob.aabb();
+      int n = 0;  // a box's candidate spheres: those of every link that passes the screen
       for (int k = first_link_; k < N; ++k) {
         if (tick.link_radius(k) < 0 || ob.allows_contact(k)) continue;
         const double reach = tick.link_radius(k) + act;
         if (box.squared_distance(tick.link_center(k)) > reach * reach) continue;  // broad phase: link
         const int s_begin = tick.kin.link_begin[k + 1], s_end = tick.kin.link_begin[k + 2];
         if (ob.type == ShapeType::kBox)
-          add_box_pairs(tick, ob, s_begin, s_end);
+          for (int s = s_begin; s < s_end; ++s) spheres_[n++] = s;
         else
           add_pairs(tick, ob, box, s_begin, s_end);
       }
+      if (n > 0) add_box_pairs(tick, ob, n);
     }
     this->finish();
   }
@@ -387,54 +573,116 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       if (sq.full) offer(tick, ob, s, sq, rel);
     }
   }
-  /// Boxes: the signed distances of a link's spheres in one pass in the box frame (q = |p| − h,
-  /// d = ‖max(q, 0)‖ + min(max qₖ, 0); a plain loop the compiler vectorises), the normal and
-  /// curvature only for the spheres in range, from the same box-frame points.
-  void add_box_pairs(const TickKinematics<N>& tick, const Obstacle& ob, int s_begin, int s_end) {
-    const int n = s_end - s_begin;
+  /// Boxes: the signed distances of the \p n candidate spheres spheres_[0..n) in one pass in the
+  /// box frame, the spheres in range gathered, then one branch-free pass over them for the normal,
+  /// the curvature, the rate and J̇q̇ (internal::box_distances and box_surface_scalars, over the
+  /// build's packets), and the rows nᵀJ_s (only the joints that move the sphere's link).
+  void add_box_pairs(const TickKinematics<N>& tick, const Obstacle& ob, int n) {
     const double act = this->activation();
     const Eigen::Matrix3d& R = ob.X_WO.linear();
     const Eigen::Vector3d& t = ob.X_WO.translation();
-    const double r00 = R(0, 0), r10 = R(1, 0), r20 = R(2, 0), r01 = R(0, 1), r11 = R(1, 1), r21 = R(2, 1), r02 = R(0, 2),
-                 r12 = R(1, 2), r22 = R(2, 2);
-    const double tx = t.x(), ty = t.y(), tz = t.z(), hx = 0.5 * ob.size.x(), hy = 0.5 * ob.size.y(), hz = 0.5 * ob.size.z();
+    const Eigen::Vector3d h = 0.5 * ob.size;
     const auto& C = tick.kin.sphere_centers;
-    const double* cx = C.col(0).data() + s_begin;
-    const double* cy = C.col(1).data() + s_begin;
-    const double* cz = C.col(2).data() + s_begin;
-    const double* rad = radius_.data() + s_begin;
-    double* px = px_.data();
-    double* py = py_.data();
-    double* pz = pz_.data();
+    for (int i = 0; i < n; ++i) {
+      const int s = spheres_[i];
+      c_[0][i] = C(s, 0);
+      c_[1][i] = C(s, 1);
+      c_[2][i] = C(s, 2);
+      c_[3][i] = radius_[s];
+    }
     double* x = x_.data();
+    internal::box_distances(n, R, t, h, c_, l_, x);
+    // the spheres in range, gathered without a branch
+    int m = 0;
+    double closest = min_clearance_;
     for (int i = 0; i < n; ++i) {
-      const double dx = cx[i] - tx, dy = cy[i] - ty, dz = cz[i] - tz;
-      const double lx = r00 * dx + r10 * dy + r20 * dz, ly = r01 * dx + r11 * dy + r21 * dz, lz = r02 * dx + r12 * dy + r22 * dz;
-      const double qx = std::abs(lx) - hx, qy = std::abs(ly) - hy, qz = std::abs(lz) - hz;
-      const double ox = qx > 0 ? qx : 0.0, oy = qy > 0 ? qy : 0.0, oz = qz > 0 ? qz : 0.0;
-      const double qm = qx > qy ? (qx > qz ? qx : qz) : (qy > qz ? qy : qz);
-      px[i] = lx;
-      py[i] = ly;
-      pz[i] = lz;
-      x[i] = std::sqrt(ox * ox + oy * oy + oz * oz) + (qm < 0 ? qm : 0.0) - rad[i];
+      closest = std::min(closest, x[i]);
+      sel_[m] = i;
+      m += x[i] < act;
     }
+    min_clearance_ = closest;
+    if (m == 0) return;
+    const auto& V = tick.sphere_velocities();
+    const auto& Acc = tick.kin.sphere_jdot_qdot;
     const bool moving = ob.is_moving();
-    for (int i = 0; i < n; ++i) {
-      if (x[i] < min_clearance_) min_clearance_ = x[i];
-      if (!(x[i] < act)) continue;
-      const int s = s_begin + i;
-      Eigen::Vector3d rel = tick.sphere_velocity(s);
-      if (moving) rel -= ob.velocity_at(tick.sphere_center(s));
-      offer(tick, ob, s, ob.surface_local(Eigen::Vector3d(px[i], py[i], pz[i]), rel), rel);
+    const Eigen::Vector3d& v0 = ob.v_WO;
+    const Eigen::Vector3d& w0 = ob.w_WO;
+    bool relieved = false;
+    for (int k = 0; k < m; ++k) {
+      const int i = sel_[k], s = spheres_[i];
+      cand_s_[k] = s;
+      g_[0][k] = l_[0][i];
+      g_[1][k] = l_[1][i];
+      g_[2][k] = l_[2][i];
+      double rx = V(s, 0), ry = V(s, 1), rz = V(s, 2);  // velocity relative to the obstacle's surface
+      if (moving) {
+        const double ex = c_[0][i] - t.x(), ey = c_[1][i] - t.y(), ez = c_[2][i] - t.z();
+        rx -= v0.x() + (w0.y() * ez - w0.z() * ey);
+        ry -= v0.y() + (w0.z() * ex - w0.x() * ez);
+        rz -= v0.z() + (w0.x() * ey - w0.y() * ex);
+      }
+      g_[3][k] = rx;
+      g_[4][k] = ry;
+      g_[5][k] = rz;
+      g_[6][k] = Acc(s, 0);
+      g_[7][k] = Acc(s, 1);
+      g_[8][k] = Acc(s, 2);
+      cand_x_[k] = x[i];
+      relieved = relieved || lambda_[s] > 0;
     }
+    double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *xd = cand_xd_.data(), *jdq = cand_jdq_.data();
+    internal::box_surface_scalars(m, R, h, g_, nx, ny, nz, xd, jdq);
+    if (relieved)  // the goal approach (GoalApproachParams): rare, per pair
+      for (int k = 0; k < m; ++k) relieve(ob, cand_s_[k], k);
+    // rows nᵀ J_s over the joints that move the sphere's link (the others' columns are 0)
+    this->add_all(
+        m, cand_x_.data(), xd, jdq,
+        [&](const int* idx, int count, auto&& rows) {
+          rows.setZero();
+          const auto& J = tick.kin.sphere_J;
+          for (int k = 0; k < count; ++k) {
+            const int c = idx[k], s = cand_s_[c];
+            const double sx = nx[c], sy = ny[c], sz = nz[c];
+            const double slope = relieved ? relief_[c].slope : 1.0;
+            for (int j = 0; j <= link_[s]; ++j) rows(k, j) = slope * (sx * J[0](s, j) + sy * J[1](s, j) + sz * J[2](s, j));
+          }
+        },
+        relieved ? relief_.data() : nullptr);
+  }
+  /// The goal approach's map of candidate \p k (sphere \p s, obstacle \p ob) in place: its x, ẋ and
+  /// J̇q̇ mapped, its relief in relief_ (none where the sphere has no relief weight).
+  void relieve(const Obstacle& ob, int s, int k) {
+    relief_[k] = PairRelief{};
+    if (!(lambda_[s] > 0)) return;
+    const GoalApproachParams& a = approach_;
+    const double r = model_->spheres[s].radius;
+    const double g = ob.signed_distance(Eigen::Vector3d(goal_centers_.row(s).transpose())) - r;
+    // a goal that itself touches the obstacle (g ≤ −contact_band) cannot be reached: no relief
+    const double lam = lambda_[s] * std::clamp((g + a.contact_band) / (2.0 * a.contact_band), 0.0, 1.0);
+    const double knee = std::max(g, a.min_clearance);
+    const double offset = lam * std::max(0.0, a.reference - knee);
+    PairRelief rel = goal_approach_map(cand_x_[k], cand_xd_[k], knee, offset);
+    rel.keep = std::max(g - a.tolerance, a.min_clearance) + (1.0 - lam) * a.reference;
+    cand_x_[k] = rel.slope * cand_x_[k] + rel.offset;
+    cand_xd_[k] = rel.slope * cand_xd_[k];
+    cand_jdq_[k] = rel.slope * cand_jdq_[k] + rel.bend;
+    relief_[k] = rel;
   }
 
   const RobotModel<N>* model_;
   GoalApproachParams approach_;
   int first_link_;               // −1: the base's spheres are repelled too
   Eigen::ArrayXd radius_;        // sphere radii, model order
-  Eigen::ArrayXd px_, py_, pz_, x_;  // scratch of the box pass: box-frame centres, distances
+  Eigen::ArrayXd x_;             // scratch of the box pass: distances
   Eigen::ArrayXd lambda_;        // this tick's relief weights of the goal approach
+  // the box pass's candidates (spheres of one link in range of one box): sphere offsets, normals
+  // (world), distances, rates, J̇q̇, reliefs
+  std::vector<int> spheres_, sel_, cand_s_, link_;  // a box's candidate spheres; those in range; their spheres; links
+  std::array<Eigen::ArrayXd, 4> c_;   // candidates' centres and radii
+  std::array<Eigen::ArrayXd, 3> l_;   // candidates' centres in the box frame
+  std::array<Eigen::ArrayXd, 10> g_;  // in range: box-frame centres, relative velocities, J̇q̇
+  Eigen::ArrayXd nx_, ny_, nz_, cand_x_, cand_xd_, cand_jdq_;
+  std::vector<PairRelief> relief_;
   Eigen::Matrix<double, Eigen::Dynamic, 3> goal_centers_;  // spheres' goal positions (base frame)
   std::vector<char> has_goal_;   // sphere s has a goal position
   double min_clearance_ = std::numeric_limits<double>::infinity();
@@ -448,6 +696,7 @@ class SelfRepulsion : public BarrierPairs<N> {
 
  public:
   using Params = SelfRepulsionParams;  ///< its parameters
+  static constexpr bool tick_only = true;  ///< update() reads only the tick and its own members
 
   /// \throws Error on a bad parameter.
   SelfRepulsion(const RobotModel<N>& model, const Params& p)
@@ -464,6 +713,10 @@ class SelfRepulsion : public BarrierPairs<N> {
       groups_.back().end = static_cast<int>(i) + 1;
     }
     const int P = static_cast<int>(sorted.size());
+    for (Eigen::ArrayXd* v : {&nx_, &ny_, &nz_, &x_, &xd_, &jdq_}) v->resize(P);
+    for (Eigen::ArrayXd& v : g_) v.resize(P);
+    for (std::vector<int>* v : {&far_, &joint_lo_, &joint_hi_}) v->resize(static_cast<size_t>(P));
+    far_sign_.resize(static_cast<size_t>(P));
     a_.resize(P);
     b_.resize(P);
     in_.resize(P);
@@ -473,13 +726,19 @@ class SelfRepulsion : public BarrierPairs<N> {
       a_[i] = sorted[i].first;
       b_[i] = sorted[i].second;
       rr_[i] = model.spheres[a_[i]].radius + model.spheres[b_[i]].radius;
+      // joints j ≤ the nearer link move both spheres rigidly; nearer < j ≤ farther move the farther's
+      const int la = model.spheres[a_[i]].link, lb = model.spheres[b_[i]].link;
+      far_[i] = la >= lb ? a_[i] : b_[i];
+      far_sign_[i] = la >= lb ? 1.0 : -1.0;
+      joint_lo_[i] = std::min(la, lb) + 1;
+      joint_hi_[i] = std::max(la, lb);
     }
     if (p.approaching_first) this->partition_approaching_first();
   }
 
   /// This tick's self pairs: per link pair that passes the bounding-sphere screen, the squared centre
-  /// distances of all its pairs in one pass, then the pairs in range (indices gathered first, so
-  /// the pass itself has no branch).
+  /// distances of all its pairs in one pass and the pairs in range gathered (no branch); then one
+  /// branch-free pass over every pair in range (distance, normal, rate, J̇q̇) and add_all.
   void update(const TickKinematics<N>& tick) {
     this->clear();
     double best = std::numeric_limits<double>::infinity();
@@ -488,37 +747,54 @@ class SelfRepulsion : public BarrierPairs<N> {
     const double* cx = C.col(0).data();
     const double* cy = C.col(1).data();
     const double* cz = C.col(2).data();
+    int m = 0;  // pairs in range, over every group
     for (const Group& g : groups_) {
       const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
       if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
-      int m = 0;
       for (int i = g.begin; i < g.end; ++i) {
         const int a = a_[i], c = b_[i];
         const double dx = cx[a] - cx[c], dy = cy[a] - cy[c], dz = cz[a] - cz[c];
         const double d2 = dx * dx + dy * dy + dz * dz, lim = rr_[i] + act;
         d2_[i] = d2;
-        in_[g.begin + m] = i;
+        in_[m] = i;
         m += d2 < lim * lim;
       }
       for (int i = g.begin; i < g.end; ++i) {  // the closest pair out of range (cheap rejection before the root)
         const double d2 = d2_[i], rr = rr_[i];
         if (d2 >= (rr + act) * (rr + act) && d2 < (rr + best) * (rr + best)) best = std::sqrt(d2) - rr;
       }
-      for (int k = g.begin; k < g.begin + m; ++k) {
-        const int i = in_[k];
-        const int a = a_[i], c = b_[i];
-        const Eigen::Vector3d delta = tick.sphere_center(a) - tick.sphere_center(c);
-        const double rho = std::sqrt(d2_[i]);
-        const double x = rho - rr_[i];
-        best = std::min(best, x);
-        if (rho < 1e-9) continue;  // coincident centres: no direction
-        const Eigen::Vector3d n = delta / rho;
-        const Eigen::Vector3d dv = tick.sphere_velocity(a) - tick.sphere_velocity(c);
-        const double xd = n.dot(dv);
-        const double jdq = n.dot(tick.sphere_accel(a) - tick.sphere_accel(c)) + (dv.squaredNorm() - xd * xd) / rho;
-        const int row = this->add(x, xd, jdq);
-        if (row >= 0) tick.project(n, a, c, this->row(row));
+    }
+    if (m > 0) {
+      // gathered: centre, velocity and J̇q̇ differences of the pairs in range, radius sums, squared distances
+      const auto& V = tick.sphere_velocities();
+      const auto& Acc = tick.kin.sphere_jdot_qdot;
+      for (int k = 0; k < m; ++k) {
+        const int i = in_[k], a = a_[i], c = b_[i];
+        g_[0][k] = cx[a] - cx[c];
+        g_[1][k] = cy[a] - cy[c];
+        g_[2][k] = cz[a] - cz[c];
+        g_[3][k] = V(a, 0) - V(c, 0);
+        g_[4][k] = V(a, 1) - V(c, 1);
+        g_[5][k] = V(a, 2) - V(c, 2);
+        g_[6][k] = Acc(a, 0) - Acc(c, 0);
+        g_[7][k] = Acc(a, 1) - Acc(c, 1);
+        g_[8][k] = Acc(a, 2) - Acc(c, 2);
+        g_[9][k] = rr_[i];
+        g_[10][k] = d2_[i];
       }
+      double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
+      best = std::min(best, internal::self_pair_scalars(m, g_, nx, ny, nz, x, xd, jdq));
+      // rows nᵀ(J_a − J_b): the joints both links share move them rigidly (that column is 0); the
+      // others move only the farther link's sphere
+      this->add_all(m, x, xd, jdq, [&](const int* idx, int count, auto&& rows) {
+        rows.setZero();
+        const auto& J = tick.kin.sphere_J;
+        for (int k = 0; k < count; ++k) {
+          const int c = idx[k], i = in_[c], f = far_[i];
+          const double sg = far_sign_[i], ux = sg * nx[c], uy = sg * ny[c], uz = sg * nz[c];
+          for (int j = joint_lo_[i]; j <= joint_hi_[i]; ++j) rows(k, j) = ux * J[0](f, j) + uy * J[1](f, j) + uz * J[2](f, j);
+        }
+      });
     }
     this->finish();
     min_clearance_ = best;
@@ -538,8 +814,14 @@ class SelfRepulsion : public BarrierPairs<N> {
     int link_a, link_b, begin, end;
   };
   std::vector<Group> groups_;
-  std::vector<int> a_, b_, in_;   // the pairs' spheres grouped by link pair; this group's pairs in range
+  std::vector<int> a_, b_, in_;   // the pairs' spheres grouped by link pair; this tick's pairs in range
   std::vector<double> rr_, d2_;   // radius sums; this tick's squared centre distances
+  // this tick's pairs in range (in_ order): spheres; gathered differences (centre, velocity, J̇q̇),
+  // radius sums and centre distances; normals, distances, rates, J̇q̇
+  std::vector<int> far_, joint_lo_, joint_hi_;  // per pair: the sphere on the farther link; the joints of its row
+  std::vector<double> far_sign_;                // +1 where that sphere is the pair's first
+  std::array<Eigen::ArrayXd, 11> g_;
+  Eigen::ArrayXd nx_, ny_, nz_, x_, xd_, jdq_;
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };
 
@@ -550,6 +832,7 @@ class LimitRepulsion : public BarrierPairs<N> {
 
  public:
   using Params = LimitRepulsionParams;  ///< its parameters
+  static constexpr bool tick_only = true;  ///< update() reads only the tick and its own members
 
   /// \throws Error on a bad parameter.
   LimitRepulsion(const RobotModel<N>& model, const Params& p) : Base(p, "LimitRepulsionParams", 2 * N), model_(&model) {

@@ -125,6 +125,8 @@ class PairBatch : public SoaBatchTag {
   [[nodiscard]] auto J() const { return J_.topRows(size_); }
   /// Row k of the Jacobian, writable.
   [[nodiscard]] auto row(int k) { return J_.row(k); }
+  /// Rows [\p begin, \p begin + \p n) of the Jacobian, writable (each joint's column contiguous).
+  [[nodiscard]] auto rows(int begin, int n) { return J_.middleRows(begin, n); }
   /// Row k of the Jacobian.
   [[nodiscard]] auto row(int k) const { return J_.row(k); }
   /// Distance of pair k.
