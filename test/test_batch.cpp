@@ -5,6 +5,7 @@
 #include "common.hpp"
 
 #include <fabrics/components/repulsion.hpp>
+#include <fabrics/control/guard.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -121,3 +122,62 @@ TEST_CASE("the vectorised barrier derivative and log1p match std:: over the whol
   CHECK(internal::log1p_unit(0.0) == 0.0);
 }
 #pragma GCC diagnostic pop
+
+TEST_CASE("the guard's packet screen never drops a pair its exact test keeps", "[components][batch][guard]") {
+  // guard_gather rejects most pairs on packets (internal::guard_screen) before the exact per-pair
+  // test: the constraints it gathers must be exactly those of the exact test run on every pair, in
+  // the same order, for batches with and without reliefs, odd sizes (every lane width has a tail)
+  // and pairs right at the rejection boundary.
+  Rng rng(77);
+  const GuardParams p;
+  const double dt = 1.0 / 60;
+  int gathered = 0, boundary = 0;
+  for (int t = 0; t < 60; ++t) {
+    const int n = 1 + static_cast<int>(uniform(rng, 0, 300));
+    PairBatch<7> b(n);
+    const Vec<7> bound = random_mat<7, 1>(rng, 0.5, 20.0);
+    for (int k = 0; k < n; ++k) {
+      PairRelief r;
+      if (t % 2 == 1 && k % 3 == 0) {  // relieved pairs: mapped distances, a clearance of their own
+        r.slope = uniform(rng, 0.5, 2.0);
+        r.offset = uniform(rng, 0.0, 0.2);
+        r.bend = uniform(rng, -1.0, 1.0);
+        r.keep = uniform(rng, 0.002, 0.02);
+      }
+      Eigen::Matrix<double, 1, 7> row = random_mat<1, 7>(rng);
+      if (k % 29 == 0) row.setZero();  // a pair no joint moves
+      const double xd = uniform(rng, -2.0, 1.0);
+      double x = r.slope * uniform(rng, -0.01, 0.3) + r.offset;
+      if (k % 7 == 0) {  // right at the boundary of the cheap rejection
+        const double cap = (row.cwiseAbs().array() * bound.transpose().array()).sum();
+        const double brake = p.brake_fraction * cap / r.slope, v = std::max(0.0, -xd / r.slope);
+        const double reach = v * dt + 0.5 * v * v / brake + 0.5 * brake * dt * dt;
+        x = r.slope * (reach + std::min(p.margin, r.keep)) + r.offset;
+        ++boundary;
+      }
+      b.row(b.push(x, xd, uniform(rng, -3.0, 3.0), r)) = row;
+    }
+    ClearanceGuardData<7> got, want;
+    got.reserve(n);
+    want.reserve(n);
+    guard_gather(got, b, dt, bound, p);
+    // the exact test on every pair, with the capacities and norms guard_gather computed (left in the
+    // batch's scratch: a sum in another order would move the boundary pairs by rounding)
+    const Eigen::ArrayXd cap = b.scratch().s0.head(n), n2 = b.scratch().s1.head(n);
+    for (int k = 0; k < n; ++k) {
+      const double c = (b.row(k).cwiseAbs().array() * bound.transpose().array()).sum();
+      CHECK(cap[k] == Approx(c).epsilon(1e-12).margin(1e-300));
+    }
+    for (int pass = 0; pass < 2; ++pass)
+      for (int k = 0; k < n; ++k)
+        if ((b.xd(k) < 0) == (pass == 0)) internal::guard_gather_one(want, b, k, cap[k], n2[k], dt, p);
+    REQUIRE(got.pairs.size() == want.pairs.size());
+    for (size_t i = 0; i < got.pairs.size(); ++i) {
+      CHECK(got.pairs[i].row == want.pairs[i].row);
+      CHECK(got.pairs[i].need == Approx(want.pairs[i].need).epsilon(1e-12).margin(1e-12));
+    }
+    gathered += static_cast<int>(got.pairs.size());
+  }
+  CHECK(gathered > 500);  // the batches put many pairs near contact
+  CHECK(boundary > 500);
+}

@@ -348,14 +348,7 @@ class BarrierPairs {
     approaching_ += approaching;
     auto store = [&](PairBatch<N>& b, const int* idx, int m) {
       if (m == 0) return;
-      const int begin = b.size();
-      for (int k = 0; k < m; ++k) {
-        const int i = idx[k];
-        if (relief)
-          b.push(x[i], xd[i], jdq[i], relief[i]);
-        else
-          b.push(x[i], xd[i], jdq[i]);
-      }
+      const int begin = b.push_gathered(m, idx, x, xd, jdq, relief);
       fill(idx, m, b.rows(begin, m));
     };
     store(batch_, first, n1);
@@ -436,7 +429,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     const int S = static_cast<int>(model.spheres.size());
     radius_.resize(S);
     for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
-    for (Eigen::ArrayXd* a : {&x_, &lambda_, &nx_, &ny_, &nz_, &cand_x_, &cand_xd_, &cand_jdq_}) a->resize(S);
+    for (Eigen::ArrayXd* a : {&x_, &lambda_, &nx_, &ny_, &nz_, &cand_x_, &cand_xd_, &cand_jdq_, &goal_x_}) a->resize(S);
     for (Eigen::ArrayXd& a : c_) a.resize(S);
     for (Eigen::ArrayXd& a : l_) a.resize(S);
     for (Eigen::ArrayXd& a : g_) a.resize(S);
@@ -632,8 +625,15 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     }
     double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *xd = cand_xd_.data(), *jdq = cand_jdq_.data();
     internal::box_surface_scalars(m, R, h, g_, nx, ny, nz, xd, jdq);
-    if (relieved)  // the goal approach (GoalApproachParams): rare, per pair
-      for (int k = 0; k < m; ++k) relieve(ob, cand_s_[k], k);
+    if (relieved) {  // the goal approach (GoalApproachParams): the goal positions' clearances in one pass, then per pair
+      for (int k = 0; k < m; ++k) {
+        const int s = cand_s_[k];
+        for (int a = 0; a < 3; ++a) c_[a][k] = goal_centers_(s, a);
+        c_[3][k] = radius_[s];
+      }
+      internal::box_distances(m, R, t, h, c_, l_, goal_x_.data());
+      for (int k = 0; k < m; ++k) relieve(cand_s_[k], k, goal_x_[k]);
+    }
     // rows nᵀ J_s over the joints that move the sphere's link (the others' columns are 0)
     this->add_all(
         m, cand_x_.data(), xd, jdq,
@@ -649,14 +649,13 @@ class ObstacleRepulsion : public BarrierPairs<N> {
         },
         relieved ? relief_.data() : nullptr);
   }
-  /// The goal approach's map of candidate \p k (sphere \p s, obstacle \p ob) in place: its x, ẋ and
-  /// J̇q̇ mapped, its relief in relief_ (none where the sphere has no relief weight).
-  void relieve(const Obstacle& ob, int s, int k) {
+  /// The goal approach's map of candidate \p k (sphere \p s) in place, \p g the sphere's clearance
+  /// from the obstacle at its goal position: its x, ẋ and J̇q̇ mapped, its relief in relief_ (none
+  /// where the sphere has no relief weight).
+  void relieve(int s, int k, double g) {
     relief_[k] = PairRelief{};
     if (!(lambda_[s] > 0)) return;
     const GoalApproachParams& a = approach_;
-    const double r = model_->spheres[s].radius;
-    const double g = ob.signed_distance(Eigen::Vector3d(goal_centers_.row(s).transpose())) - r;
     // a goal that itself touches the obstacle (g ≤ −contact_band) cannot be reached: no relief
     const double lam = lambda_[s] * std::clamp((g + a.contact_band) / (2.0 * a.contact_band), 0.0, 1.0);
     const double knee = std::max(g, a.min_clearance);
@@ -681,7 +680,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   std::array<Eigen::ArrayXd, 4> c_;   // candidates' centres and radii
   std::array<Eigen::ArrayXd, 3> l_;   // candidates' centres in the box frame
   std::array<Eigen::ArrayXd, 10> g_;  // in range: box-frame centres, relative velocities, J̇q̇
-  Eigen::ArrayXd nx_, ny_, nz_, cand_x_, cand_xd_, cand_jdq_;
+  Eigen::ArrayXd nx_, ny_, nz_, cand_x_, cand_xd_, cand_jdq_, goal_x_;  // …, goal positions' clearances
   std::vector<PairRelief> relief_;
   Eigen::Matrix<double, Eigen::Dynamic, 3> goal_centers_;  // spheres' goal positions (base frame)
   std::vector<char> has_goal_;   // sphere s has a goal position
@@ -751,17 +750,23 @@ class SelfRepulsion : public BarrierPairs<N> {
     for (const Group& g : groups_) {
       const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
       if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
-      for (int i = g.begin; i < g.end; ++i) {
-        const int a = a_[i], c = b_[i];
+      const int begin = g.begin, end = g.end;
+      const int* __restrict pa = a_.data();
+      const int* __restrict pb = b_.data();
+      const double* __restrict rr = rr_.data();
+      double* __restrict d2s = d2_.data();
+      int* __restrict in = in_.data();
+      for (int i = begin; i < end; ++i) {
+        const int a = pa[i], c = pb[i];
         const double dx = cx[a] - cx[c], dy = cy[a] - cy[c], dz = cz[a] - cz[c];
-        const double d2 = dx * dx + dy * dy + dz * dz, lim = rr_[i] + act;
-        d2_[i] = d2;
-        in_[m] = i;
+        const double d2 = dx * dx + dy * dy + dz * dz, lim = rr[i] + act;
+        d2s[i] = d2;
+        in[m] = i;
         m += d2 < lim * lim;
       }
-      for (int i = g.begin; i < g.end; ++i) {  // the closest pair out of range (cheap rejection before the root)
-        const double d2 = d2_[i], rr = rr_[i];
-        if (d2 >= (rr + act) * (rr + act) && d2 < (rr + best) * (rr + best)) best = std::sqrt(d2) - rr;
+      for (int i = begin; i < end; ++i) {  // the closest pair out of range (cheap rejection before the root)
+        const double d2 = d2s[i], r = rr[i];
+        if (d2 >= (r + act) * (r + act) && d2 < (r + best) * (r + best)) best = std::sqrt(d2) - r;
       }
     }
     if (m > 0) {

@@ -56,6 +56,39 @@ struct ClearanceGuardData {
 };
 
 namespace internal {
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wignored-attributes"  // packet types (__m128d, ...) as template arguments
+#endif
+inline namespace FABRICS_SIMD_NAMESPACE {  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
+/// The guard's cheap rejection over a whole batch, on packets: \p flag[k] = 1 where pair k may not
+/// be able to stop in time (guard_gather_one's test, with a relative slack of 1e-9 so that rounding
+/// never drops a pair the exact test keeps), else 0.
+template <int N>
+void guard_screen(const PairBatch<N>& batch, const double* capacity, const double* n2, double dt, const GuardParams& p, double* flag) {
+  const double *x = batch.x().data(), *xd = batch.xd().data(), *off = batch.relief_offsets().data(),
+               *slope = batch.relief_slopes().data(), *keep = batch.relief_keeps().data();
+  for_lanes(batch.size(), [&](int i, auto tag) {
+    using L = decltype(tag);
+    auto k = [](double v) { return ep::pset1<L>(v); };
+    const L zero = ep::pzero(tag), one = k(1.0);
+    const L sl = load<L>(slope + i), cap = load<L>(capacity + i);
+    const L gap = ep::psub(ep::pdiv(ep::psub(load<L>(x + i), load<L>(off + i)), sl), ep::pmin(k(p.margin), load<L>(keep + i)));
+    const L brake = ep::pdiv(ep::pmul(k(p.brake_fraction), cap), sl);
+    const L v_in = ep::pmax(zero, ep::pnegate(ep::pdiv(load<L>(xd + i), sl)));
+    const L reach = ep::padd(ep::padd(ep::pmul(v_in, k(dt)), ep::pdiv(ep::pmul(k(0.5), ep::pmul(v_in, v_in)), brake)),
+                             ep::pmul(k(0.5 * dt * dt), brake));
+    const L movable = ep::pand(ep::pcmp_lt(k(1e-9), cap), ep::pcmp_lt(k(1e-12), load<L>(n2 + i)));
+    // rejected only where the gap surely exceeds the reach (a NaN goes on to the exact test)
+    const L far = ep::pcmp_lt(ep::padd(reach, ep::pmul(k(1e-9), ep::padd(one, ep::pabs(reach)))), gap);
+    store(flag + i, ep::pand(ep::pandnot(movable, far), one));
+  });
+}
+}  // namespace FABRICS_SIMD_NAMESPACE
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
 /// Pair \p k of \p batch as a guard constraint, if it could not stop p.margin clear (see
 /// guard_gather); \p capacity = Σⱼ|Jⱼ| bound ⱼ and \p n2 = ‖J‖² of its row.
 template <int N>
@@ -79,8 +112,9 @@ void guard_gather_one(ClearanceGuardData<N>& data, const PairBatch<N>& batch, in
 /// p.brake_fraction · Σⱼ|Jⱼ| \p bound ⱼ from their present rate (pairs no joint can move are
 /// skipped): each becomes J q̈ ≥ −brake_limit(x − margin, −ẋ) − J̇q̇. Approaching pairs are gathered
 /// first, then the others (the projections visit them in that order). Every row's capacity and
-/// ‖J‖² come from column passes over the batch (its contiguous joint columns), in the batch's
-/// scratch arrays, which are free between evaluations.
+/// ‖J‖² come from column passes over the batch (its contiguous joint columns), and the cheap
+/// rejection from one packet pass (internal::guard_screen), in the batch's scratch arrays, which
+/// are free between evaluations.
 template <int N>
 void guard_gather(ClearanceGuardData<N>& data, const PairBatch<N>& batch, double dt, const Vec<N>& bound, const GuardParams& p) {
   const int n = batch.size();
@@ -95,9 +129,11 @@ void guard_gather(ClearanceGuardData<N>& data, const PairBatch<N>& batch, double
     capacity += J.col(j).array().abs() * bound[j];
     n2 += J.col(j).array().square();
   }
+  auto flag = s.s2.head(n);  // the cheap rejection on packets first; the exact test decides the flagged pairs
+  internal::guard_screen(batch, capacity.data(), n2.data(), dt, p, flag.data());
   for (int pass = 0; pass < 2; ++pass)
     for (int k = 0; k < n; ++k)
-      if ((batch.xd(k) < 0) == (pass == 0)) internal::guard_gather_one(data, batch, k, capacity[k], n2[k], dt, p);
+      if (flag[k] != 0 && (batch.xd(k) < 0) == (pass == 0)) internal::guard_gather_one(data, batch, k, capacity[k], n2[k], dt, p);
 }
 
 /// Moves \p qdd onto the gathered half-spaces by alternating projections (Euclidean, joint space),

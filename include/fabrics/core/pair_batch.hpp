@@ -90,6 +90,40 @@ class PairBatch : public SoaBatchTag {
     if (xd < 0) approach_end_ = size_ + 1;
     return size_++;
   }
+  /// Appends \p m pairs at once: pair k's distance, rate and J̇q̇ are x[idx[k]], xd[idx[k]] and
+  /// jdq[idx[k]], its relief relief[idx[k]] (none where \p relief is null); their Jacobian rows are
+  /// rows(begin, m), to be filled by the caller. Returns begin, the index of the first. Past the
+  /// capacity it grows (allocates).
+  int push_gathered(int m, const int* idx, const double* x, const double* xd, const double* jdq, const PairRelief* relief = nullptr) {
+    if (size_ + m > capacity_) reserve(std::max(size_ + m, 2 * capacity_));
+    const int begin = size_;
+    double *px = x_.data() + begin, *pxd = xd_.data() + begin, *pc = jdq_.data() + begin;
+    int last = -1;  // the last approaching pair
+    for (int k = 0; k < m; ++k) {
+      const int i = idx[k];
+      px[k] = x[i];
+      pxd[k] = xd[i];
+      pc[k] = jdq[i];
+      last = xd[i] < 0 ? k : last;
+    }
+    if (relief) {
+      for (int k = 0; k < m; ++k) {
+        const PairRelief& r = relief[idx[k]];
+        offset_[begin + k] = r.offset;
+        slope_[begin + k] = r.slope;
+        bend_[begin + k] = r.bend;
+        keep_[begin + k] = r.keep;
+      }
+    } else {
+      offset_.segment(begin, m).setZero();
+      slope_.segment(begin, m).setOnes();
+      bend_.segment(begin, m).setZero();
+      keep_.segment(begin, m).setConstant(std::numeric_limits<double>::infinity());
+    }
+    if (last >= 0) approach_end_ = begin + last + 1;
+    size_ += m;
+    return begin;
+  }
   /// Appends every pair of \p other (distances, rates, J̇q̇ and rows), in order.
   void append(const PairBatch& other) {
     const int n = other.size_;
@@ -121,6 +155,12 @@ class PairBatch : public SoaBatchTag {
   [[nodiscard]] auto xd() const { return xd_.head(size_); }
   /// Curvature terms J̇q̇.
   [[nodiscard]] auto jdot_qdot() const { return jdq_.head(size_); }
+  /// The reliefs' offsets (PairRelief::offset; 0 where none).
+  [[nodiscard]] auto relief_offsets() const { return offset_.head(size_); }
+  /// The reliefs' slopes (PairRelief::slope; 1 where none).
+  [[nodiscard]] auto relief_slopes() const { return slope_.head(size_); }
+  /// The reliefs' guard clearances (PairRelief::keep; +∞ where none).
+  [[nodiscard]] auto relief_keeps() const { return keep_.head(size_); }
   /// The (size() × N) Jacobian rows.
   [[nodiscard]] auto J() const { return J_.topRows(size_); }
   /// Row k of the Jacobian, writable.
