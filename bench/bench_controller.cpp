@@ -105,8 +105,10 @@ BENCHMARK(BM_UR5eStep)->Arg(0)->Arg(10)->ArgName("obstacles");
 // Where a Panda step's time goes, 10 boxes, the same replayed states, stages cumulative:
 // part 0 the kinematics pass (TickKinematics::update: FK, sphere positions, Jacobians, J̇q̇,
 // velocities), part 1 + every component's task states (attractor points, the obstacle, self and
-// limit pair batches), part 2 + the tree (pullbacks, batched barriers, energize, force, damp). The
-// step (BM_PandaStep/obstacles:10) minus part 2 is the limiter, joint box, guard and integration.
+// limit pair batches), part 2 + the tree (pullbacks, batched barriers, energize, force, damp),
+// part 3 + the second line (the (Mₑ + αI) limiter, the joint box, the clearance guard's gather and
+// projections; BM_PandaLimiter has the limiter alone). The step without the energy check
+// (BM_PandaStepEnergyCheck/obstacles:10/energy_check:0) minus part 3 is the diagnostics and integration.
 void BM_PandaStepParts(benchmark::State& st) {
   static const RobotModel<7> panda = robots::panda();
   const World w = boxes(10, 11);
@@ -122,13 +124,18 @@ void BM_PandaStepParts(benchmark::State& st) {
   SelfRepulsion<7> self(panda, p.self);
   LimitRepulsion<7> limits(panda, p.limits);
   ee.set_goal(bench_goal(panda), panda.tip_frame);
+  obstacles.set_goal_pose(bench_goal(panda), panda.tip_frame);  // the goal approach, as FabricController::set_goal
   const auto tree = damp(force(energize(ee.geometry() + joint.geometry() + obstacles.geometry() + self.geometry() + limits.geometry()),
                                ee.forcing() + joint.forcing() + obstacles.forcing() + self.forcing() + limits.forcing()),
                          MetricDamping{p.control.damping, p.control.metric_damping});
   Workspace<7> ws;
+  const double dt = 1.0 / 60.0;
+  const Vec<7> bound = acceleration_bound(panda, dt);
+  ClearanceGuardData<7> guard;
+  guard.reserve(obstacles.pairs().capacity() + self.pairs().capacity());
   const int part = static_cast<int>(st.range(0));
   size_t i = 0;
-  double pairs = 0, self_pairs = 0, limit_pairs = 0;
+  double pairs = 0, self_pairs = 0, limit_pairs = 0, guarded = 0;
   for (auto _ : st) {
     const FabricState<7>& s = states[i];
     tick.update(s.q, s.qd);
@@ -139,6 +146,16 @@ void BM_PandaStepParts(benchmark::State& st) {
       limits.update(tick);
     }
     if (part >= 2) benchmark::DoNotOptimize(tree.evaluate(JointState<7>{s.q, s.qd}, ws).f.data());
+    if (part >= 3) {  // the second line: (Mₑ + αI) limiter, joint box, clearance guard (gather + projections)
+      const LimitedAcceleration<7> r = limit_acceleration(ws.M, ws.f, bound);
+      Vec<7> a = r.qdd, lo, hi;
+      joint_box(panda, s.q, s.qd, dt, bound, Vec<7>(p.control.velocity_scale * panda.qd_max), lo, hi);
+      guard.clear();
+      guard_gather(guard, obstacles.pairs(), dt, bound, p.control.guard);
+      guard_gather(guard, self.pairs(), dt, bound, p.control.guard);
+      guarded += guard_project(guard, lo, hi, p.control.guard, a);
+      benchmark::DoNotOptimize(a.data());
+    }
     benchmark::DoNotOptimize(tick.kin.sphere_centers.data());
     pairs += obstacles.pairs().size();
     self_pairs += self.pairs().size();
@@ -149,8 +166,9 @@ void BM_PandaStepParts(benchmark::State& st) {
   st.counters["obstacle_batch"] = benchmark::Counter(pairs, benchmark::Counter::kAvgIterations);
   st.counters["self_batch"] = benchmark::Counter(self_pairs, benchmark::Counter::kAvgIterations);
   st.counters["limit_batch"] = benchmark::Counter(limit_pairs, benchmark::Counter::kAvgIterations);
+  if (part >= 3) st.counters["guarded"] = benchmark::Counter(guarded, benchmark::Counter::kAvgIterations);
 }
-BENCHMARK(BM_PandaStepParts)->Arg(0)->Arg(1)->Arg(2)->ArgName("part");
+BENCHMARK(BM_PandaStepParts)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->ArgName("part");
 
 // The batched barrier kernels alone (core/pair_batch.hpp): the barrier term with its pullback
 // (range 0) and the forcing copy (range 1) over 560 pairs spread over the barrier's range, two in
