@@ -256,6 +256,9 @@ void bind_control(py::module_& m) {
   FIELD(cp, ControlParams, energy_check, "The energy-checked step: H + psi never rises by the fabric's own step.");
   FIELD(cp, ControlParams, energy_tolerance, "Relative tolerance of the energy check.");
   FIELD(cp, ControlParams, max_energy_halvings, "How often the raw fabric's tick may be halved.");
+  FIELD(cp, ControlParams, reuse_evaluation,
+        "Reuse the energy check's evaluation when the next step is given exactly the state it returned and nothing changed "
+        "(the same results bit for bit with it off).");
 
   py::class_<FabricParams> fp(m, "FabricParams",
                               "Every parameter of the default composition, one member per component (defaults tuned on the "
@@ -286,6 +289,7 @@ void bind_control(py::module_& m) {
       .def_readonly("energy_next", &FabricDiagnostics::energy_next, "H + psi at the returned state per the energy check (NaN: unchecked).")
       .def_readonly("energy_evaluations", &FabricDiagnostics::energy_evaluations, "Fabric evaluations the energy check took.")
       .def_readonly("energy_substeps", &FabricDiagnostics::energy_substeps, "Sub-steps the tick was split into.")
+      .def_readonly("reused_evaluation", &FabricDiagnostics::reused_evaluation, "The step's evaluation was the previous check's.")
       .def_readonly("energy_projected", &FabricDiagnostics::energy_projected, "The check scaled the velocity down.")
       .def_readonly("energy_stopped", &FabricDiagnostics::energy_stopped, "The check's last resort: the arm stopped.")
       .def_readonly("components", &FabricDiagnostics::components, "ComponentStats.");
