@@ -400,15 +400,7 @@ bool ComposedController<N, Components...>::can_reuse(const FabricState<N>& state
     return false;
   const World* world = parts_->tick.world();
   if (!world) return true;
-  const std::vector<Obstacle>& now = world->obstacles();
-  if (now.size() != reuse_world_.size()) return false;
-  for (size_t i = 0; i < now.size(); ++i) {
-    const Obstacle &a = now[i], &b = reuse_world_[i];
-    if (a.type != b.type || a.radius != b.radius || a.length != b.length || a.allowed_contact != b.allowed_contact ||
-        a.size != b.size || a.X_WO.matrix() != b.X_WO.matrix() || a.v_WO != b.v_WO || a.w_WO != b.w_WO)
-      return false;
-  }
-  return true;
+  return world->obstacles() == reuse_world_;  // Obstacle::operator==, every field
 }
 
 // The energy check (README "Guarantees": Stability). E = Hₑ + ψ with Hₑ = Lₑ, 2-homogeneous in q̇,

@@ -15,16 +15,7 @@
 namespace fabrics {
 
 namespace internal {
-#if defined(__GNUC__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wignored-attributes"  // packet types (__m128d, ...) as template arguments
-#endif
-inline namespace FABRICS_SIMD_NAMESPACE {  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
-/// Least lane.
-inline double lanes_min(const DoublePacket& v) { return ep::predux_min(v); }
-/// A double's own value.
-inline double lanes_min(double v) { return v; }
-
+FABRICS_SIMD_BEGIN  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
 /// The self pairs' scalars over \p n pairs in range, from gathered differences a − b of the two
 /// spheres: centres g[0..2], velocities g[3..5], J̇q̇ g[6..8], radius sums g[9] and squared centre
 /// distances g[10]. Writes the unit normals (a − b)/ρ, distances x = ρ − r_a − r_b (+∞ where the
@@ -133,10 +124,7 @@ inline void box_surface_scalars(int n, const Eigen::Matrix3d& R, const Eigen::Ve
     store(jdq + i, ep::padd(ep::padd(ep::padd(ep::pmul(wx, in(6)), ep::pmul(wy, in(7))), ep::pmul(wz, in(8))), curvature));
   });
 }
-}  // namespace FABRICS_SIMD_NAMESPACE
-#if defined(__GNUC__)
-#pragma GCC diagnostic pop
-#endif
+FABRICS_SIMD_END
 }  // namespace internal
 
 /// Parameters of one repulsion component: barrier geometry and energy, forcing copy, ranges.
@@ -520,16 +508,9 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     const double x = sq.distance - r;
     const double xd = sq.normal.dot(rel), jdq = sq.normal.dot(tick.sphere_accel(s)) + sq.curvature;
     if (lambda_[s] > 0) {  // the goal approach (GoalApproachParams)
-      const GoalApproachParams& a = approach_;
-      const double g = ob.signed_distance(Eigen::Vector3d(goal_centers_.row(s).transpose())) - r;
-      // a goal that itself touches the obstacle (g ≤ −contact_band) cannot be reached: no relief
-      const double lam = lambda_[s] * std::clamp((g + a.contact_band) / (2.0 * a.contact_band), 0.0, 1.0);
-      const double knee = std::max(g, a.min_clearance);
-      const double offset = lam * std::max(0.0, a.reference - knee);
-      PairRelief rel = goal_approach_map(x, xd, knee, offset);
-      rel.keep = std::max(g - a.tolerance, a.min_clearance) + (1.0 - lam) * a.reference;
-      const double xt = rel.slope * x + rel.offset;
-      const int row = this->add(xt, rel.slope * xd, rel.slope * jdq + rel.bend, rel);
+      double xt = x, xdt = xd, jdqt = jdq;
+      const PairRelief rel = relieve(s, ob.signed_distance(Eigen::Vector3d(goal_centers_.row(s).transpose())) - r, xt, xdt, jdqt);
+      const int row = this->add(xt, xdt, jdqt, rel);
       if (row >= 0) {
         tick.project(sq.normal, s, this->row(row));
         if (rel.slope != 1.0) this->row(row) *= rel.slope;
@@ -595,11 +576,8 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     }
     min_clearance_ = closest;
     if (m == 0) return;
-    const auto& V = tick.sphere_velocities();
     const auto& Acc = tick.kin.sphere_jdot_qdot;
     const bool moving = ob.is_moving();
-    const Eigen::Vector3d& v0 = ob.v_WO;
-    const Eigen::Vector3d& w0 = ob.w_WO;
     bool relieved = false;
     for (int k = 0; k < m; ++k) {
       const int i = sel_[k], s = spheres_[i];
@@ -607,16 +585,11 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       g_[0][k] = l_[0][i];
       g_[1][k] = l_[1][i];
       g_[2][k] = l_[2][i];
-      double rx = V(s, 0), ry = V(s, 1), rz = V(s, 2);  // velocity relative to the obstacle's surface
-      if (moving) {
-        const double ex = c_[0][i] - t.x(), ey = c_[1][i] - t.y(), ez = c_[2][i] - t.z();
-        rx -= v0.x() + (w0.y() * ez - w0.z() * ey);
-        ry -= v0.y() + (w0.z() * ex - w0.x() * ez);
-        rz -= v0.z() + (w0.x() * ey - w0.y() * ex);
-      }
-      g_[3][k] = rx;
-      g_[4][k] = ry;
-      g_[5][k] = rz;
+      Eigen::Vector3d rel = tick.sphere_velocity(s);  // relative to the obstacle's surface
+      if (moving) rel -= ob.velocity_at(Eigen::Vector3d(c_[0][i], c_[1][i], c_[2][i]));
+      g_[3][k] = rel.x();
+      g_[4][k] = rel.y();
+      g_[5][k] = rel.z();
       g_[6][k] = Acc(s, 0);
       g_[7][k] = Acc(s, 1);
       g_[8][k] = Acc(s, 2);
@@ -632,7 +605,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
         c_[3][k] = radius_[s];
       }
       internal::box_distances(m, R, t, h, c_, l_, goal_x_.data());
-      for (int k = 0; k < m; ++k) relieve(cand_s_[k], k, goal_x_[k]);
+      for (int k = 0; k < m; ++k) relief_[k] = relieve(cand_s_[k], goal_x_[k], cand_x_[k], cand_xd_[k], cand_jdq_[k]);
     }
     // rows nᵀ J_s over the joints that move the sphere's link (the others' columns are 0)
     this->add_all(
@@ -649,23 +622,22 @@ class ObstacleRepulsion : public BarrierPairs<N> {
         },
         relieved ? relief_.data() : nullptr);
   }
-  /// The goal approach's map of candidate \p k (sphere \p s) in place, \p g the sphere's clearance
-  /// from the obstacle at its goal position: its x, ẋ and J̇q̇ mapped, its relief in relief_ (none
-  /// where the sphere has no relief weight).
-  void relieve(int s, int k, double g) {
-    relief_[k] = PairRelief{};
-    if (!(lambda_[s] > 0)) return;
+  /// The goal approach's relief of a pair of sphere \p s whose goal position is \p g clear of the
+  /// obstacle: maps its distance \p x, rate \p xd and J̇q̇ \p jdq in place and returns the relief
+  /// (none, and nothing mapped, where the sphere has no relief weight).
+  PairRelief relieve(int s, double g, double& x, double& xd, double& jdq) const {
+    if (!(lambda_[s] > 0)) return PairRelief{};
     const GoalApproachParams& a = approach_;
     // a goal that itself touches the obstacle (g ≤ −contact_band) cannot be reached: no relief
     const double lam = lambda_[s] * std::clamp((g + a.contact_band) / (2.0 * a.contact_band), 0.0, 1.0);
     const double knee = std::max(g, a.min_clearance);
     const double offset = lam * std::max(0.0, a.reference - knee);
-    PairRelief rel = goal_approach_map(cand_x_[k], cand_xd_[k], knee, offset);
+    PairRelief rel = goal_approach_map(x, xd, knee, offset);
     rel.keep = std::max(g - a.tolerance, a.min_clearance) + (1.0 - lam) * a.reference;
-    cand_x_[k] = rel.slope * cand_x_[k] + rel.offset;
-    cand_xd_[k] = rel.slope * cand_xd_[k];
-    cand_jdq_[k] = rel.slope * cand_jdq_[k] + rel.bend;
-    relief_[k] = rel;
+    x = rel.slope * x + rel.offset;
+    xd = rel.slope * xd;
+    jdq = rel.slope * jdq + rel.bend;
+    return rel;
   }
 
   const RobotModel<N>* model_;

@@ -56,11 +56,7 @@ struct ClearanceGuardData {
 };
 
 namespace internal {
-#if defined(__GNUC__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wignored-attributes"  // packet types (__m128d, ...) as template arguments
-#endif
-inline namespace FABRICS_SIMD_NAMESPACE {  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
+FABRICS_SIMD_BEGIN  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
 /// The guard's cheap rejection over a whole batch, on packets: \p flag[k] = 1 where pair k may not
 /// be able to stop in time (guard_gather_one's test, with a relative slack of 1e-9 so that rounding
 /// never drops a pair the exact test keeps), else 0.
@@ -84,10 +80,7 @@ void guard_screen(const PairBatch<N>& batch, const double* capacity, const doubl
     store(flag + i, ep::pand(ep::pandnot(movable, far), one));
   });
 }
-}  // namespace FABRICS_SIMD_NAMESPACE
-#if defined(__GNUC__)
-#pragma GCC diagnostic pop
-#endif
+FABRICS_SIMD_END
 
 /// Pair \p k of \p batch as a guard constraint, if it could not stop p.margin clear (see
 /// guard_gather); \p capacity = Σⱼ|Jⱼ| bound ⱼ and \p n2 = ‖J‖² of its row.

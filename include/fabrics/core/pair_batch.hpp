@@ -245,11 +245,20 @@ namespace internal {
 #else
 #define FABRICS_SIMD_NAMESPACE simd_scalar
 #endif
+/// FABRICS_SIMD_BEGIN / FABRICS_SIMD_END open and close that namespace (inside fabrics::internal)
+/// with GCC's -Wignored-attributes silenced (packet types such as __m128d as template arguments);
+/// every header with kernels over the build's packets uses them (components/repulsion.hpp,
+/// control/guard.hpp).
 #if defined(__GNUC__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wignored-attributes"  // packet types (__m128d, ...) as template arguments
+#define FABRICS_SIMD_BEGIN                                                                            \
+  _Pragma("GCC diagnostic push") _Pragma("GCC diagnostic ignored \"-Wignored-attributes\"") inline \
+      namespace FABRICS_SIMD_NAMESPACE {
+#define FABRICS_SIMD_END } _Pragma("GCC diagnostic pop")
+#else
+#define FABRICS_SIMD_BEGIN inline namespace FABRICS_SIMD_NAMESPACE {
+#define FABRICS_SIMD_END }
 #endif
-inline namespace FABRICS_SIMD_NAMESPACE {
+FABRICS_SIMD_BEGIN
 namespace ep = Eigen::internal;
 /// The packet of the build.
 using DoublePacket = ep::packet_traits<double>::type;
@@ -342,6 +351,10 @@ inline void store(double* p, const L& v) {
 inline double lanes_sum(const DoublePacket& v) { return ep::predux(v); }
 /// A double's own value (the tail's "sum").
 inline double lanes_sum(double v) { return v; }
+/// Least lane.
+inline double lanes_min(const DoublePacket& v) { return ep::predux_min(v); }
+/// A double's own value (the tail's "minimum").
+inline double lanes_min(double v) { return v; }
 
 /// The barrier term's per-pair scalars over a batch: metric w, energy force fₑ + wJ̇q̇, geometry
 /// w(h₂ + J̇q̇), from distances x, rates ẋ and curvature terms c; returns Σ w ẋ² (= 2Lₑ).
@@ -391,10 +404,7 @@ inline double barrier_potential_scalars(const BarrierParams& P, double psi_cutof
   });
   return psi;
 }
-}  // namespace FABRICS_SIMD_NAMESPACE
-#if defined(__GNUC__)
-#pragma GCC diagnostic pop
-#endif
+FABRICS_SIMD_END
 }  // namespace internal
 
 /// pull(batch, BarrierTerm): the barrier geometry and energy of every pair of a PairBatch, in one

@@ -69,6 +69,14 @@ struct Obstacle {
   /// Every link may touch the obstacle.
   static constexpr std::uint32_t kAllLinks = 0xffffffffu;
 
+  /// Every field equal (shape, sizes, pose, twist, allowed contacts), exactly.
+  [[nodiscard]] bool operator==(const Obstacle& o) const {
+    return type == o.type && size == o.size && radius == o.radius && length == o.length && X_WO.matrix() == o.X_WO.matrix() &&
+           v_WO == o.v_WO && w_WO == o.w_WO && allowed_contact == o.allowed_contact;
+  }
+  /// Some field differs.
+  [[nodiscard]] bool operator!=(const Obstacle& o) const { return !(*this == o); }
+
   /// Whether the spheres of link \p link (−1: the base) may touch this obstacle.
   [[nodiscard]] bool allows_contact(int link) const { return link + 1 < 32 && ((allowed_contact >> (link + 1)) & 1u); }
   /// Allows link \p link (−1: the base) to touch this obstacle.
