@@ -304,6 +304,66 @@ TEST_CASE("trainer env: switch on from the first step is pure fabrics (evaluate_
   CHECK(got.path_length == Approx(ref.path_length).margin(1e-9));
 }
 
+TEST_CASE("trainer: reset_switch_output makes the switch a constant above the threshold; the policy is pure fabrics", "[trainer]") {
+  const fabrics::Problem p = fabrics::family_problem(*panda(), "shelves", "panda_hand", 5, 0, "shelves-0");
+  EnvConfig c = small_config();
+  c.fabric.joint.geometry_gain = 0.0;  // as above: pure fabrics without the joint attractor
+  c.switch_threshold = 0.5;
+  FabricEnv<7> env(panda(), c);
+  const Eigen::Index D = env.obs_dim(), A = env.act_dim();
+  for (const trainer::NetworkKind kind : {trainer::NetworkKind::kMlp, trainer::NetworkKind::kCnn}) {
+    ppo::ActorCritic<float> ac(trainer::make_actor(kind, {32}, c, D, A), trainer::make_critic(kind, {32}, c, D));
+    ppo::Rng rng(3);
+    ac.init(rng, -0.5);
+    std::mt19937 gen(5);  // "trained" parameters: every one moved
+    std::normal_distribution<float> noise(0.0f, 0.05f);
+    for (Eigen::Index i = 0; i < ac.params().size(); ++i) ac.params()[i] += noise(gen);
+    const Eigen::MatrixXf obs = Eigen::MatrixXf::Random(D, 6);
+    ppo::ActorCritic<float>::Work w;
+    ac.reserve(w, 6);
+    ac.forward(w, obs);
+    const Eigen::MatrixXf before = ac.mean(w, 6);
+    const Eigen::VectorXf params_before = ac.params();
+    trainer::reset_switch_output(ac, 1.25);
+    ac.forward(w, obs);
+    const Eigen::MatrixXf after = ac.mean(w, 6);
+    CHECK((after.row(A - 1).array() == 1.25f).all());                            // the switch: the constant, whatever the observation
+    CHECK(after.topRows(A - 1) == before.topRows(A - 1));                         // every other action as it was
+    CHECK((ac.params() - params_before).cwiseAbs().maxCoeff() > 0.0f);
+    CHECK((after.row(A - 1).array() != before.row(A - 1).array()).all());
+    // Only the switch row of the output layer changed: the critic and the log σ are untouched.
+    CHECK(ac.params().tail(ac.params().size() - ac.critic_offset()) == params_before.tail(ac.params().size() - ac.critic_offset()));
+  }
+  // The MLP with that switch, rolled out deterministically, is pure fabrics.
+  ppo::ActorCritic<float> ac(trainer::make_actor(trainer::NetworkKind::kMlp, {32}, c, D, A),
+                             trainer::make_critic(trainer::NetworkKind::kMlp, {32}, c, D));
+  ppo::Rng rng(4);
+  ac.init(rng, -0.5);
+  trainer::reset_switch_output(ac, 1.0);
+  ppo::ActorCritic<float>::Work w;
+  ac.reserve(w, 1);
+  env.set_stage(2);
+  Eigen::VectorXf o = env.reset_to(p);
+  for (;;) {
+    ac.forward(w, o);
+    const Eigen::VectorXf a = ac.mean(w, 1);
+    const ppo::StepResult r = env.step(a);
+    if (r.terminated || r.truncated) break;
+    o = r.observation;
+  }
+  fabrics::EvalOptions opt;
+  opt.dynamics = false;
+  opt.keypoints = c.keypoints;
+  const fabrics::ProblemResult ref = fabrics::evaluate_problem(*panda(), c.fabric, p, opt);
+  CHECK(env.switch_on());
+  CHECK(env.result().success_keypoint == ref.success_keypoint);
+  CHECK(env.result().final_keypoint_error == Approx(ref.final_keypoint_error).margin(1e-9));
+  CHECK(env.result().path_length == Approx(ref.path_length).margin(1e-9));
+  // An actor without a per-action output layer is refused by name.
+  ppo::ActorCritic<float> shared(ppo::mlp<float>(D, {8}, A + 1, ppo::Activation::kELU, 0.01));
+  CHECK_THROWS_WITH(trainer::reset_switch_output(shared, 1.0), Catch::Contains("no output layer"));
+}
+
 TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[trainer]") {
   const trainer::TrainerConfig d = trainer::config_from_json("{}", "test.json");
   CHECK(d.robot == "panda");
@@ -331,6 +391,14 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   fails("[1, 2", "not JSON");
   fails("{\"robot\": \"kuka\"}", "bundled robot (panda, ur5e)");  // the registry's names, not a hard-coded list
   CHECK(trainer::config_from_json("{\"robot\": \"ur5e\"}", "cfg.json").robot == "ur5e");
+  CHECK(d.switch_bias == 0.0);
+  CHECK(d.eval_problems.empty());
+  CHECK(trainer::config_from_json("{\"switch_bias\": 1.5}", "cfg.json").switch_bias == 1.5);
+  CHECK(trainer::config_from_json("{\"eval_problems\": \"a.json\"}", "cfg.json").eval_problems == std::vector<std::string>{"a.json"});
+  CHECK(trainer::config_from_json("{\"eval_problems\": [\"a.json\", \"b.json\"]}", "cfg.json").eval_problems ==
+        std::vector<std::string>{"a.json", "b.json"});
+  fails("{\"switch_bias\": \"on\"}", "'switch_bias'");
+  fails("{\"eval_problems\": 3}", "'eval_problems'");
   EnvConfig e;
   e.translation_scale = 0.2;
   e.bps.resolution = 7;

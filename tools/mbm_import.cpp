@@ -5,6 +5,8 @@
 //   fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot panda] [--no-grasp-targets]
 //   fabrics-mbm-import --scene-dir DIR --out FILE.json --urdf ur5.urdf --base offset_link --tip tool0
 //                      [--frame NAME] [--name ROBOT] [--no-grasp-targets]
+//   … --hold-out K FILE.json: every K-th problem (index K−1, 2K−1, …) goes to FILE.json instead of
+//                             --out (a held-out split for training on the rest; K ≥ 2)
 //
 // Grasp targets. MotionBenchMaker's goals are grasps: the goal configuration closes the gripper
 // around an object (e.g. the cage scene's Cube1), collision-free for the real meshes but touching it
@@ -40,6 +42,7 @@ namespace {
                "usage: fabrics-mbm-import --scene-dir DIR --out FILE.json [--robot %s] [--frame NAME] [--no-grasp-targets]\n"
                "       fabrics-mbm-import --scene-dir DIR --out FILE.json --urdf FILE --base LINK --tip LINK [--frame NAME] [--name ROBOT]\n"
                "                          [--no-grasp-targets]\n"
+               "  --hold-out K FILE.json: every K-th problem (index K-1, 2K-1, ...) goes to FILE.json, the rest to --out\n"
                "  (--urdf: any 6- or 7-DOF chain)\n",
                why.c_str(), fabrics::robot_names("|").c_str());
   std::exit(2);
@@ -116,7 +119,8 @@ fabrics::ProblemSet import(const fabrics::RobotModel<N>& model, const std::strin
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string dir, out, robot = "panda", urdf, base, tip, frame, name;
+  std::string dir, out, robot = "panda", urdf, base, tip, frame, name, held_out;
+  int hold_every = 0;
   bool grasp_targets = true;
   int marked = 0;
   for (int i = 1; i < argc; ++i) {
@@ -134,6 +138,14 @@ int main(int argc, char** argv) {
     else if (k == "--frame") frame = value();
     else if (k == "--name") name = value();
     else if (k == "--no-grasp-targets") grasp_targets = false;
+    else if (k == "--hold-out") {
+      const std::string v = value();
+      char* end = nullptr;
+      const long kk = std::strtol(v.c_str(), &end, 10);
+      if (end == v.c_str() || *end != '\0' || kk < 2) usage("--hold-out K needs an integer K >= 2, not '" + v + "'");
+      hold_every = static_cast<int>(kk);
+      held_out = value();
+    }
     else usage("unknown option '" + k + "'");
   }
   if (dir.empty() || out.empty()) usage("--scene-dir and --out are required");
@@ -148,6 +160,17 @@ int main(int argc, char** argv) {
       if (!entry) usage("--robot must be one of " + fabrics::robot_names() + ", or give --urdf FILE --base LINK --tip LINK");
       const std::string goal_frame = frame.empty() ? entry->goal_frame : frame;
       set = fabrics::with_robot(robot, [&](const auto& m) { return import(m, robot, dir, goal_frame, grasp_targets, marked); });
+    }
+    if (hold_every > 0) {
+      if (held_out == out) usage("--hold-out FILE must differ from --out");
+      fabrics::ProblemSet test;
+      test.robot = set.robot;
+      std::vector<fabrics::Problem> train;
+      for (std::size_t i = 0; i < set.problems.size(); ++i)
+        ((i + 1) % static_cast<std::size_t>(hold_every) == 0 ? test.problems : train).push_back(std::move(set.problems[i]));
+      set.problems = std::move(train);
+      fabrics::save_problem_set(test, held_out);
+      std::printf("fabrics-mbm-import: %zu held-out problems (every %d-th) → %s\n", test.problems.size(), hold_every, held_out.c_str());
     }
     fabrics::save_problem_set(set, out);
     std::printf("fabrics-mbm-import: %zu problems from %s → %s (%d grasp targets marked as allowed contacts of the goal frame's link%s)\n",

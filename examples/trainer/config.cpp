@@ -11,6 +11,7 @@
 #include <thread>
 
 #include <fabrics/io.hpp>
+#include <ppo/actor_critic.hpp>
 #include <fabrics/robots/registry.hpp>
 
 namespace trainer {
@@ -110,7 +111,7 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   try {
     check_keys(j, "", {"robot", "envs", "threads", "total_steps", "seed", "network", "mlp_hidden", "ppo", "env", "mix",
                                "dataset", "pool_size", "eval_problems", "eval_limit", "eval_every", "checkpoint_every",
-                               "curriculum", "curriculum_threshold", "curriculum_max_steps"});
+                               "curriculum", "curriculum_threshold", "curriculum_max_steps", "switch_bias"});
     get(j, "robot", c.robot, "");
     get(j, "envs", c.envs, "");
     get(j, "threads", c.threads, "");
@@ -149,13 +150,15 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
     }
     get(j, "dataset", c.dataset, "");
     get(j, "pool_size", c.pool_size, "");
-    get(j, "eval_problems", c.eval_problems, "");
+    if (j.contains("eval_problems") && j["eval_problems"].is_string()) c.eval_problems = {j["eval_problems"].get<std::string>()};
+    else get(j, "eval_problems", c.eval_problems, "");
     get(j, "eval_limit", c.eval_limit, "");
     get(j, "eval_every", c.eval_every, "");
     get(j, "checkpoint_every", c.checkpoint_every, "");
     get(j, "curriculum", c.curriculum, "");
     get(j, "curriculum_threshold", c.curriculum_threshold, "");
     get(j, "curriculum_max_steps", c.curriculum_max_steps, "");
+    get(j, "switch_bias", c.switch_bias, "");
   } catch (const Error& e) {
     throw Error("'" + source + "': " + e.what());
   }
@@ -165,6 +168,7 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   if (c.threads < 1) fail("field 'threads' must be at least 1");
   if (c.total_steps < 1) fail("field 'total_steps' must be positive");
   if (c.pool_size < 1) fail("field 'pool_size' must be positive");
+  if (!std::isfinite(c.switch_bias)) fail("field 'switch_bias' must be finite");
   if (c.mix.empty()) fail("field 'mix' is empty");
   for (const auto& [family, w] : c.mix) {
     bool known = family == "dataset";
@@ -176,6 +180,24 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   c.ppo.threads = c.threads;
   c.ppo.seed = c.seed;
   return c;
+}
+
+/// Makes \p ac's switch output a constant (see config.hpp).
+void reset_switch_output(ppo::ActorCritic<float>& ac, double bias) {
+  const Eigen::Index A = ac.act_dim();
+  const ppo::TensorInfo *weight = nullptr, *out = nullptr;
+  auto ends_with = [](const std::string& s, const std::string& e) { return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0; };
+  for (const ppo::TensorInfo& t : ac.tensors()) {
+    if (t.name.rfind("actor.", 0) != 0 || t.shape.empty() || t.shape[0] != A) continue;
+    if (ends_with(t.name, ".weight") && t.shape.size() == 2) weight = &t, out = nullptr;
+    else if (ends_with(t.name, ".bias") && t.shape.size() == 1 && weight &&
+             t.name.substr(0, t.name.size() - 5) == weight->name.substr(0, weight->name.size() - 7))
+      out = &t;
+  }
+  if (!out) throw Error("reset_switch_output: the actor has no output layer of " + std::to_string(A) + " actions");
+  const Eigen::Index in = weight->shape[1];
+  ac.params().segment(weight->offset + (A - 1) * in, in).setZero();  // weight [out, in], row-major
+  ac.params()[out->offset + A - 1] = static_cast<float>(bias);
 }
 
 /// Reads a config file (see config_from_json). \throws Error naming the file.

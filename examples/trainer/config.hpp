@@ -20,6 +20,11 @@
 
 #include "fabric_env.hpp"
 
+namespace ppo {
+template <class S>
+class ActorCritic;
+}  // namespace ppo
+
 namespace trainer {
 
 /// Network family (ablation "MLP vs 3D-CNN").
@@ -45,7 +50,9 @@ struct TrainerConfig {
   std::map<std::string, double> mix{{"forest", 1.0}, {"shelves", 1.0}, {"flying", 1.0}};
   std::vector<std::string> dataset;   ///< Problem-set files (e.g. MotionBenchMaker imports) for "dataset".
   int pool_size = 1000;               ///< Problems drawn up front for training.
-  std::string eval_problems;          ///< Held-out problem-set file evaluated every eval_every updates ("" : none).
+  /// Held-out problem-set files evaluated (concatenated, in order) every eval_every updates (none:
+  /// no evaluation). JSON: one file name or an array of them.
+  std::vector<std::string> eval_problems;
   int eval_limit = 100;               ///< Problems of it used per evaluation.
   int eval_every = 20;                ///< Updates between evaluations (0: only at the end).
   int checkpoint_every = 10;          ///< Updates between checkpoints.
@@ -57,7 +64,20 @@ struct TrainerConfig {
   double curriculum_threshold = 12.0;
   /// Stage 2 starts after this many policy steps at the latest (≤ 0: only the threshold decides).
   std::int64_t curriculum_max_steps = 0;
+  /// Switch output at the start of the task (0: off, the networks' own initialisation). When
+  /// nonzero, the actor's switch output is reset to this constant (its weights 0, its bias this)
+  /// when the networks are initialised and again when curriculum stage 2 begins. Above
+  /// EnvConfig::switch_threshold, the deterministic policy then switches at its first step and so
+  /// reproduces pure fabrics exactly; training learns where a detour first pays (issue 24: "never
+  /// worse than the fabric it steers"). Stage 1's hand motion, learned with the switch held off,
+  /// is kept for the episodes in which the policy delays the switch.
+  double switch_bias = 0.0;
 };
+
+/// Makes \p ac's switch output (the last action's mean) the constant \p bias: its row of the
+/// actor's output layer (the last "….weight" and "….bias" tensors with one row per action) becomes
+/// 0 and its bias \p bias. \throws Error when the actor has no such output layer.
+void reset_switch_output(ppo::ActorCritic<float>& ac, double bias);
 
 /// Reads an EnvConfig from \p j over the defaults of \p c. \throws Error naming an unknown or mistyped field.
 void env_from_json(const nlohmann::json& j, EnvConfig& c);

@@ -2,7 +2,7 @@
 // policy that steers the fabric controller (include/fabrics) through FabricEnv.
 //
 //   trainer [--config FILE.json] [--out DIR] [--resume] [--steps N] [--envs N] [--threads N]
-//           [--seed S] [--eval-problems FILE.json] [--quiet] [--mpi]
+//           [--seed S] [--eval-problems FILE.json]... [--quiet] [--mpi]
 //   mpirun -np K trainer …   (data-parallel: K ranks × `envs` environments; built with MPI)
 //
 // Writes into DIR: log.csv (one row per update), curve.svg (success vs steps), checkpoint.safetensors
@@ -43,7 +43,8 @@ namespace {
 using trainer::Error;
 
 struct Args {
-  std::string config, out = "trainer_out", eval_problems;
+  std::string config, out = "trainer_out";
+  std::vector<std::string> eval_problems;
   bool resume = false, quiet = false, mpi = false;
   std::int64_t steps = -1;
   int envs = -1, threads = -1;
@@ -54,7 +55,8 @@ struct Args {
   std::fprintf(stderr,
                "trainer: %s\n"
                "usage: trainer [--config FILE.json] [--out DIR] [--resume] [--steps N] [--envs N] [--threads N]\n"
-               "               [--seed S] [--eval-problems FILE.json] [--quiet] [--mpi]\n"
+               "               [--seed S] [--eval-problems FILE.json]... [--quiet] [--mpi]\n"
+               "  --eval-problems: repeatable; the files are evaluated together and replace the config's eval_problems.\n"
                "  Data-parallel: mpirun -np K trainer … (K ranks × envs environments; --mpi forces MPI on).\n"
                "  Every config field and its default: examples/trainer/config.hpp (README: \"The trainer\").\n",
                why.c_str());
@@ -78,7 +80,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--envs") a.envs = std::atoi(value().c_str());
     else if (k == "--threads") a.threads = std::atoi(value().c_str());
     else if (k == "--seed") a.seed = std::atoll(value().c_str());
-    else if (k == "--eval-problems") a.eval_problems = value();
+    else if (k == "--eval-problems") a.eval_problems.push_back(value());
     else if (k == "--help" || k == "-h") usage("help");
     else usage("unknown option '" + k + "'");
   }
@@ -187,10 +189,10 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
     s.validate(*model);
     for (auto& p : s.problems) dataset.push_back(std::move(p));
   }
-  if (!cfg.eval_problems.empty()) {
-    fabrics::ProblemSet s = fabrics::load_problem_set(cfg.eval_problems);
+  for (const std::string& f : cfg.eval_problems) {
+    fabrics::ProblemSet s = fabrics::load_problem_set(f);
     s.validate(*model);
-    held_out = std::move(s.problems);
+    for (auto& p : s.problems) held_out.push_back(std::move(p));
   }
   const auto t_pool = std::chrono::steady_clock::now();
   auto pool = std::make_shared<const std::vector<fabrics::Problem>>(make_pool(*model, cfg, frame, dataset, cfg.threads));
@@ -206,6 +208,7 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
   const Eigen::Index D = envs[0].obs_dim(), A = envs[0].act_dim();
   ppo::ActorCritic<float> ac(make_actor(cfg.network, cfg.mlp_hidden, cfg.env, D, A), make_critic(cfg.network, cfg.mlp_hidden, cfg.env, D));
   ppo::PPO<FabricEnv<N>> algo(std::move(envs), std::move(ac), cfg.ppo, comm);
+  if (cfg.switch_bias != 0.0) reset_switch_output(algo.model(), cfg.switch_bias);  // a resume overwrites it below
   if (!a.quiet && comm->size() > 1)
     std::fprintf(stderr, "trainer: %d ranks x %d environments (%lld in all)\n", comm->size(), cfg.envs,
                  static_cast<long long>(algo.global_envs()));
@@ -281,6 +284,7 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
                        (cfg.curriculum_max_steps > 0 && u.env_steps >= cfg.curriculum_max_steps))) {
       stage = 2;
       for (auto& e : algo.envs()) e.set_stage(2);
+      if (cfg.switch_bias != 0.0) reset_switch_output(algo.model(), cfg.switch_bias);  // stage 2 starts from pure fabrics
       if (!a.quiet) std::fprintf(stderr, "\ntrainer: curriculum stage 2 at update %lld (%.1f unique cells per episode)\n",
                                  static_cast<long long>(u.update), r.unique_cells);
     }

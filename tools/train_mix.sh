@@ -1,0 +1,91 @@
+#!/usr/bin/env bash
+# Train on a scene mix with held-out splits of every source (issue 24), then evaluate the policy
+# against pure fabrics (ideal tracking, both rows) per source; prints the markdown table and writes
+# it to OUT/results.md.
+#
+#   tools/train_mix.sh CONFIG OUT [--resume] [--eval-only] [--steps N]
+#
+# Sources and their splits (written to build/mix/ROBOT/, the paths the configs name):
+#   - dataset (Panda only, ../shared/data's MotionBenchMaker scenes): each scene's 100 problems
+#     imported with `fabrics-mbm-import --hold-out 3`: 67 train (mbm_SCENE.train.json, the
+#     config's "dataset") and 33 held out (mbm_SCENE.test.json, every third problem);
+#   - procedural families (forest, shelves, flying): the training pool draws them from the config's
+#     seed (derive_seed(seed, 0x900D)); held out are `fabrics-scenes --seed 7`, 100 problems each.
+# The in-training evaluations (the learning curve) use the same held-out files, at most
+# eval_limit problems of them; the final policy is the one reported (no selection by the curve).
+# Needs the release build (cmake --workflow --preset release).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+CONFIG=$1 OUT=$2
+shift 2
+resume=() eval_only=0 steps=()
+while [[ $# -gt 0 ]]; do
+  case $1 in
+    --resume) resume=(--resume) ;;
+    --eval-only) eval_only=1 ;;
+    --steps) steps=(--steps "$2"); shift ;;
+    *) echo "train_mix.sh: unknown option $1" >&2; exit 2 ;;
+  esac
+  shift
+done
+B=build/release
+robot=$(sed -n 's/^ *"robot": *"\([a-z0-9]*\)".*/\1/p' "$CONFIG" | head -1)
+robot=${robot:-panda}
+SETS=build/mix/$robot
+mkdir -p "$SETS" "$OUT"
+tests=()
+MBM=../shared/data/problems/mbm/panda
+if [[ $robot == panda ]]; then
+  if [[ -d $MBM ]]; then
+    for s in bookshelf_small bookshelf_tall bookshelf_thin box cage table_pick; do
+      $B/tools/fabrics-mbm-import --scene-dir "$MBM/${s}_panda" --out "$SETS/mbm_$s.train.json" \
+        --hold-out 3 "$SETS/mbm_$s.test.json" > /dev/null
+      tests+=("mbm_$s")
+    done
+  else
+    echo "train_mix.sh: $MBM not found: the dataset source is skipped (and a config naming its files fails)" >&2
+  fi
+fi
+for f in forest shelves flying; do
+  $B/tools/fabrics-scenes --family "$f" --count 100 --seed 7 --robot "$robot" --out "$SETS/$f.test.json" > /dev/null
+  tests+=("$f")
+done
+evals=()
+for t in "${tests[@]}"; do evals+=(--eval-problems "$SETS/$t.test.json"); done
+if [[ $eval_only == 0 ]]; then
+  $B/examples/trainer --config "$CONFIG" --out "$OUT" "${evals[@]}" "${resume[@]}" "${steps[@]}"
+fi
+for t in "${tests[@]}"; do
+  $B/tools/fabrics-eval --problems "$SETS/$t.test.json" --sim ideal --jobs 2 --quiet --json "$OUT/$t.fabrics.json"
+  $B/tools/fabrics-eval --problems "$SETS/$t.test.json" --sim ideal --jobs 2 --quiet --json "$OUT/$t.policy.json" \
+    --policy "$OUT/policy.safetensors"
+done
+python3 - "$OUT" "${tests[@]}" <<'EOF' | tee "$OUT/results.md"
+import json, sys
+out, tests = sys.argv[1], sys.argv[2:]
+print("| held-out source | problems | fabrics: success / strict / collision | policy + fabrics: success / strict / collision | Δ success |")
+print("|---|---|---|---|---|")
+pct = lambda x: f"{100 * x:.0f} %"
+rows = []
+for t in tests:
+    f = json.load(open(f"{out}/{t}.fabrics.json")); p = json.load(open(f"{out}/{t}.policy.json"))
+    rows.append((t, f, p))
+    print(f"| {t} | {f['problems']} | {pct(f['success_keypoint'])} / {pct(f['success_strict'])} / {pct(f['collision'])} | "
+          f"{pct(p['success_keypoint'])} / {pct(p['success_strict'])} / {pct(p['collision'])} | "
+          f"{100 * (p['success_keypoint'] - f['success_keypoint']):+.0f} |")
+def avg(group, key, which):
+    return sum(r[which][key] for r in group) / len(group)
+groups = [("mean over held-out sets", rows)]
+mbm = [r for r in rows if r[0].startswith("mbm_")]
+if mbm:
+    # Sources as the issue counts them: the dataset (its scenes pooled) and each procedural family.
+    pooled = lambda key, w: sum(r[w][key] * r[w]["problems"] for r in mbm) / sum(r[w]["problems"] for r in mbm)
+    srcs = [("dataset", {k: pooled(k, 1) for k in ("success_keypoint", "success_strict", "collision")},
+             {k: pooled(k, 2) for k in ("success_keypoint", "success_strict", "collision")})]
+    srcs += [(r[0], r[1], r[2]) for r in rows if not r[0].startswith("mbm_")]
+    groups.append(("mean over sources (dataset pooled, families)", srcs))
+for name, g in groups:
+    print(f"| **{name}** | | {pct(avg(g, 'success_keypoint', 1))} / {pct(avg(g, 'success_strict', 1))} / {pct(avg(g, 'collision', 1))} | "
+          f"{pct(avg(g, 'success_keypoint', 2))} / {pct(avg(g, 'success_strict', 2))} / {pct(avg(g, 'collision', 2))} | "
+          f"{100 * (avg(g, 'success_keypoint', 2) - avg(g, 'success_keypoint', 1)):+.0f} |")
+EOF
