@@ -281,8 +281,14 @@ TEST_CASE("trainer env: a collision terminates the episode; bad actions are refu
 
 TEST_CASE("trainer env: switch on from the first step is pure fabrics (evaluate_problem)", "[trainer]") {
   const fabrics::Problem p = fabrics::family_problem(*panda(), "shelves", "panda_hand", 5, 0, "shelves-0");
+  REQUIRE(p.goal.configuration.size() == 7);  // the goal approach's configuration is part of pure fabrics' set-up
   EnvConfig c = small_config();
-  c.fabric.joint.geometry_gain = 0.0;  // the switch turns the joint attractor off; pure fabrics without it
+  SECTION("the thesis's switch: the joint attractor off; pure fabrics without it") {
+    c.fabric.joint.geometry_gain = 0.0;
+  }
+  SECTION("switch_to_pure_fabrics: the default fabric, joint attractor and approach configuration included") {
+    c.switch_to_pure_fabrics = true;
+  }
   FabricEnv<7> env(panda(), c);
   env.set_stage(2);
   env.reset_to(p);
@@ -307,7 +313,7 @@ TEST_CASE("trainer env: switch on from the first step is pure fabrics (evaluate_
 TEST_CASE("trainer: reset_switch_output makes the switch a constant above the threshold; the policy is pure fabrics", "[trainer]") {
   const fabrics::Problem p = fabrics::family_problem(*panda(), "shelves", "panda_hand", 5, 0, "shelves-0");
   EnvConfig c = small_config();
-  c.fabric.joint.geometry_gain = 0.0;  // as above: pure fabrics without the joint attractor
+  c.switch_to_pure_fabrics = true;  // pure fabrics with the default fabric after the switch
   c.switch_threshold = 0.5;
   FabricEnv<7> env(panda(), c);
   const Eigen::Index D = env.obs_dim(), A = env.act_dim();
@@ -451,6 +457,9 @@ TEST_CASE("trainer: a short training run checkpoints, resumes and exports a poli
   again.update(4);  // and trains on
   // The exported policy acts through fabrics-eval's path.
   const trainer::PolicyInfo info = trainer::load_policy_info(pol + ".json");
+  // The keypoint box (observed and measured) is the robot's, as in training: the file does not hold it.
+  CHECK(info.env.keypoints.half_extents == fabrics::KeypointBox::for_robot("panda").half_extents);
+  CHECK(info.env.keypoints.center == fabrics::KeypointBox::for_robot("panda").center);
   const auto res = trainer::evaluate_policy<7>(model, info, pol, problems, 2, 2);
   REQUIRE(res.size() == 2);
   for (const auto& r : res) {

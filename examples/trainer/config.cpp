@@ -55,7 +55,7 @@ nlohmann::json grid_to_json(const Grid& g) {
 /// Reads an EnvConfig from \p j over the defaults of \p cfg. \throws Error naming an unknown or mistyped field.
 void env_from_json(const nlohmann::json& j, EnvConfig& c) {
     check_keys(j, "env", {"policy_rate", "control_rate", "episode_time", "dynamics", "translation_scale", "rotation_scale",
-                                "joint_action", "switch_threshold", "switch_deadline", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
+                                "joint_action", "switch_threshold", "switch_deadline", "switch_to_pure_fabrics", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
                                 "success_reward", "dense_reward", "dense_weight", "intrinsic_reward", "intrinsic_weight",
                                 "intrinsic_offset", "intrinsic_decay", "collision_penalty"});
   get(j, "policy_rate", c.policy_rate, "env");
@@ -67,6 +67,7 @@ void env_from_json(const nlohmann::json& j, EnvConfig& c) {
   get(j, "joint_action", c.joint_action, "env");
   get(j, "switch_threshold", c.switch_threshold, "env");
   get(j, "switch_deadline", c.switch_deadline, "env");
+  get(j, "switch_to_pure_fabrics", c.switch_to_pure_fabrics, "env");
   if (j.contains("bps")) grid_from_json(j["bps"], c.bps, "env.bps");
   get(j, "bps_cap", c.bps_cap, "env");
   get(j, "exploration_map", c.exploration_map, "env");
@@ -88,7 +89,7 @@ nlohmann::json env_to_json(const EnvConfig& c) {
           {"episode_time", c.episode_time},     {"dynamics", c.dynamics},
           {"translation_scale", c.translation_scale}, {"rotation_scale", c.rotation_scale},
           {"joint_action", c.joint_action},     {"switch_threshold", c.switch_threshold},
-          {"switch_deadline", c.switch_deadline},
+          {"switch_deadline", c.switch_deadline},       {"switch_to_pure_fabrics", c.switch_to_pure_fabrics},
           {"bps", grid_to_json(c.bps)},
           {"bps_cap", c.bps_cap},               {"exploration_map", c.exploration_map},
           {"explore", grid_to_json(c.explore)}, {"success_threshold", c.success_threshold},
@@ -251,6 +252,7 @@ PolicyInfo load_policy_info(const std::string& path) {
     p.network = net == "cnn" ? NetworkKind::kCnn : NetworkKind::kMlp;
     p.mlp_hidden = j.at("mlp_hidden").get<std::vector<Eigen::Index>>();
     env_from_json(j.at("env"), p.env);
+    p.env.keypoints = fabrics::KeypointBox::for_robot(p.robot);  // as the trainer set it (not in the file: the robot's)
     return p;
   } catch (const std::exception& e) {
     throw Error("'" + path + "': " + e.what());

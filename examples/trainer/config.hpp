@@ -109,7 +109,8 @@ struct PolicyInfo {
 
 /// Writes \p info to \p path atomically.
 void save_policy_info(const std::string& path, const PolicyInfo& info);
-/// Reads `<policy>.json`. \throws Error naming the file and field.
+/// Reads `<policy>.json`; the environment's keypoint box is the robot's (KeypointBox::for_robot, as the
+/// trainer sets it; the file does not hold it). \throws Error naming the file and field.
 PolicyInfo load_policy_info(const std::string& path);
 
 /// Rolls \p policy out on \p problem in \p env: one deterministic action per policy step until the

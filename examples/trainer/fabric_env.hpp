@@ -138,6 +138,12 @@ struct EnvConfig {
   /// the thesis). A trained Gaussian policy may leave switching to its exploration noise; its
   /// deterministic mean then never switches, and a deadline leaves the fabric time to converge.
   double switch_deadline = 1.0;
+  /// After the switch the fabric is pure fabrics' as fabrics-eval runs it (fabrics::evaluate_problem):
+  /// the goal, the problem's goal.configuration for the goal approach (set_approach_configuration)
+  /// and the joint attractor toward q_neutral at the fabric's own gains (FabricParams::joint). A
+  /// policy that switches at its first step then *is* pure fabrics. false (the thesis): the goal
+  /// alone, the joint attractor off.
+  bool switch_to_pure_fabrics = false;
   // --- observations (Table 3.2) ---
   Grid bps{};                       ///< Static BPS grid (16³, thesis).
   double bps_cap = 1.0;             ///< Longest BPS vector / dynamic-BPS distance passed in (m).
@@ -290,6 +296,8 @@ class FabricEnv {
   fabrics::Vec<N> q_robot_ = fabrics::Vec<N>::Zero(), qdd_prev_ = fabrics::Vec<N>::Zero();
   Eigen::Isometry3d goal_ = Eigen::Isometry3d::Identity();
   std::array<Eigen::Vector3d, 8> goal_kp_{};
+  bool has_goal_q_ = false;                      // the problem gives goal.configuration
+  fabrics::Vec<N> goal_q_ = fabrics::Vec<N>::Zero();
   Eigen::Vector3d ee_position_ = Eigen::Vector3d::Zero(), p_prev_ = Eigen::Vector3d::Zero();
   int frame_ = 0, spheres_ = 0, ticks_per_action_ = 30, max_actions_ = 40, actions_ = 0, stage_ = 2;
   bool moving_ = false, switch_on_ = false, ever_success_ = false, in_episode_ = false, first_tick_ = true;

@@ -53,6 +53,8 @@ typename FabricEnv<N>::Obs FabricEnv<N>::reset_to(const fabrics::Problem& proble
   frame_ = model_->frame_index(problem.goal.frame);
   goal_ = problem.goal.X_BG;
   goal_kp_ = cfg_.keypoints.corners(goal_);
+  has_goal_q_ = static_cast<int>(problem.goal.configuration.size()) == N;
+  if (has_goal_q_) goal_q_ = Eigen::Map<const fabrics::Vec<N>>(problem.goal.configuration.data());
   fabric_.set_world(world_.get());
   fabric_.set_goal(goal_, frame_);
   fabric_.set_joint_target(model_->q_neutral);
@@ -141,7 +143,13 @@ void FabricEnv<N>::apply_action(const Eigen::VectorXd& a) {
   if (stage_ == 2 && want && !switch_on_) {
     switch_on_ = true;
     fabric_.set_goal(goal_, frame_);
-    fabric_.set_joint_attractor_gains(0.0, 0.0);
+    if (cfg_.switch_to_pure_fabrics) {  // pure fabrics from here on (fabrics::evaluate_problem's set-up)
+      if (has_goal_q_) fabric_.set_approach_configuration(goal_q_);
+      fabric_.set_joint_target(model_->q_neutral);
+      fabric_.set_joint_attractor_gains(cfg_.fabric.joint.geometry_gain, cfg_.fabric.joint.forcing_gain);
+    } else {
+      fabric_.set_joint_attractor_gains(0.0, 0.0);
+    }
   }
   if (switch_on_) return;
   const Eigen::Isometry3d X = fabrics::frame_pose(*model_, current_kin(), frame_);
