@@ -3,7 +3,10 @@
 # against pure fabrics (ideal tracking, both rows) per source; prints the markdown table and writes
 # it to OUT/results.md.
 #
-#   tools/train_mix.sh CONFIG OUT [--resume] [--eval-only] [--steps N]
+#   tools/train_mix.sh CONFIG OUT [--resume] [--steps N] [--eval-only] [--policy FILE.safetensors]
+#
+# --eval-only evaluates OUT/policy.safetensors without training; --policy evaluates another export
+# (e.g. the committed examples/trainer/results/panda_mix/policy.safetensors) and implies --eval-only.
 #
 # Sources and their splits (written to build/mix/ROBOT/, the paths the configs name):
 #   - dataset (Panda only, ../shared/data's MotionBenchMaker scenes): each scene's 100 problems
@@ -18,17 +21,19 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 CONFIG=$1 OUT=$2
 shift 2
-resume=() eval_only=0 steps=()
+resume=() eval_only=0 steps=() policy=
 while [[ $# -gt 0 ]]; do
   case $1 in
     --resume) resume=(--resume) ;;
     --eval-only) eval_only=1 ;;
     --steps) steps=(--steps "$2"); shift ;;
+    --policy) policy=$2 eval_only=1; shift ;;
     *) echo "train_mix.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
 done
 B=build/release
+policy=${policy:-$OUT/policy.safetensors}
 robot=$(sed -n 's/^ *"robot": *"\([a-z0-9]*\)".*/\1/p' "$CONFIG" | head -1)
 robot=${robot:-panda}
 SETS=build/mix/$robot
@@ -58,7 +63,7 @@ fi
 for t in "${tests[@]}"; do
   $B/tools/fabrics-eval --problems "$SETS/$t.test.json" --sim ideal --jobs 2 --quiet --json "$OUT/$t.fabrics.json"
   $B/tools/fabrics-eval --problems "$SETS/$t.test.json" --sim ideal --jobs 2 --quiet --json "$OUT/$t.policy.json" \
-    --policy "$OUT/policy.safetensors"
+    --policy "$policy"
 done
 python3 - "$OUT" "${tests[@]}" <<'EOF' | tee "$OUT/results.md"
 import json, sys
