@@ -185,20 +185,16 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
 
 /// Makes \p ac's switch output a constant (see config.hpp).
 void reset_switch_output(ppo::ActorCritic<float>& ac, double bias) {
+  // The actor's output layer is its last Linear: its last two tensors, weight [A, in] (row-major) and
+  // bias [A]; the actor's offsets are ac.params()'s (it comes first).
   const Eigen::Index A = ac.act_dim();
-  const ppo::TensorInfo *weight = nullptr, *out = nullptr;
-  auto ends_with = [](const std::string& s, const std::string& e) { return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0; };
-  for (const ppo::TensorInfo& t : ac.tensors()) {
-    if (t.name.rfind("actor.", 0) != 0 || t.shape.empty() || t.shape[0] != A) continue;
-    if (ends_with(t.name, ".weight") && t.shape.size() == 2) weight = &t, out = nullptr;
-    else if (ends_with(t.name, ".bias") && t.shape.size() == 1 && weight &&
-             t.name.substr(0, t.name.size() - 5) == weight->name.substr(0, weight->name.size() - 7))
-      out = &t;
-  }
-  if (!out) throw Error("reset_switch_output: the actor has no output layer of " + std::to_string(A) + " actions");
-  const Eigen::Index in = weight->shape[1];
-  ac.params().segment(weight->offset + (A - 1) * in, in).setZero();  // weight [out, in], row-major
-  ac.params()[out->offset + A - 1] = static_cast<float>(bias);
+  const std::vector<ppo::TensorInfo>& t = ac.actor().tensors();
+  const std::size_t n = t.size();
+  if (n < 2 || t[n - 2].shape.size() != 2 || t[n - 2].shape[0] != A || t[n - 1].shape != std::vector<Eigen::Index>{A})
+    throw Error("reset_switch_output: the actor has no output layer of " + std::to_string(A) + " actions");
+  const Eigen::Index in = t[n - 2].shape[1];
+  ac.params().segment(t[n - 2].offset + (A - 1) * in, in).setZero();
+  ac.params()[t[n - 1].offset + A - 1] = static_cast<float>(bias);
 }
 
 /// Reads a config file (see config_from_json). \throws Error naming the file.

@@ -75,8 +75,8 @@ struct TrainerConfig {
 };
 
 /// Makes \p ac's switch output (the last action's mean) the constant \p bias: its row of the
-/// actor's output layer (the last "….weight" and "….bias" tensors with one row per action) becomes
-/// 0 and its bias \p bias. \throws Error when the actor has no such output layer.
+/// actor's output layer (the actor's last two tensors, a weight with one row per action and its
+/// bias) becomes 0 and its bias \p bias. \throws Error when the actor ends in no such layer.
 void reset_switch_output(ppo::ActorCritic<float>& ac, double bias);
 
 /// Reads an EnvConfig from \p j over the defaults of \p c. \throws Error naming an unknown or mistyped field.

@@ -283,6 +283,9 @@ class FabricEnv {
   void update_bps_if_moving();
 
   void build_observation();
+  // The fabric as fabrics::evaluate_problem sets it up (pure fabrics): the goal, the approach
+  // configuration where the problem has one, the joint attractor toward q_neutral at its gains.
+  void set_pure_fabrics();
 
   std::shared_ptr<const fabrics::RobotModel<N>> model_;
   EnvConfig cfg_;

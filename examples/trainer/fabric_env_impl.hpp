@@ -56,9 +56,7 @@ typename FabricEnv<N>::Obs FabricEnv<N>::reset_to(const fabrics::Problem& proble
   has_goal_q_ = static_cast<int>(problem.goal.configuration.size()) == N;
   if (has_goal_q_) goal_q_ = Eigen::Map<const fabrics::Vec<N>>(problem.goal.configuration.data());
   fabric_.set_world(world_.get());
-  fabric_.set_goal(goal_, frame_);
-  fabric_.set_joint_target(model_->q_neutral);
-  fabric_.set_joint_attractor_gains(cfg_.fabric.joint.geometry_gain, cfg_.fabric.joint.forcing_gain);
+  set_pure_fabrics();
   state_ = {};
   state_.q = Eigen::Map<const fabrics::Vec<N>>(problem.start.data());
   q_robot_ = state_.q;
@@ -138,16 +136,22 @@ void FabricEnv<N>::finish_episode() {
 }
 
 template <int N>
+void FabricEnv<N>::set_pure_fabrics() {
+  fabric_.set_goal(goal_, frame_);  // resets the approach configuration
+  if (has_goal_q_) fabric_.set_approach_configuration(goal_q_);
+  fabric_.set_joint_target(model_->q_neutral);
+  fabric_.set_joint_attractor_gains(cfg_.fabric.joint.geometry_gain, cfg_.fabric.joint.forcing_gain);
+}
+
+template <int N>
 void FabricEnv<N>::apply_action(const Eigen::VectorXd& a) {
   const bool want = a[act_dim() - 1] > cfg_.switch_threshold || actions_ >= cfg_.switch_deadline * max_actions_;
   if (stage_ == 2 && want && !switch_on_) {
     switch_on_ = true;
-    fabric_.set_goal(goal_, frame_);
-    if (cfg_.switch_to_pure_fabrics) {  // pure fabrics from here on (fabrics::evaluate_problem's set-up)
-      if (has_goal_q_) fabric_.set_approach_configuration(goal_q_);
-      fabric_.set_joint_target(model_->q_neutral);
-      fabric_.set_joint_attractor_gains(cfg_.fabric.joint.geometry_gain, cfg_.fabric.joint.forcing_gain);
-    } else {
+    if (cfg_.switch_to_pure_fabrics) {
+      set_pure_fabrics();
+    } else {  // the thesis: the goal, the joint attractor off
+      fabric_.set_goal(goal_, frame_);
       fabric_.set_joint_attractor_gains(0.0, 0.0);
     }
   }
