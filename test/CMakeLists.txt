@@ -228,8 +228,8 @@ if(FABRICS_BUILD_EXAMPLES AND NOT FABRICS_SANITIZE)  # the trainer CLI, its --re
   if(TARGET fabrics::ppo_mpi AND MPIEXEC_EXECUTABLE)  # mpirun -np 2 trainer ≡ trainer with twice the envs
     list(JOIN FABRICS_MPIEXEC_FLAGS " " mpi_flags)
     add_test(NAME tools.trainer_mpi
-             COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DWORK=${CMAKE_CURRENT_BINARY_DIR}
-                     "-DMPIRUN=${MPIEXEC_EXECUTABLE} ${mpi_flags} ${MPIEXEC_NUMPROC_FLAG} 2"
+             COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DSCENES=$<TARGET_FILE:fabrics-scenes>
+                     -DWORK=${CMAKE_CURRENT_BINARY_DIR} "-DMPIRUN=${MPIEXEC_EXECUTABLE} ${mpi_flags} ${MPIEXEC_NUMPROC_FLAG} 2"
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/trainer_mpi.cmake)
     set_tests_properties(tools.trainer_mpi PROPERTIES TIMEOUT 300 ENVIRONMENT "OMPI_MCA_btl_vader_single_copy_mechanism=none;ASAN_OPTIONS=detect_leaks=0")
   endif()

@@ -414,6 +414,26 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   CHECK(trainer::env_to_json(back) == trainer::env_to_json(e));
 }
 
+TEST_CASE("trainer: the 3D-CNN on grids too coarse for its kernels is refused naming the config fields", "[trainer]") {
+  // BPS head k4 s2, k3 s2, k2 s1: 12³ is the smallest grid it fits; exploration head k4 s2, k3 s2,
+  // k3 s1: 16³. The sizes just below are refused, naming the field, for the actor and the critic.
+  auto build = [](Eigen::Index bps, Eigen::Index map) {
+    EnvConfig c;
+    c.bps.resolution = bps;
+    c.explore.resolution = map;
+    const Eigen::Index D = 3 * bps * bps * bps + map * map * map + 40;
+    return std::make_pair(trainer::make_actor(trainer::NetworkKind::kCnn, {}, c, D, 7), trainer::make_critic(trainer::NetworkKind::kCnn, {}, c, D));
+  };
+  CHECK_NOTHROW(build(12, 16));
+  CHECK_THROWS_WITH(build(11, 16), Catch::Contains("env.bps.resolution 11") && Catch::Contains("network \"cnn\""));
+  CHECK_THROWS_WITH(build(12, 15), Catch::Contains("env.explore.resolution 15"));
+  EnvConfig no_map;
+  no_map.bps.resolution = 8;
+  no_map.exploration_map = false;
+  CHECK_THROWS_WITH(trainer::make_critic(trainer::NetworkKind::kCnn, {}, no_map, 3 * 512 + 40),
+                    Catch::Contains("env.bps.resolution 8") && !Catch::Contains("env.explore"));
+}
+
 TEST_CASE("trainer: a short training run checkpoints, resumes and exports a policy that acts", "[trainer][smoke]") {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / "fabrics_trainer_smoke";

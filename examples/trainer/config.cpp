@@ -212,16 +212,30 @@ ppo::ThesisInputs thesis_inputs(const EnvConfig& c, Eigen::Index obs_dim) {
   return in;
 }
 
+namespace {
+// The thesis's 3D-CNN on the configured grids; a grid too coarse for its kernels is refused naming
+// the config fields (the thesis's grids, 16³ and 20³, fit).
+std::unique_ptr<ppo::Layer<float>> thesis_cnn(const EnvConfig& c, Eigen::Index obs_dim, Eigen::Index out, double gain) {
+  try {
+    return ppo::thesis_network<float>(thesis_inputs(c, obs_dim), out, gain);
+  } catch (const std::exception& e) {
+    throw Error("network \"cnn\": the thesis's 3D-CNN does not fit env.bps.resolution " + std::to_string(c.bps.resolution) +
+                (c.exploration_map ? " and env.explore.resolution " + std::to_string(c.explore.resolution) : std::string()) +
+                " (" + e.what() + "); the thesis uses 16 and 20, the smallest that fit are 12 and 16");
+  }
+}
+}  // namespace
+
 /// The actor network (outputs the action mean) for observation width \p obs_dim.
 std::unique_ptr<ppo::Layer<float>> make_actor(NetworkKind kind, const std::vector<Eigen::Index>& hidden, const EnvConfig& c,
                                                      Eigen::Index obs_dim, Eigen::Index act_dim) {
-  if (kind == NetworkKind::kCnn) return ppo::thesis_network<float>(thesis_inputs(c, obs_dim), act_dim, 0.01);
+  if (kind == NetworkKind::kCnn) return thesis_cnn(c, obs_dim, act_dim, 0.01);
   return ppo::mlp<float>(obs_dim, hidden, act_dim, ppo::Activation::kELU, 0.01);
 }
 /// The critic network (outputs the value).
 std::unique_ptr<ppo::Layer<float>> make_critic(NetworkKind kind, const std::vector<Eigen::Index>& hidden, const EnvConfig& c,
                                                       Eigen::Index obs_dim) {
-  if (kind == NetworkKind::kCnn) return ppo::thesis_network<float>(thesis_inputs(c, obs_dim), 1, 1.0);
+  if (kind == NetworkKind::kCnn) return thesis_cnn(c, obs_dim, 1, 1.0);
   return ppo::mlp<float>(obs_dim, hidden, 1, ppo::Activation::kELU, 1.0);
 }
 

@@ -11,14 +11,16 @@
 //
 // Under an MPI launcher (detected from its environment variables, or forced with --mpi) every rank
 // runs its own `envs` environments and PPO merges gradients and statistics over ranks (ppo/mpi.hpp);
-// rank 0 alone prints progress, evaluates and writes files. All ranks draw the same training pool;
-// environments are numbered globally, so rank r's episodes differ from every other rank's.
+// rank 0 alone prints progress and writes files; all ranks share the held-out evaluation. All ranks
+// draw the same training pool; environments are numbered globally, so rank r's episodes differ from
+// every other rank's.
 #include <sys/stat.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -248,13 +250,38 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
     if (root)
       fabrics::write_file_atomic(state_path, nlohmann::json{{"stage", stage}, {"seconds", seconds}, {"update", algo.updates()}}.dump() + "\n");
   };
+  // The held-out evaluation is shared by all ranks: rank r rolls out problems r, r + K, r + 2K, … of
+  // the first eval_limit (interleaved, so the sources' costs spread evenly) and the success and
+  // collision counts are summed, so K ranks report exactly what one process would, K times sooner.
+  // The policy file's bytes reach the other ranks by broadcast (no shared file system needed); each
+  // writes them to its own file in --out and removes it after the rollouts.
+  const int eval_count = cfg.eval_limit >= 0 ? std::min<int>(cfg.eval_limit, static_cast<int>(held_out.size()))
+                                             : static_cast<int>(held_out.size());
   auto evaluate = [&](Row& r) {
-    if (held_out.empty() || !root) return;
+    if (eval_count == 0) return;
     export_policy();
-    const auto res = evaluate_policy<N>(model, info, policy_path, held_out, cfg.eval_limit, cfg.threads);
-    const fabrics::EvalSummary s = fabrics::summarize(res);
-    r.eval_success = s.success_keypoint;
-    r.eval_collision = s.collision;
+    const int K = comm->size(), rank = comm->rank();
+    std::string path = policy_path;
+    if (K > 1) {
+      std::string bytes = root ? read_text(policy_path) : std::string();
+      std::uint64_t len = bytes.size();
+      comm->broadcast(&len, sizeof len, 0);
+      bytes.resize(len);
+      comm->broadcast(bytes.data(), len, 0);
+      if (!root) {
+        path = a.out + "/.eval_policy.rank" + std::to_string(rank) + ".safetensors";
+        fabrics::write_file_atomic(path, bytes);
+      }
+    }
+    std::vector<fabrics::Problem> share;
+    for (int i = rank; i < eval_count; i += K) share.push_back(held_out[static_cast<std::size_t>(i)]);
+    const auto res = evaluate_policy<N>(model, info, path, share, -1, cfg.threads);
+    if (!root) std::remove(path.c_str());
+    double x[2] = {0, 0};
+    for (const fabrics::ProblemResult& p : res) x[0] += p.success_keypoint, x[1] += (p.collision_world || p.collision_self);
+    if (K > 1) comm->allreduce_sum(x, 2);
+    r.eval_success = x[0] / eval_count;
+    r.eval_collision = x[1] / eval_count;
   };
 
   const std::int64_t per_update = static_cast<std::int64_t>(algo.global_envs()) * cfg.ppo.horizon;
