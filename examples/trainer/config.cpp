@@ -221,7 +221,7 @@ std::unique_ptr<ppo::Layer<float>> thesis_cnn(const EnvConfig& c, Eigen::Index o
   } catch (const std::exception& e) {
     throw Error("network \"cnn\": the thesis's 3D-CNN does not fit env.bps.resolution " + std::to_string(c.bps.resolution) +
                 (c.exploration_map ? " and env.explore.resolution " + std::to_string(c.explore.resolution) : std::string()) +
-                " (" + e.what() + "); the thesis uses 16 and 20, the smallest that fit are 12 and 16");
+                " (" + e.what() + "); the thesis uses 16 and 20");
   }
 }
 }  // namespace

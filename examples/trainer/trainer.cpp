@@ -277,8 +277,9 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
     for (int i = rank; i < eval_count; i += K) share.push_back(held_out[static_cast<std::size_t>(i)]);
     const auto res = evaluate_policy<N>(model, info, path, share, -1, cfg.threads);
     if (!root) std::remove(path.c_str());
-    double x[2] = {0, 0};
-    for (const fabrics::ProblemResult& p : res) x[0] += p.success_keypoint, x[1] += (p.collision_world || p.collision_self);
+    const fabrics::EvalSummary s = fabrics::summarize(res);  // the share's rates, as counts below
+    const double n = static_cast<double>(s.problems);
+    double x[2] = {std::round(s.success_keypoint * n), std::round(s.collision * n)};
     if (K > 1) comm->allreduce_sum(x, 2);
     r.eval_success = x[0] / eval_count;
     r.eval_collision = x[1] / eval_count;
