@@ -109,22 +109,42 @@ BENCHMARK(BM_UR5eStep)->Arg(0)->Arg(10)->ArgName("obstacles");
 // part 3 + the second line (the (Mₑ + αI) limiter, the joint box, the clearance guard's gather and
 // projections; BM_PandaLimiter has the limiter alone). The step without the energy check
 // (BM_PandaStepEnergyCheck/obstacles:10/energy_check:0) minus part 3 is the diagnostics and integration.
-void BM_PandaStepParts(benchmark::State& st) {
-  static const RobotModel<7> panda = robots::panda();
+/// The Panda's five components among 10 boxes with the benchmarks' goal, and the replayed states.
+struct PandaComponents {
+  const RobotModel<7>& panda;
   const World w = boxes(10, 11);
-  FabricController<7> fabric(panda);
-  const std::vector<FabricState<7>> states = rollout(fabric, panda, w);
+  const std::vector<FabricState<7>> states;
   const FabricParams p;
-  TickKinematics<7> tick(panda);
-  tick.set_world(&w);
-  EeAttractor<7> ee(panda, p.ee);
-  JointAttractor<7> joint(panda, p.joint);
-  ObstacleRepulsion<7> obstacles(panda, p.obstacle);
-  obstacles.reserve(w);
-  SelfRepulsion<7> self(panda, p.self);
-  LimitRepulsion<7> limits(panda, p.limits);
-  ee.set_goal(bench_goal(panda), panda.tip_frame);
-  obstacles.set_goal_pose(bench_goal(panda), panda.tip_frame);  // the goal approach, as FabricController::set_goal
+  TickKinematics<7> tick{panda};
+  EeAttractor<7> ee{panda, p.ee};
+  JointAttractor<7> joint{panda, p.joint};
+  ObstacleRepulsion<7> obstacles{panda, p.obstacle};
+  SelfRepulsion<7> self{panda, p.self};
+  LimitRepulsion<7> limits{panda, p.limits};
+  explicit PandaComponents(const RobotModel<7>& model) : panda(model), states(replay(model, w)) {
+    tick.set_world(&w);
+    obstacles.reserve(w);
+    ee.set_goal(bench_goal(panda), panda.tip_frame);
+    obstacles.set_goal_pose(bench_goal(panda), panda.tip_frame);  // the goal approach, as FabricController::set_goal
+  }
+  static std::vector<FabricState<7>> replay(const RobotModel<7>& model, const World& world) {
+    FabricController<7> fabric(model);
+    return rollout(fabric, model, world);
+  }
+};
+
+void BM_PandaStepParts(benchmark::State& st) {
+  static const RobotModel<7> model = robots::panda();
+  PandaComponents c(model);
+  const RobotModel<7>& panda = c.panda;
+  const std::vector<FabricState<7>>& states = c.states;
+  const FabricParams& p = c.p;
+  TickKinematics<7>& tick = c.tick;
+  EeAttractor<7>& ee = c.ee;
+  JointAttractor<7>& joint = c.joint;
+  ObstacleRepulsion<7>& obstacles = c.obstacles;
+  SelfRepulsion<7>& self = c.self;
+  LimitRepulsion<7>& limits = c.limits;
   const auto tree = damp(force(energize(ee.geometry() + joint.geometry() + obstacles.geometry() + self.geometry() + limits.geometry()),
                                ee.forcing() + joint.forcing() + obstacles.forcing() + self.forcing() + limits.forcing()),
                          MetricDamping{p.control.damping, p.control.metric_damping});
@@ -169,6 +189,33 @@ void BM_PandaStepParts(benchmark::State& st) {
   if (part >= 3) st.counters["guarded"] = benchmark::Counter(guarded, benchmark::Counter::kAvgIterations);
 }
 BENCHMARK(BM_PandaStepParts)->Arg(0)->Arg(1)->Arg(2)->Arg(3)->ArgName("part");
+
+// Part 1 of BM_PandaStepParts component by component (same scene, states and goal): the kinematics
+// pass plus one component's update — 0 the attractors (end-effector and joint), 1 the obstacle
+// pairs (with the goal approach), 2 the self pairs, 3 the joint limits. Subtract part 0 of
+// BM_PandaStepParts (the same run) for the component alone.
+void BM_PandaComponentUpdate(benchmark::State& st) {
+  static const RobotModel<7> model = robots::panda();
+  PandaComponents c(model);
+  const int component = static_cast<int>(st.range(0));
+  size_t i = 0;
+  for (auto _ : st) {
+    const FabricState<7>& s = c.states[i];
+    c.tick.update(s.q, s.qd);
+    switch (component) {
+      case 0:
+        c.ee.update(c.tick);
+        c.joint.update(c.tick);
+        break;
+      case 1: c.obstacles.update(c.tick); break;
+      case 2: c.self.update(c.tick); break;
+      default: c.limits.update(c.tick); break;
+    }
+    benchmark::DoNotOptimize(c.tick.kin.sphere_centers.data());
+    if (++i == c.states.size()) i = 0;
+  }
+}
+BENCHMARK(BM_PandaComponentUpdate)->DenseRange(0, 3)->ArgName("component");
 
 // The batched barrier kernels alone (core/pair_batch.hpp): the barrier term with its pullback
 // (range 0) and the forcing copy (range 1) over 560 pairs spread over the barrier's range, two in

@@ -6,6 +6,7 @@
 
 #include <fabrics/components/repulsion.hpp>
 #include <fabrics/control/guard.hpp>
+#include <fabrics/robots/robots.hpp>
 
 #include <catch2/catch.hpp>
 
@@ -180,4 +181,49 @@ TEST_CASE("the guard's packet screen never drops a pair its exact test keeps", "
   }
   CHECK(gathered > 500);  // the batches put many pairs near contact
   CHECK(boundary > 500);
+}
+
+TEST_CASE("the batches' stored rows: whole padded packets, padding lanes 0, equal to the plain projections",
+          "[components][batch]") {
+  // PairBatch stores its rows row-major, padded to whole packets (PairBatch<N>::padded lanes); the
+  // built-in repulsions write them whole from the tick's by-sphere Jacobians. The padding must stay
+  // exactly 0 (the pullbacks and the guard read whole packets), and the by-sphere Jacobians must be
+  // the sphere Jacobians of the kinematics pass.
+  const RobotModel<7> panda = robots::panda();
+  Rng rng(1907);
+  World w;
+  for (int i = 0; i < 6; ++i)
+    w.add(Obstacle::box(Eigen::Vector3d(0.1, 0.2, 0.3), Eigen::Isometry3d(Eigen::Translation3d(uniform(rng, 0.2, 0.7), uniform(rng, -0.5, 0.5),
+                                                                                            uniform(rng, 0.1, 0.9)))));
+  TickKinematics<7> tick(panda);
+  tick.set_world(&w);
+  ObstacleRepulsion<7> obstacles(panda, ObstacleRepulsionParams{});
+  obstacles.reserve(w);
+  SelfRepulsion<7> self(panda, SelfRepulsionParams{});
+  LimitRepulsion<7> limits(panda, LimitRepulsionParams{});
+  STATIC_REQUIRE(PairBatch<7>::padded == 8);
+  STATIC_REQUIRE(PairBatch<6>::padded == 8);
+  int rows = 0;
+  double worst_projection = 0;
+  for (int t = 0; t < 30; ++t) {
+    tick.update(panda.configuration_at(random_mat<7, 1>(rng, 0.0, 1.0)), random_mat<7, 1>(rng, -2, 2));
+    for (int s = 0; s < static_cast<int>(panda.spheres.size()); ++s) {
+      const Eigen::Vector3d n = random_mat<3, 1>(rng, -1, 1);
+      Eigen::Matrix<double, 1, 7> plain;
+      tick.project(n, s, plain);
+      const PairBatch<7>::PaddedRow packed = tick.project_padded(n.x(), n.y(), n.z(), s);
+      worst_projection = std::max(worst_projection, (packed.head<7>() - plain).norm());
+      REQUIRE(packed[7] == 0.0);
+    }
+    obstacles.update(tick);
+    self.update(tick);
+    limits.update(tick);
+    for (const PairBatch<7>* b : {&obstacles.pairs(), &self.pairs(), &limits.pairs()})
+      for (int k = 0; k < b->size(); ++k, ++rows) {
+        REQUIRE(b->padded_row(k)[7] == 0.0);
+        REQUIRE(b->padded_row(k).head<7>() == b->row(k));
+      }
+  }
+  CHECK(worst_projection < 1e-15);
+  CHECK(rows > 1000);  // the batches were full: obstacle, self and limit pairs
 }

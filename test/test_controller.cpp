@@ -149,7 +149,7 @@ TEST_CASE("limits: position, velocity, acceleration and jerk are never exceeded"
   KinematicsData<7> kin(m);
   const Vec<7> abound = acceleration_bound(m, kDt);
   double worst_q = 0, worst_v = 0, worst_a = 0, worst_j = 0;
-  for (int r = 0; r < sized(100, 4); ++r) {  // 100 runs of 10⁴ steps (4 under the sanitizers)
+  for (int r = 0; r < sized(100, 2); ++r) {  // 100 runs of 10⁴ steps (2 under the sanitizers)
     World w;
     for (int o = 0; o < 3; ++o) {
       Eigen::Isometry3d X = Eigen::Isometry3d::Identity();

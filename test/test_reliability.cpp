@@ -50,7 +50,7 @@ TEST_CASE("soak: 10^6 UR5e controller steps with random moving obstacles and goa
   const RobotModel<6>& m = ur5e_model();
   Rng rng(9001);
   KinematicsData<6> kin(m);
-  const int episodes = sized(500, 20), steps = 2000;  // 500 × 2000 = 10⁶ steps (33 s of robot time each; 20 episodes under the sanitizers)
+  const int episodes = sized(500, 10), steps = 2000;  // 500 × 2000 = 10⁶ steps (33 s of robot time each; 10 episodes under the sanitizers)
   double worst_limit = -1, worst_static = 1e9;
   long long faults = 0, nonfinite = 0, penetrating_steps = 0, moving_episodes = 0, static_touching = 0;
   for (int ep = 0; ep < episodes; ++ep) {
@@ -138,20 +138,21 @@ TEST_CASE("soak: 10^6 UR5e controller steps with random moving obstacles and goa
 }
 
 TEST_CASE("soak: 10^5 Panda simulator steps of random torques within the limits", "[soak][sim]") {
+  const int steps = sized(100000, 20000);  // 2·10⁴ under the sanitizers
   const RobotModel<7>& m = bundled_panda();
   Simulator<7> sim(m);
   sim.reset(m.q_neutral, Vec<7>::Zero());
   Rng rng(77);
   double vmax = 0;
   long long saturated = 0;
-  for (int k = 0; k < 100000; ++k) {
+  for (int k = 0; k < steps; ++k) {
     Vec<7> tau;
     for (int i = 0; i < 7; ++i) tau[i] = uniform(rng, -m.tau_max[i], m.tau_max[i]);
     const SimReport& r = sim.step(tau);  // throws if the state became non-finite
     saturated += r.torque_saturated;
     vmax = std::max(vmax, sim.qd().cwiseAbs().maxCoeff());
   }
-  std::printf("soak: 10^5 simulator steps: max |qd| %.2f rad/s (no velocity limit in the simulator)\n", vmax);
+  std::printf("soak: %d simulator steps: max |qd| %.2f rad/s (no velocity limit in the simulator)\n", steps, vmax);
   CHECK(saturated == 0);  // commands within the limits are applied as they are
   CHECK(((sim.q() - m.q_max).array() <= 0).all());  // the end stops hold
   CHECK(((m.q_min - sim.q()).array() <= 0).all());

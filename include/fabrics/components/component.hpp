@@ -47,6 +47,7 @@ class TickKinematics {
   /// Buffers for \p model (referenced; must outlive this object).
   explicit TickKinematics(const RobotModel<N>& model) : kin(model), model_(&model) {
     sphere_vel_.setZero(static_cast<Eigen::Index>(model.spheres.size()), 3);
+    sphere_jp_.setZero(kPadded, 3 * static_cast<Eigen::Index>(model.spheres.size()));
     for (int k = -1; k < N; ++k) {  // link bounding spheres in link frames: centroid + farthest surface
       Eigen::Vector3d c = Eigen::Vector3d::Zero();
       int n = 0;
@@ -71,6 +72,13 @@ class TickKinematics {
     sphere_kinematics(*model_, kin);
     sphere_jdot_qdot(*model_, kin);
     for (int c = 0; c < 3; ++c) sphere_vel_.col(c).noalias() = kin.sphere_J[c] * qd;
+    const int S = static_cast<int>(sphere_vel_.rows());
+    double* out = sphere_jp_.data();  // by sphere: sphere s's ∂c/∂q along x, y, z are columns 3s, 3s + 1, 3s + 2
+    for (int c = 0; c < 3; ++c) {
+      const double* in = kin.sphere_J[c].data();  // S × N, column-major
+      for (int j = 0; j < N; ++j)
+        for (int s = 0; s < S; ++s) out[(3 * s + c) * kPadded + j] = in[j * S + s];
+    }
     link_center_world_[0] = link_center_[0];
     for (int k = 0; k < N; ++k) link_center_world_[k + 1] = kin.X_BL[k] * link_center_[k + 1];
   }
@@ -93,6 +101,16 @@ class TickKinematics {
   [[nodiscard]] const Eigen::Matrix<double, Eigen::Dynamic, 3>& sphere_velocities() const { return sphere_vel_; }
   /// J̇_s q̇ of sphere \p s's centre (m/s²).
   [[nodiscard]] Eigen::Vector3d sphere_accel(int s) const { return kin.sphere_jdot_qdot.row(s).transpose(); }
+  /// Sphere \p s's centre Jacobian by sphere: three contiguous columns ∂c_x/∂q, ∂c_y/∂q, ∂c_z/∂q of
+  /// PairBatch<N>::padded entries each (the lanes from N on are 0), so a row nᵀJ_s is three packet
+  /// loads and multiply-adds.
+  [[nodiscard]] const double* sphere_jacobian_by_sphere(int s) const { return sphere_jp_.data() + 3 * kPadded * static_cast<Eigen::Index>(s); }
+  /// nᵀ J_s of sphere \p s along (\p nx, \p ny, \p nz), padded (PairBatch<N>::PaddedRow; lanes N… are 0).
+  [[nodiscard]] typename PairBatch<N>::PaddedRow project_padded(double nx, double ny, double nz, int s) const {
+    using Row = typename PairBatch<N>::PaddedRow;
+    const double* J = sphere_jacobian_by_sphere(s);
+    return nx * Eigen::Map<const Row>(J) + ny * Eigen::Map<const Row>(J + kPadded) + nz * Eigen::Map<const Row>(J + 2 * kPadded);
+  }
   /// nᵀ J_s: the Jacobian of sphere \p s's centre along the unit vector \p n, written into \p row.
   template <class Row>
   void project(const Eigen::Vector3d& n, int s, Row&& row) const {
@@ -117,7 +135,9 @@ class TickKinematics {
   std::array<Eigen::Vector3d, N + 1> link_center_;        // in link frames
   std::array<Eigen::Vector3d, N + 1> link_center_world_;  // this tick, base frame
   std::array<double, N + 1> link_radius_;
+  static constexpr int kPadded = PairBatch<N>::padded;
   Eigen::Matrix<double, Eigen::Dynamic, 3> sphere_vel_;
+  Eigen::Matrix<double, kPadded, Eigen::Dynamic> sphere_jp_;  // sphere_jacobian_by_sphere
 };
 
 /// What the repulsion components saw in a tick (the controller's diagnostics).

@@ -80,6 +80,44 @@ void guard_screen(const PairBatch<N>& batch, const double* capacity, const doubl
     store(flag + i, ep::pand(ep::pandnot(movable, far), one));
   });
 }
+
+/// Each row's capacity Σⱼ|Jⱼ| bound ⱼ and squared norm ‖J‖² over \p batch, in joint order: L rows
+/// at a time (L the packet's lanes), their packets transposed in registers so the sums run down
+/// the lanes without a horizontal reduction; the remaining rows one by one.
+template <int N>
+void row_capacities(const PairBatch<N>& batch, const Vec<N>& bound, double* capacity, double* n2) {
+  constexpr int P = PairBatch<N>::padded, L = kDoubleLanes;
+  const double* rows = batch.row_data();
+  const int n = batch.size();
+  int k = 0;
+  if constexpr (L > 1 && P % L == 0) {
+    using Pk = DoublePacket;
+    for (; k + L <= n; k += L) {
+      Pk cap = ep::pzero(Pk{}), sq = ep::pzero(Pk{});
+      for (int g = 0; g < P / L; ++g) {
+        ep::PacketBlock<Pk, L> tile;
+        for (int r = 0; r < L; ++r) tile.packet[r] = ep::ploadu<Pk>(rows + static_cast<std::ptrdiff_t>(k + r) * P + g * L);
+        ep::ptranspose(tile);  // tile.packet[j]: lane g·L + j of the L rows
+        for (int j = 0; j < L && g * L + j < N; ++j) {
+          cap = ep::padd(cap, ep::pmul(ep::pabs(tile.packet[j]), ep::pset1<Pk>(bound[g * L + j])));
+          sq = ep::padd(sq, ep::pmul(tile.packet[j], tile.packet[j]));
+        }
+      }
+      ep::pstoreu(capacity + k, cap);
+      ep::pstoreu(n2 + k, sq);
+    }
+  }
+  for (; k < n; ++k) {
+    const double* r = rows + static_cast<std::ptrdiff_t>(k) * P;
+    double cap = 0, sq = 0;
+    for (int j = 0; j < N; ++j) {
+      cap += std::abs(r[j]) * bound[j];
+      sq += r[j] * r[j];
+    }
+    capacity[k] = cap;
+    n2[k] = sq;
+  }
+}
 FABRICS_SIMD_END
 
 /// Pair \p k of \p batch as a guard constraint, if it could not stop p.margin clear (see
@@ -105,7 +143,7 @@ void guard_gather_one(ClearanceGuardData<N>& data, const PairBatch<N>& batch, in
 /// p.brake_fraction · Σⱼ|Jⱼ| \p bound ⱼ from their present rate (pairs no joint can move are
 /// skipped): each becomes J q̈ ≥ −brake_limit(x − margin, −ẋ) − J̇q̇. Approaching pairs are gathered
 /// first, then the others (the projections visit them in that order). Every row's capacity and
-/// ‖J‖² come from column passes over the batch (its contiguous joint columns), and the cheap
+/// ‖J‖² come from one pass over the batch's rows (internal::row_capacities), and the cheap
 /// rejection from one packet pass (internal::guard_screen), in the batch's scratch arrays, which
 /// are free between evaluations.
 template <int N>
@@ -115,13 +153,7 @@ void guard_gather(ClearanceGuardData<N>& data, const PairBatch<N>& batch, double
   auto s = batch.scratch();
   auto capacity = s.s0.head(n);
   auto n2 = s.s1.head(n);
-  const auto J = batch.J();
-  capacity = J.col(0).array().abs() * bound[0];
-  n2 = J.col(0).array().square();
-  for (int j = 1; j < N; ++j) {
-    capacity += J.col(j).array().abs() * bound[j];
-    n2 += J.col(j).array().square();
-  }
+  internal::row_capacities(batch, bound, capacity.data(), n2.data());
   auto flag = s.s2.head(n);  // the cheap rejection on packets first; the exact test decides the flagged pairs
   internal::guard_screen(batch, capacity.data(), n2.data(), dt, p, flag.data());
   for (int pass = 0; pass < 2; ++pass)

@@ -1,7 +1,9 @@
 /// \file
 /// PairBatch<N>: a structure-of-arrays batch of scalar distance task states — distances x, rates
-/// ẋ, curvature terms J̇q̇ in contiguous arrays and the Jacobian rows as one (pairs × N) matrix A —
-/// and the barrier terms evaluated over the whole batch at once.
+/// ẋ, curvature terms J̇q̇ in contiguous arrays and the Jacobian rows as one (pairs × N) matrix A,
+/// stored row-major with each row padded to whole packets (PairBatch::padded lanes, the extra ones
+/// 0), so a component writes a pair's row and the pullbacks read it as packets — and the barrier
+/// terms evaluated over the whole batch at once.
 ///
 /// `pull(batch, Term<BarrierGeometry, BarrierEnergy>)` and `pull(batch, BarrierPotential)` are one
 /// node each: the barrier scalars are array expressions over the batch (Eigen's vectorised exp and
@@ -40,8 +42,14 @@ class PairBatch : public SoaBatchTag {
  public:
   /// Dimension of each element's task space.
   static constexpr int dim = 1;
-  /// The Jacobian rows, column-major so each joint's column is contiguous over the pairs.
-  using Rows = Eigen::Matrix<double, Eigen::Dynamic, N>;
+  /// Lanes of a stored row: N rounded up to a multiple of 4, so that a row is whole packets on
+  /// every instruction set (SSE2: 2 lanes, AVX: 4, AVX-512: 8). Lanes N… of a row hold 0.
+  static constexpr int padded = (N + 3) / 4 * 4;
+  /// The stored Jacobian rows: row-major, padded, so a pair's row is one contiguous run of packets
+  /// (written and read whole). J(), row() and rows() show their first N columns.
+  using Rows = Eigen::Matrix<double, Eigen::Dynamic, padded, Eigen::RowMajor>;
+  /// One stored row (padded).
+  using PaddedRow = Eigen::Matrix<double, 1, padded>;
 
   /// Empty batch with room for \p capacity pairs.
   explicit PairBatch(int capacity = 0) { reserve(capacity); }
@@ -61,9 +69,8 @@ class PairBatch : public SoaBatchTag {
     slope_.resize(capacity);
     bend_.resize(capacity);
     keep_.resize(capacity);
-    J_.resize(capacity, N);
+    J_.setZero(capacity, padded);  // the padding lanes stay 0
     for (auto* s : {&s0_, &s1_, &s2_, &s3_}) s->resize(capacity);
-    W_.resize(capacity, N);
     x_.head(n) = x0;
     xd_.head(n) = xd0;
     jdq_.head(n) = c0;
@@ -88,6 +95,7 @@ class PairBatch : public SoaBatchTag {
     bend_[size_] = relief.bend;
     keep_[size_] = relief.keep;
     if (xd < 0) approach_end_ = size_ + 1;
+    if constexpr (padded > N) J_.row(size_).template tail<padded - N>().setZero();
     return size_++;
   }
   /// Appends \p m pairs at once: pair k's distance, rate and J̇q̇ are x[idx[k]], xd[idx[k]] and
@@ -121,6 +129,7 @@ class PairBatch : public SoaBatchTag {
       keep_.segment(begin, m).setConstant(std::numeric_limits<double>::infinity());
     }
     if (last >= 0) approach_end_ = begin + last + 1;
+    if constexpr (padded > N) J_.middleRows(begin, m).template rightCols<padded - N>().setZero();
     size_ += m;
     return begin;
   }
@@ -161,14 +170,20 @@ class PairBatch : public SoaBatchTag {
   [[nodiscard]] auto relief_slopes() const { return slope_.head(size_); }
   /// The reliefs' guard clearances (PairRelief::keep; +∞ where none).
   [[nodiscard]] auto relief_keeps() const { return keep_.head(size_); }
-  /// The (size() × N) Jacobian rows.
-  [[nodiscard]] auto J() const { return J_.topRows(size_); }
+  /// The (size() × N) Jacobian rows (a view of the stored rows: row-major, each row contiguous).
+  [[nodiscard]] auto J() const { return Eigen::Block<const Rows, Eigen::Dynamic, N>(J_, 0, 0, size_, N); }
   /// Row k of the Jacobian, writable.
-  [[nodiscard]] auto row(int k) { return J_.row(k); }
-  /// Rows [\p begin, \p begin + \p n) of the Jacobian, writable (each joint's column contiguous).
-  [[nodiscard]] auto rows(int begin, int n) { return J_.middleRows(begin, n); }
+  [[nodiscard]] auto row(int k) { return J_.row(k).template head<N>(); }
+  /// Rows [\p begin, \p begin + \p n) of the Jacobian, writable (row-major).
+  [[nodiscard]] auto rows(int begin, int n) { return Eigen::Block<Rows, Eigen::Dynamic, N>(J_, begin, 0, n, N); }
+  /// Rows [\p begin, \p begin + \p n) as stored, padded lanes included (they must stay 0), writable.
+  [[nodiscard]] auto padded_rows(int begin, int n) { return J_.middleRows(begin, n); }
+  /// Row k as stored, padded (lanes N… are 0).
+  [[nodiscard]] auto padded_row(int k) const { return J_.row(k); }
+  /// The stored rows: row k's `padded` lanes start at row_data() + k·padded.
+  [[nodiscard]] const double* row_data() const { return J_.data(); }
   /// Row k of the Jacobian.
-  [[nodiscard]] auto row(int k) const { return J_.row(k); }
+  [[nodiscard]] auto row(int k) const { return J_.row(k).template head<N>(); }
   /// Distance of pair k.
   [[nodiscard]] double x(int k) const { return x_[k]; }
   /// Rate of pair k.
@@ -185,13 +200,14 @@ class PairBatch : public SoaBatchTag {
   void evaluate(const Ctx& /*ctx*/, int k, TaskState<1, N>& out) const {
     out.x[0] = x_[k];
     out.xd[0] = xd_[k];
-    out.J = J_.row(k);
+    out.J = J_.row(k).template head<N>();
     out.Jdot_qdot[0] = jdq_[k];
   }
 
   /// Adds Aᵀ diag(w) A, Aᵀ a and Aᵀ b (w, a, b: arrays over the batch) into M, va and vb.
-  /// The metric is accumulated as N(N+1)/2 column dot products (the columns are contiguous; a
-  /// blocked GEMM was slower at these sizes).
+  /// Row by row over whole packets: the metric as rank-1 updates wᵢ aᵢ aᵢᵀ of its lower triangle
+  /// (mirrored once at the end, so M stays exactly symmetric), two accumulators each so that
+  /// consecutive rows do not wait on one another.
   template <class WArr, class AArr, class BArr>
   void pull_back(const WArr& w, const AArr& a, const BArr& b, Mat<N, N>& M, Vec<N>& va, Vec<N>& vb) const {
     pull_back(size_, w, a, b, M, va, vb);
@@ -199,17 +215,47 @@ class PairBatch : public SoaBatchTag {
   /// The same over the first \p n rows (w, a, b: arrays of n entries).
   template <class WArr, class AArr, class BArr>
   void pull_back(int n, const WArr& w, const AArr& a, const BArr& b, Mat<N, N>& M, Vec<N>& va, Vec<N>& vb) const {
-    auto W = W_.topRows(n);
-    W.noalias() = w.matrix().asDiagonal() * J_.topRows(n);
+    using P = Eigen::Matrix<double, padded, 1>;
+    Eigen::Matrix<double, padded, N> acc0 = Eigen::Matrix<double, padded, N>::Zero(), acc1 = acc0;
+    P a0 = P::Zero(), a1 = P::Zero(), b0 = P::Zero(), b1 = P::Zero();
+    const double* rows = J_.data();
+    auto one = [&](int k, Eigen::Matrix<double, padded, N>& acc, P& sa, P& sb) {
+      const Eigen::Map<const P, Eigen::Unaligned> r(rows + static_cast<std::ptrdiff_t>(k) * padded);
+      const P t = w[k] * r;
+      for (int j = 0; j < N; ++j) acc.col(j) += r[j] * t;
+      sa += a[k] * r;
+      sb += b[k] * r;
+    };
+    int k = 0;
+    for (; k + 1 < n; k += 2) {
+      one(k, acc0, a0, b0);
+      one(k + 1, acc1, a1, b1);
+    }
+    if (k < n) one(k, acc0, a0, b0);
+    acc0 += acc1;
     for (int j = 0; j < N; ++j) {
-      for (int k = 0; k <= j; ++k) {
-        const double s = J_.col(j).head(n).dot(W.col(k));
-        M(j, k) += s;
-        if (k != j) M(k, j) += s;
+      M(j, j) += acc0(j, j);
+      for (int i = j + 1; i < N; ++i) {
+        M(i, j) += acc0(i, j);
+        M(j, i) += acc0(i, j);
       }
     }
-    va.noalias() += J_.topRows(n).transpose() * a.matrix();
-    vb.noalias() += J_.topRows(n).transpose() * b.matrix();
+    va += (a0 + a1).template head<N>();
+    vb += (b0 + b1).template head<N>();
+  }
+  /// Adds Aᵀ d (d: an array over the first \p n rows) into \p v.
+  template <class DArr>
+  void pull_back(int n, const DArr& d, Vec<N>& v) const {
+    using P = Eigen::Matrix<double, padded, 1>;
+    P s0 = P::Zero(), s1 = P::Zero();
+    const double* rows = J_.data();
+    int k = 0;
+    for (; k + 1 < n; k += 2) {
+      s0 += d[k] * Eigen::Map<const P, Eigen::Unaligned>(rows + static_cast<std::ptrdiff_t>(k) * padded);
+      s1 += d[k + 1] * Eigen::Map<const P, Eigen::Unaligned>(rows + static_cast<std::ptrdiff_t>(k + 1) * padded);
+    }
+    if (k < n) s0 += d[k] * Eigen::Map<const P, Eigen::Unaligned>(rows + static_cast<std::ptrdiff_t>(k) * padded);
+    v += (s0 + s1).template head<N>();
   }
 
   /// Scratch arrays of the batched evaluation (one term at a time uses them).
@@ -224,7 +270,6 @@ class PairBatch : public SoaBatchTag {
   Eigen::ArrayXd x_, xd_, jdq_, offset_, slope_, bend_, keep_;
   Rows J_;
   mutable Eigen::ArrayXd s0_, s1_, s2_, s3_;
-  mutable Rows W_;
 };
 
 /// The barrier term of distance-space repulsion: geometry −ẋ²ψ′(x) with the directional energy.
@@ -447,7 +492,7 @@ class PullBarrierBatchPotentialExpr : public PotentialExpr<PullBarrierBatchPoten
     if (n == 0) return;
     auto s = b.scratch();
     ws.psi += internal::barrier_potential_scalars(pot_.params(), pot_.cutoff_value(), n, b.x().data(), s.s0.data());
-    ws.dpsi.noalias() += b.J().transpose() * s.s0.head(n).matrix();
+    b.pull_back(n, s.s0, ws.dpsi);
   }
 
  private:
