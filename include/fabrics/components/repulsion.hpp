@@ -16,35 +16,31 @@ namespace fabrics {
 
 namespace internal {
 FABRICS_SIMD_BEGIN  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
-/// The self pairs' scalars of sphere a against \p n consecutive spheres b (one row of a link pair's
-/// block): \p a holds a's centre, velocity and J̇q̇ (a[0..8]) and radius a[9]; \p b holds the first
-/// b's centre, velocity and J̇q̇ columns (b[0..8], each contiguous over the spheres) and radii b[9];
-/// \p absent is 0 for the block's pairs and +∞ where the model has no such pair. Writes the unit
-/// normals (c_a − c_b)/ρ, distances x = ρ − r_a − r_b (+∞ where the centres coincide: no
-/// direction, no term; +∞ for absent pairs), rates ẋ and J̇q̇ = nᵀ(J̇q̇_a − J̇q̇_b) + (‖Δv‖² − ẋ²)/ρ;
-/// returns the least ρ − r_a − r_b of the present pairs.
-inline double self_row_scalars(int n, const double* a, const std::array<const double*, 10>& b, const double* absent, double* nx,
-                               double* ny, double* nz, double* x, double* xd, double* jdq) {
+/// The self pairs' scalars over \p n pairs in range, from gathered differences a − b of the two
+/// spheres: centres g[0..2], velocities g[3..5], J̇q̇ g[6..8], radius sums g[9] and squared centre
+/// distances g[10]. Writes the unit normals (a − b)/ρ, distances x = ρ − r_a − r_b (+∞ where the
+/// centres coincide: no direction, no term), rates ẋ and J̇q̇ = nᵀ(J̇q̇_a − J̇q̇_b) + (‖Δv‖² − ẋ²)/ρ;
+/// returns the least ρ − r_a − r_b.
+inline double self_pair_scalars(int n, const std::array<Eigen::ArrayXd, 11>& g, double* nx, double* ny, double* nz, double* x,
+                                double* xd, double* jdq) {
   double best = std::numeric_limits<double>::infinity();
   for_lanes(n, [&](int i, auto tag) {
     using L = decltype(tag);
-    auto diff = [&](int c) { return ep::psub(ep::pset1<L>(a[c]), load<L>(b[c] + i)); };
-    const L dx = diff(0), dy = diff(1), dz = diff(2);
-    const L rho = ep::psqrt(ep::padd(ep::padd(ep::pmul(dx, dx), ep::pmul(dy, dy)), ep::pmul(dz, dz)));
-    const L rr = ep::padd(ep::pset1<L>(a[9]), load<L>(b[9] + i)), off = load<L>(absent + i);
+    auto in = [&](int a) { return load<L>(g[a].data() + i); };
+    const L rho = ep::psqrt(in(10)), rr = in(9);
     const L apart = ep::pcmp_le(ep::pset1<L>(1e-9), rho);
     const L inv = ep::pand(apart, ep::pdiv(ep::pset1<L>(1.0), rho));
-    const L ux = ep::pmul(dx, inv), uy = ep::pmul(dy, inv), uz = ep::pmul(dz, inv);
-    const L vx = diff(3), vy = diff(4), vz = diff(5);
+    const L ux = ep::pmul(in(0), inv), uy = ep::pmul(in(1), inv), uz = ep::pmul(in(2), inv);
+    const L vx = in(3), vy = in(4), vz = in(5);
     const L rate = ep::padd(ep::padd(ep::pmul(ux, vx), ep::pmul(uy, vy)), ep::pmul(uz, vz));
     const L v2 = ep::padd(ep::padd(ep::pmul(vx, vx), ep::pmul(vy, vy)), ep::pmul(vz, vz));
-    const L na = ep::padd(ep::padd(ep::pmul(ux, diff(6)), ep::pmul(uy, diff(7))), ep::pmul(uz, diff(8)));
+    const L na = ep::padd(ep::padd(ep::pmul(ux, in(6)), ep::pmul(uy, in(7))), ep::pmul(uz, in(8)));
     const L xk = ep::psub(rho, rr);
-    best = std::min(best, lanes_min(ep::padd(xk, off)));
+    best = std::min(best, lanes_min(xk));
     store(nx + i, ux);
     store(ny + i, uy);
     store(nz + i, uz);
-    store(x + i, ep::padd(ep::pselect(apart, xk, ep::pset1<L>(std::numeric_limits<double>::infinity())), off));
+    store(x + i, ep::pselect(apart, xk, ep::pset1<L>(std::numeric_limits<double>::infinity())));
     store(xd + i, rate);
     store(jdq + i, ep::padd(na, ep::pmul(ep::psub(v2, ep::pmul(rate, rate)), inv)));
   });
@@ -663,9 +659,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
 };
 
 /// Repulsion between the model's self-collision sphere pairs (RobotModel::self_pairs): x = ‖c_a − c_b‖
-/// − r_a − r_b, screened by the links' bounding spheres. A link pair that passes is evaluated as the
-/// dense block it nearly is (the lower link's spheres × the higher link's, in the model's order of
-/// pairs; entries that are not pairs of the model are masked off), over contiguous sphere arrays.
+/// − r_a − r_b, screened by the links' bounding spheres, rejected before the square root.
 template <int N>
 class SelfRepulsion : public BarrierPairs<N> {
   using Base = BarrierPairs<N>;
@@ -674,87 +668,107 @@ class SelfRepulsion : public BarrierPairs<N> {
   using Params = SelfRepulsionParams;  ///< its parameters
   static constexpr bool tick_only = true;  ///< update() reads only the tick and its own members
 
-  /// \throws Error on a bad parameter, or if the model's spheres are not sorted by link.
+  /// \throws Error on a bad parameter.
   SelfRepulsion(const RobotModel<N>& model, const Params& p)
       : Base(p, "SelfRepulsionParams", static_cast<int>(model.self_pairs.size())) {
-    const int S = static_cast<int>(model.spheres.size());
-    std::array<int, N + 2> first, count;  // each link's spheres (index k + 1 for link k; −1 is the base)
-    first.fill(S);
-    count.fill(0);
-    for (int s = 0; s < S; ++s) {
-      const int k = model.spheres[s].link + 1;
-      if (s > 0 && model.spheres[s].link < model.spheres[s - 1].link)
-        throw Error("SelfRepulsion: the model's spheres must be sorted by link (sphere " + std::to_string(s) + ")");
-      first[k] = std::min(first[k], s);
-      ++count[k];
+    std::vector<std::pair<int, int>> sorted = model.self_pairs;  // grouped by link pair
+    auto key = [&](const std::pair<int, int>& q) {
+      const int a = model.spheres[q.first].link, b = model.spheres[q.second].link;
+      return std::make_pair(std::min(a, b), std::max(a, b));
+    };
+    std::stable_sort(sorted.begin(), sorted.end(), [&](const auto& x, const auto& y) { return key(x) < key(y); });
+    for (size_t i = 0; i < sorted.size(); ++i) {
+      if (i == 0 || key(sorted[i]) != key(sorted[i - 1]))
+        groups_.push_back(Group{key(sorted[i]).first, key(sorted[i]).second, static_cast<int>(i), static_cast<int>(i)});
+      groups_.back().end = static_cast<int>(i) + 1;
     }
-    // one block per link pair with self pairs: the lower link's spheres × the higher link's, in
-    // the model's order of pairs (sorted, a before b), the block's other entries absent
-    std::vector<std::pair<int, int>> pairs;
-    for (auto [a, b] : model.self_pairs) {
-      if (model.spheres[a].link > model.spheres[b].link || (model.spheres[a].link == model.spheres[b].link && a > b)) std::swap(a, b);
-      pairs.emplace_back(a, b);
+    const int P = static_cast<int>(sorted.size());
+    for (Eigen::ArrayXd* v : {&nx_, &ny_, &nz_, &x_, &xd_, &jdq_}) v->resize(P);
+    for (Eigen::ArrayXd& v : g_) v.resize(P);
+    for (std::vector<int>* v : {&far_, &joint_lo_, &joint_hi_}) v->resize(static_cast<size_t>(P));
+    far_sign_.resize(static_cast<size_t>(P));
+    a_.resize(P);
+    b_.resize(P);
+    in_.resize(P);
+    rr_.resize(P);
+    d2_.resize(P);
+    for (int i = 0; i < P; ++i) {
+      a_[i] = sorted[i].first;
+      b_[i] = sorted[i].second;
+      rr_[i] = model.spheres[a_[i]].radius + model.spheres[b_[i]].radius;
+      // joints j ≤ the nearer link move both spheres rigidly; nearer < j ≤ farther move the farther's
+      const int la = model.spheres[a_[i]].link, lb = model.spheres[b_[i]].link;
+      far_[i] = la >= lb ? a_[i] : b_[i];
+      far_sign_[i] = la >= lb ? 1.0 : -1.0;
+      joint_lo_[i] = std::min(la, lb) + 1;
+      joint_hi_[i] = std::max(la, lb);
     }
-    auto key = [&](const std::pair<int, int>& q) { return std::make_pair(model.spheres[q.first].link, model.spheres[q.second].link); };
-    std::stable_sort(pairs.begin(), pairs.end(), [&](const auto& x, const auto& y) { return key(x) < key(y) || (key(x) == key(y) && x < y); });
-    int offset = 0;
-    for (size_t i = 0; i < pairs.size(); ++i) {
-      if (i > 0 && key(pairs[i]) == key(pairs[i - 1])) continue;
-      const auto [la, lb] = key(pairs[i]);
-      Block g{la, lb, first[la + 1], count[la + 1], first[lb + 1], count[lb + 1], offset};
-      offset += g.na * g.nb;
-      blocks_.push_back(g);
-    }
-    absent_.setConstant(offset, std::numeric_limits<double>::infinity());
-    far_.resize(static_cast<size_t>(offset));
-    for (const Block& g : blocks_)
-      for (int i = 0; i < g.na; ++i)
-        for (int j = 0; j < g.nb; ++j) far_[static_cast<size_t>(g.offset + i * g.nb + j)] = g.b0 + j;
-    for (const auto& [a, b] : pairs)
-      for (const Block& g : blocks_)
-        if (key({a, b}) == std::make_pair(g.link_a, g.link_b)) absent_[g.offset + (a - g.a0) * g.nb + (b - g.b0)] = 0.0;
-    int widest = 0;
-    for (const Block& g : blocks_) widest = std::max(widest, g.na * g.nb);
-    for (Eigen::ArrayXd* v : {&nx_, &ny_, &nz_, &x_, &xd_, &jdq_}) v->resize(widest);
-    radius_.resize(S);
-    for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
     for (int l = 0; l <= N; ++l)
       for (int j = 0; j < PairBatch<N>::padded; ++j) from_joint_[l][j] = j >= l && j < N ? 1.0 : 0.0;
-    this->reserve_pairs(std::max(widest, static_cast<int>(model.self_pairs.size())));
     if (p.approaching_first) this->partition_approaching_first();
   }
 
-  /// This tick's self pairs: per link pair that passes the bounding-sphere screen, its block of
-  /// sphere pairs (the lower link's spheres × the higher link's) in one branch-free pass over
-  /// contiguous sphere arrays (distance, normal, rate, J̇q̇), then add_all keeps those in range.
+  /// This tick's self pairs: per link pair that passes the bounding-sphere screen, the squared centre
+  /// distances of all its pairs in one pass and the pairs in range gathered (no branch); then one
+  /// branch-free pass over every pair in range (distance, normal, rate, J̇q̇) and add_all.
   void update(const TickKinematics<N>& tick) {
     this->clear();
     double best = std::numeric_limits<double>::infinity();
     const double act = this->activation();
     const auto& C = tick.kin.sphere_centers;
-    const auto& V = tick.sphere_velocities();
-    const auto& Acc = tick.kin.sphere_jdot_qdot;
-    for (const Block& g : blocks_) {
+    const double* cx = C.col(0).data();
+    const double* cy = C.col(1).data();
+    const double* cz = C.col(2).data();
+    int m = 0;  // pairs in range, over every group
+    for (const Group& g : groups_) {
       const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
       if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
-      const std::array<const double*, 10> b{C.col(0).data() + g.b0,   C.col(1).data() + g.b0,   C.col(2).data() + g.b0,
-                                            V.col(0).data() + g.b0,   V.col(1).data() + g.b0,   V.col(2).data() + g.b0,
-                                            Acc.col(0).data() + g.b0, Acc.col(1).data() + g.b0, Acc.col(2).data() + g.b0,
-                                            radius_.data() + g.b0};
-      for (int i = 0; i < g.na; ++i) {
-        const int s = g.a0 + i, o = i * g.nb;
-        const double a[10] = {C(s, 0), C(s, 1), C(s, 2), V(s, 0), V(s, 1), V(s, 2), Acc(s, 0), Acc(s, 1), Acc(s, 2), radius_[s]};
-        best = std::min(best, internal::self_row_scalars(g.nb, a, b, absent_.data() + g.offset + o, nx_.data() + o, ny_.data() + o,
-                                                         nz_.data() + o, x_.data() + o, xd_.data() + o, jdq_.data() + o));
+      const int begin = g.begin, end = g.end;
+      const int* __restrict pa = a_.data();
+      const int* __restrict pb = b_.data();
+      const double* __restrict rr = rr_.data();
+      double* __restrict d2s = d2_.data();
+      int* __restrict in = in_.data();
+      for (int i = begin; i < end; ++i) {
+        const int a = pa[i], c = pb[i];
+        const double dx = cx[a] - cx[c], dy = cy[a] - cy[c], dz = cz[a] - cz[c];
+        const double d2 = dx * dx + dy * dy + dz * dz, lim = rr[i] + act;
+        d2s[i] = d2;
+        in[m] = i;
+        m += d2 < lim * lim;
       }
-      // rows nᵀ(J_a − J_b) = −nᵀJ_b over the joints after the lower link (those up to it move both
-      // spheres rigidly: that column is exactly 0; J_a is 0 beyond the lower link)
-      const int* far = far_.data() + g.offset;
-      const auto& mask = from_joint_[g.link_a + 1];
-      this->add_all(g.na * g.nb, x_.data(), xd_.data(), jdq_.data(), [&](const int* idx, int count, auto&& rows) {
-        for (int k = 0; k < count; ++k) {
-          const int c = idx[k];
-          rows.row(k) = tick.project_padded(-nx_[c], -ny_[c], -nz_[c], far[c]).cwiseProduct(mask);
+      for (int i = begin; i < end; ++i) {  // the closest pair out of range (cheap rejection before the root)
+        const double d2 = d2s[i], r = rr[i];
+        if (d2 >= (r + act) * (r + act) && d2 < (r + best) * (r + best)) best = std::sqrt(d2) - r;
+      }
+    }
+    if (m > 0) {
+      // gathered: centre, velocity and J̇q̇ differences of the pairs in range, radius sums, squared distances
+      const auto& V = tick.sphere_velocities();
+      const auto& Acc = tick.kin.sphere_jdot_qdot;
+      for (int k = 0; k < m; ++k) {
+        const int i = in_[k], a = a_[i], c = b_[i];
+        g_[0][k] = cx[a] - cx[c];
+        g_[1][k] = cy[a] - cy[c];
+        g_[2][k] = cz[a] - cz[c];
+        g_[3][k] = V(a, 0) - V(c, 0);
+        g_[4][k] = V(a, 1) - V(c, 1);
+        g_[5][k] = V(a, 2) - V(c, 2);
+        g_[6][k] = Acc(a, 0) - Acc(c, 0);
+        g_[7][k] = Acc(a, 1) - Acc(c, 1);
+        g_[8][k] = Acc(a, 2) - Acc(c, 2);
+        g_[9][k] = rr_[i];
+        g_[10][k] = d2_[i];
+      }
+      double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
+      best = std::min(best, internal::self_pair_scalars(m, g_, nx, ny, nz, x, xd, jdq));
+      // rows nᵀ(J_a − J_b): the joints both links share move them rigidly (that column is 0); the
+      // others move only the farther link's sphere
+      this->add_all(m, x, xd, jdq, [&](const int* idx, int count, auto&& rows) {
+        for (int k = 0; k < count; ++k) {  // J_f is 0 beyond its link's joints; the mask clears the shared ones
+          const int c = idx[k], i = in_[c], f = far_[i];
+          const double sg = far_sign_[i];
+          rows.row(k) = tick.project_padded(sg * nx[c], sg * ny[c], sg * nz[c], f).cwiseProduct(from_joint_[joint_lo_[i]]);
         }
       });
     }
@@ -772,15 +786,19 @@ class SelfRepulsion : public BarrierPairs<N> {
   [[nodiscard]] double min_clearance() const { return min_clearance_; }
 
  private:
-  struct Block {  // a link pair's spheres: [a0, a0 + na) on link_a × [b0, b0 + nb) on link_b (link_a ≤ link_b)
-    int link_a, link_b, a0, na, b0, nb, offset;  // offset: its first entry in absent_ and far_
+  struct Group {
+    int link_a, link_b, begin, end;
   };
-  std::vector<Block> blocks_;
-  Eigen::ArrayXd absent_;   // per block entry: 0 for a self pair of the model, +∞ for none
-  std::vector<int> far_;    // per block entry: its sphere b (on the higher link)
-  Eigen::ArrayXd radius_;   // sphere radii
+  std::vector<Group> groups_;
+  std::vector<int> a_, b_, in_;   // the pairs' spheres grouped by link pair; this tick's pairs in range
+  std::vector<double> rr_, d2_;   // radius sums; this tick's squared centre distances
+  // this tick's pairs in range (in_ order): spheres; gathered differences (centre, velocity, J̇q̇),
+  // radius sums and centre distances; normals, distances, rates, J̇q̇
+  std::vector<int> far_, joint_lo_, joint_hi_;  // per pair: the sphere on the farther link; the joints of its row
+  std::vector<double> far_sign_;                // +1 where that sphere is the pair's first
   std::array<typename PairBatch<N>::PaddedRow, N + 1> from_joint_;  // lanes j ≥ l are 1 (l = 0…N), the others 0
-  Eigen::ArrayXd nx_, ny_, nz_, x_, xd_, jdq_;  // one block's normals, distances, rates, J̇q̇
+  std::array<Eigen::ArrayXd, 11> g_;
+  Eigen::ArrayXd nx_, ny_, nz_, x_, xd_, jdq_;
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };
 
