@@ -423,8 +423,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     for (Eigen::ArrayXd& a : c_) a.resize(S);
     for (Eigen::ArrayXd& a : l_) a.resize(S);
     for (Eigen::ArrayXd& a : g_) a.resize(S);
-    for (std::vector<int>* v : {&spheres_, &sel_, &cand_s_, &link_}) v->resize(static_cast<size_t>(S));
-    for (int s = 0; s < S; ++s) link_[s] = model.spheres[s].link;
+    for (std::vector<int>* v : {&spheres_, &sel_, &cand_s_}) v->resize(static_cast<size_t>(S));
     relief_.resize(static_cast<size_t>(S));
     lambda_.setZero();
     goal_centers_.setZero(S, 3);
@@ -647,7 +646,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   Eigen::ArrayXd lambda_;        // this tick's relief weights of the goal approach
   // the box pass's candidates (spheres of one link in range of one box): sphere offsets, normals
   // (world), distances, rates, J̇q̇, reliefs
-  std::vector<int> spheres_, sel_, cand_s_, link_;  // a box's candidate spheres; those in range; their spheres; links
+  std::vector<int> spheres_, sel_, cand_s_;  // a box's candidate spheres; those in range; their spheres
   std::array<Eigen::ArrayXd, 4> c_;   // candidates' centres and radii
   std::array<Eigen::ArrayXd, 3> l_;   // candidates' centres in the box frame
   std::array<Eigen::ArrayXd, 10> g_;  // in range: box-frame centres, relative velocities, J̇q̇
