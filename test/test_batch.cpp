@@ -209,8 +209,9 @@ TEST_CASE("the batches' stored rows: whole padded packets, padding lanes 0, equa
     tick.update(panda.configuration_at(random_mat<7, 1>(rng, 0.0, 1.0)), random_mat<7, 1>(rng, -2, 2));
     for (int s = 0; s < static_cast<int>(panda.spheres.size()); ++s) {
       const Eigen::Vector3d n = random_mat<3, 1>(rng, -1, 1);
-      Eigen::Matrix<double, 1, 7> plain;
-      tick.project(n, s, plain);
+      // the plain projection, from the kinematics pass's own sphere Jacobians
+      const Eigen::Matrix<double, 1, 7> plain =
+          n.x() * tick.kin.sphere_J[0].row(s) + n.y() * tick.kin.sphere_J[1].row(s) + n.z() * tick.kin.sphere_J[2].row(s);
       const PairBatch<7>::PaddedRow packed = tick.project_padded(n.x(), n.y(), n.z(), s);
       worst_projection = std::max(worst_projection, (packed.head<7>() - plain).norm());
       REQUIRE(packed[7] == 0.0);

@@ -114,13 +114,12 @@ class TickKinematics {
   /// nᵀ J_s: the Jacobian of sphere \p s's centre along the unit vector \p n, written into \p row.
   template <class Row>
   void project(const Eigen::Vector3d& n, int s, Row&& row) const {
-    row = n.x() * kin.sphere_J[0].row(s) + n.y() * kin.sphere_J[1].row(s) + n.z() * kin.sphere_J[2].row(s);
+    row = project_padded(n.x(), n.y(), n.z(), s).template head<N>();
   }
   /// nᵀ (J_a − J_b): the Jacobian of the distance between spheres \p a and \p b along \p n, into \p row.
   template <class Row>
   void project(const Eigen::Vector3d& n, int a, int b, Row&& row) const {
-    row = n.x() * (kin.sphere_J[0].row(a) - kin.sphere_J[0].row(b)) + n.y() * (kin.sphere_J[1].row(a) - kin.sphere_J[1].row(b)) +
-          n.z() * (kin.sphere_J[2].row(a) - kin.sphere_J[2].row(b));
+    row = (project_padded(n.x(), n.y(), n.z(), a) - project_padded(n.x(), n.y(), n.z(), b)).template head<N>();
   }
   /// Centre of link \p k's bounding sphere at the tick (base frame; k = −1 is the base).
   [[nodiscard]] const Eigen::Vector3d& link_center(int k) const { return link_center_world_[k + 1]; }

@@ -218,9 +218,8 @@ class PairBatch : public SoaBatchTag {
     using P = Eigen::Matrix<double, padded, 1>;
     Eigen::Matrix<double, padded, N> acc0 = Eigen::Matrix<double, padded, N>::Zero(), acc1 = acc0;
     P a0 = P::Zero(), a1 = P::Zero(), b0 = P::Zero(), b1 = P::Zero();
-    const double* rows = J_.data();
     auto one = [&](int k, Eigen::Matrix<double, padded, N>& acc, P& sa, P& sb) {
-      const Eigen::Map<const P, Eigen::Unaligned> r(rows + static_cast<std::ptrdiff_t>(k) * padded);
+      const auto r = column(k);
       const P t = w[k] * r;
       for (int j = 0; j < N; ++j) acc.col(j) += r[j] * t;
       sa += a[k] * r;
@@ -248,13 +247,12 @@ class PairBatch : public SoaBatchTag {
   void pull_back(int n, const DArr& d, Vec<N>& v) const {
     using P = Eigen::Matrix<double, padded, 1>;
     P s0 = P::Zero(), s1 = P::Zero();
-    const double* rows = J_.data();
     int k = 0;
     for (; k + 1 < n; k += 2) {
-      s0 += d[k] * Eigen::Map<const P, Eigen::Unaligned>(rows + static_cast<std::ptrdiff_t>(k) * padded);
-      s1 += d[k + 1] * Eigen::Map<const P, Eigen::Unaligned>(rows + static_cast<std::ptrdiff_t>(k + 1) * padded);
+      s0 += d[k] * column(k);
+      s1 += d[k + 1] * column(k + 1);
     }
-    if (k < n) s0 += d[k] * Eigen::Map<const P, Eigen::Unaligned>(rows + static_cast<std::ptrdiff_t>(k) * padded);
+    if (k < n) s0 += d[k] * column(k);
     v += (s0 + s1).template head<N>();
   }
 
@@ -268,6 +266,11 @@ class PairBatch : public SoaBatchTag {
  private:
   int size_ = 0, capacity_ = 0, approach_end_ = 0;
   Eigen::ArrayXd x_, xd_, jdq_, offset_, slope_, bend_, keep_;
+  /// Stored row k as a padded column vector (the pullbacks' packets).
+  [[nodiscard]] auto column(int k) const {
+    return Eigen::Map<const Eigen::Matrix<double, padded, 1>, Eigen::Unaligned>(J_.data() + static_cast<std::ptrdiff_t>(k) * padded);
+  }
+
   Rows J_;
   mutable Eigen::ArrayXd s0_, s1_, s2_, s3_;
 };
