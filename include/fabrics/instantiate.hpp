@@ -8,7 +8,7 @@
 /// With the compiled target `fabrics::instantiations` (CMake), those bodies are compiled once, into
 /// the library, for N = 6 and N = 7: the target defines FABRICS_EXTERN_TEMPLATES for its users, and
 /// each heavy header then declares its instantiations `extern template` (the FABRICS_*_TEMPLATES
-/// lists at the end of controller.hpp, sim/simulator.hpp, sim/evaluation.hpp, world/collision.hpp,
+/// lists at the end of control/limits.hpp, controller.hpp, sim/simulator.hpp, sim/evaluation.hpp, world/collision.hpp,
 /// robot/kinematics.hpp, robot/dynamics.hpp, robot/ik.hpp and robot/urdf.hpp), so including the
 /// headers no longer instantiates them. Members that the lists cover are defined outside their
 /// class (in-class bodies are implicitly inline, and `extern template` does not stop those).
@@ -31,6 +31,7 @@
 
 /// The controller's and the evaluation's instantiations for DOF \p N (`EXTERN`: `extern` or empty).
 #define FABRICS_CONTROLLER_PART_TEMPLATES(EXTERN, N) \
+  FABRICS_LIMITS_TEMPLATES(EXTERN, N)                \
   FABRICS_CONTROLLER_TEMPLATES(EXTERN, N)            \
   FABRICS_EVALUATION_TEMPLATES(EXTERN, N)
 /// Kinematics', dynamics', IK's, URDF loading's, the collision checks' and the simulator's

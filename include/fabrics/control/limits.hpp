@@ -92,4 +92,12 @@ void joint_box(const RobotModel<N>& model, const Vec<N>& q, const Vec<N>& qd, do
   }
 }
 
+/// limit_acceleration's instantiation for DOF \p N (`EXTERN`: `extern` or empty). Its
+/// eigen-decomposition is the heaviest code a new component list pulls in (about 12 s of g++ -O2
+/// per DOF and translation unit), and it depends on N only, so fabrics::instantiations compiles it once.
+#define FABRICS_LIMITS_TEMPLATES(EXTERN, N) \
+  EXTERN template LimitedAcceleration<N> limit_acceleration<N>(const Mat<N, N>&, const Vec<N>&, const Vec<N>&);
+
+FABRICS_EXTERN_COMMON_DOFS(FABRICS_LIMITS_TEMPLATES)
+
 }  // namespace fabrics
