@@ -17,16 +17,16 @@ namespace fabrics {
 namespace internal {
 FABRICS_SIMD_BEGIN  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
 /// The self pairs' scalars over \p n pairs in range, from gathered differences a − b of the two
-/// spheres: centres g[0..2], velocities g[3..5], J̇q̇ g[6..8], radius sums g[9] and squared centre
-/// distances g[10]. Writes the unit normals (a − b)/ρ, distances x = ρ − r_a − r_b (+∞ where the
+/// spheres, quantity j of pair i at g[j·stride + i]: centres j = 0..2, velocities 3..5, J̇q̇ 6..8,
+/// radius sums 9 and squared centre distances 10. Writes the unit normals (a − b)/ρ, distances x = ρ − r_a − r_b (+∞ where the
 /// centres coincide: no direction, no term), rates ẋ and J̇q̇ = nᵀ(J̇q̇_a − J̇q̇_b) + (‖Δv‖² − ẋ²)/ρ;
 /// returns the least ρ − r_a − r_b.
-inline double self_pair_scalars(int n, const std::array<Eigen::ArrayXd, 11>& g, double* nx, double* ny, double* nz, double* x,
+inline double self_pair_scalars(int n, const double* g, Eigen::Index stride, double* nx, double* ny, double* nz, double* x,
                                 double* xd, double* jdq) {
   double best = std::numeric_limits<double>::infinity();
   for_lanes(n, [&](int i, auto tag) {
     using L = decltype(tag);
-    auto in = [&](int a) { return load<L>(g[a].data() + i); };
+    auto in = [&](int a) { return load<L>(g + a * stride + i); };
     const L rho = ep::psqrt(in(10)), rr = in(9);
     const L apart = ep::pcmp_le(ep::pset1<L>(1e-9), rho);
     const L inv = ep::pand(apart, ep::pdiv(ep::pset1<L>(1.0), rho));
@@ -558,12 +558,17 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     const Eigen::Vector3d& t = ob.X_WO.translation();
     const Eigen::Vector3d h = 0.5 * ob.size;
     const auto& C = tick.kin.sphere_centers;
-    for (int i = 0; i < n; ++i) {
-      const int s = spheres_[i];
-      c_[0][i] = C(s, 0);
-      c_[1][i] = C(s, 1);
-      c_[2][i] = C(s, 2);
-      c_[3][i] = radius_[s];
+    {
+      const double *px = C.col(0).data(), *py = C.col(1).data(), *pz = C.col(2).data(), *pr = radius_.data();
+      double *__restrict c0 = c_[0].data(), *__restrict c1 = c_[1].data(), *__restrict c2 = c_[2].data(), *__restrict c3 = c_[3].data();
+      const int* __restrict sph = spheres_.data();
+      for (int i = 0; i < n; ++i) {
+        const int s = sph[i];
+        c0[i] = px[s];
+        c1[i] = py[s];
+        c2[i] = pz[s];
+        c3[i] = pr[s];
+      }
     }
     double* x = x_.data();
     internal::box_distances(n, R, t, h, c_, l_, x);
@@ -577,26 +582,42 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     }
     min_clearance_ = closest;
     if (m == 0) return;
+    const auto& V = tick.sphere_velocities();
     const auto& Acc = tick.kin.sphere_jdot_qdot;
-    const bool moving = ob.is_moving();
+    const double *vx = V.col(0).data(), *vy = V.col(1).data(), *vz = V.col(2).data();
+    const double *ax = Acc.col(0).data(), *ay = Acc.col(1).data(), *az = Acc.col(2).data();
+    const double *l0 = l_[0].data(), *l1 = l_[1].data(), *l2 = l_[2].data(), *xs = x;
+    double* __restrict g[9];
+    for (int a = 0; a < 9; ++a) g[a] = g_[static_cast<size_t>(a)].data();
+    double* __restrict cx = cand_x_.data();
+    int* __restrict cs = cand_s_.data();
+    const int* __restrict sel = sel_.data();
+    const int* __restrict sph = spheres_.data();
+    const double* __restrict lam = lambda_.data();
     bool relieved = false;
-    for (int k = 0; k < m; ++k) {
-      const int i = sel_[k], s = spheres_[i];
-      cand_s_[k] = s;
-      g_[0][k] = l_[0][i];
-      g_[1][k] = l_[1][i];
-      g_[2][k] = l_[2][i];
-      Eigen::Vector3d rel = tick.sphere_velocity(s);  // relative to the obstacle's surface
-      if (moving) rel -= ob.velocity_at(Eigen::Vector3d(c_[0][i], c_[1][i], c_[2][i]));
-      g_[3][k] = rel.x();
-      g_[4][k] = rel.y();
-      g_[5][k] = rel.z();
-      g_[6][k] = Acc(s, 0);
-      g_[7][k] = Acc(s, 1);
-      g_[8][k] = Acc(s, 2);
-      cand_x_[k] = x[i];
-      relieved = relieved || lambda_[s] > 0;
+    for (int k = 0; k < m; ++k) {  // the candidates in range: box-frame centres, velocities, J̇q̇
+      const int i = sel[k], s = sph[i];
+      cs[k] = s;
+      g[0][k] = l0[i];
+      g[1][k] = l1[i];
+      g[2][k] = l2[i];
+      g[3][k] = vx[s];
+      g[4][k] = vy[s];
+      g[5][k] = vz[s];
+      g[6][k] = ax[s];
+      g[7][k] = ay[s];
+      g[8][k] = az[s];
+      cx[k] = xs[i];
+      relieved |= lam[s] > 0;
     }
+    if (ob.is_moving())  // velocities relative to the obstacle's surface
+      for (int k = 0; k < m; ++k) {
+        const int i = sel[k];
+        const Eigen::Vector3d v = ob.velocity_at(Eigen::Vector3d(c_[0][i], c_[1][i], c_[2][i]));
+        g[3][k] -= v.x();
+        g[4][k] -= v.y();
+        g[5][k] -= v.z();
+      }
     double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *xd = cand_xd_.data(), *jdq = cand_jdq_.data();
     internal::box_surface_scalars(m, R, h, g_, nx, ny, nz, xd, jdq);
     if (relieved) {  // the goal approach (GoalApproachParams): the goal positions' clearances in one pass, then per pair
@@ -683,7 +704,7 @@ class SelfRepulsion : public BarrierPairs<N> {
     }
     const int P = static_cast<int>(sorted.size());
     for (Eigen::ArrayXd* v : {&nx_, &ny_, &nz_, &x_, &xd_, &jdq_}) v->resize(P);
-    for (Eigen::ArrayXd& v : g_) v.resize(P);
+    g_.resize(P, 11);
     for (std::vector<int>* v : {&far_, &joint_lo_, &joint_hi_}) v->resize(static_cast<size_t>(P));
     far_sign_.resize(static_cast<size_t>(P));
     a_.resize(P);
@@ -719,22 +740,24 @@ class SelfRepulsion : public BarrierPairs<N> {
     const double* cy = C.col(1).data();
     const double* cz = C.col(2).data();
     int m = 0;  // pairs in range, over every group
+    const int* __restrict pa = a_.data();
+    const int* __restrict pb = b_.data();
+    const double* __restrict rr = rr_.data();
+    double* __restrict d2s = d2_.data();
+    int* __restrict in = in_.data();
     for (const Group& g : groups_) {
       const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
       if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
       const int begin = g.begin, end = g.end;
-      const int* __restrict pa = a_.data();
-      const int* __restrict pb = b_.data();
-      const double* __restrict rr = rr_.data();
-      double* __restrict d2s = d2_.data();
-      int* __restrict in = in_.data();
-      for (int i = begin; i < end; ++i) {
+      for (int i = begin; i < end; ++i) {  // no store but d2: vectorised (indexed loads) where the ISA has gathers
         const int a = pa[i], c = pb[i];
         const double dx = cx[a] - cx[c], dy = cy[a] - cy[c], dz = cz[a] - cz[c];
-        const double d2 = dx * dx + dy * dy + dz * dz, lim = rr[i] + act;
-        d2s[i] = d2;
+        d2s[i] = dx * dx + dy * dy + dz * dz;
+      }
+      for (int i = begin; i < end; ++i) {  // the pairs in range, gathered without a branch
+        const double lim = rr[i] + act;
         in[m] = i;
-        m += d2 < lim * lim;
+        m += d2s[i] < lim * lim;
       }
       for (int i = begin; i < end; ++i) {  // the closest pair out of range (cheap rejection before the root)
         const double d2 = d2s[i], r = rr[i];
@@ -742,25 +765,34 @@ class SelfRepulsion : public BarrierPairs<N> {
       }
     }
     if (m > 0) {
-      // gathered: centre, velocity and J̇q̇ differences of the pairs in range, radius sums, squared distances
+      // gathered: centre, velocity and J̇q̇ differences of the pairs in range, radius sums, squared
+      // distances (one block, row k of quantity j at G[j·stride + k], so one base pointer)
       const auto& V = tick.sphere_velocities();
       const auto& Acc = tick.kin.sphere_jdot_qdot;
+      const double* vx = V.col(0).data();
+      const double* vy = V.col(1).data();
+      const double* vz = V.col(2).data();
+      const double* ax = Acc.col(0).data();
+      const double* ay = Acc.col(1).data();
+      const double* az = Acc.col(2).data();
+      const Eigen::Index P = g_.rows();
+      double* __restrict G = g_.data();
       for (int k = 0; k < m; ++k) {
-        const int i = in_[k], a = a_[i], c = b_[i];
-        g_[0][k] = cx[a] - cx[c];
-        g_[1][k] = cy[a] - cy[c];
-        g_[2][k] = cz[a] - cz[c];
-        g_[3][k] = V(a, 0) - V(c, 0);
-        g_[4][k] = V(a, 1) - V(c, 1);
-        g_[5][k] = V(a, 2) - V(c, 2);
-        g_[6][k] = Acc(a, 0) - Acc(c, 0);
-        g_[7][k] = Acc(a, 1) - Acc(c, 1);
-        g_[8][k] = Acc(a, 2) - Acc(c, 2);
-        g_[9][k] = rr_[i];
-        g_[10][k] = d2_[i];
+        const int i = in[k], a = pa[i], c = pb[i];
+        G[k] = cx[a] - cx[c];
+        G[P + k] = cy[a] - cy[c];
+        G[2 * P + k] = cz[a] - cz[c];
+        G[3 * P + k] = vx[a] - vx[c];
+        G[4 * P + k] = vy[a] - vy[c];
+        G[5 * P + k] = vz[a] - vz[c];
+        G[6 * P + k] = ax[a] - ax[c];
+        G[7 * P + k] = ay[a] - ay[c];
+        G[8 * P + k] = az[a] - az[c];
+        G[9 * P + k] = rr[i];
+        G[10 * P + k] = d2s[i];
       }
       double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
-      best = std::min(best, internal::self_pair_scalars(m, g_, nx, ny, nz, x, xd, jdq));
+      best = std::min(best, internal::self_pair_scalars(m, G, P, nx, ny, nz, x, xd, jdq));
       // rows nᵀ(J_a − J_b): the joints both links share move them rigidly (that column is 0); the
       // others move only the farther link's sphere
       this->add_all(m, x, xd, jdq, [&](const int* idx, int count, auto&& rows) {
@@ -796,7 +828,7 @@ class SelfRepulsion : public BarrierPairs<N> {
   std::vector<int> far_, joint_lo_, joint_hi_;  // per pair: the sphere on the farther link; the joints of its row
   std::vector<double> far_sign_;                // +1 where that sphere is the pair's first
   std::array<typename PairBatch<N>::PaddedRow, N + 1> from_joint_;  // lanes j ≥ l are 1 (l = 0…N), the others 0
-  std::array<Eigen::ArrayXd, 11> g_;
+  Eigen::ArrayXXd g_;  // (pairs × 11): the gathered differences, one quantity a column
   Eigen::ArrayXd nx_, ny_, nz_, x_, xd_, jdq_;
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };
