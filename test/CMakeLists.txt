@@ -118,7 +118,11 @@ fabrics_test_target(fabrics_ppo_tests)
 catch_discover_tests(fabrics_ppo_tests)
 
 # ppo over MPI: 2 ranks on loopback (Open MPI: --oversubscribe, and --allow-run-as-root for CI's root).
-if(TARGET fabrics::ppo_mpi AND MPIEXEC_EXECUTABLE)
+# The plain build's only: under the sanitizers Open MPI's own allocations already needed leak
+# checking off, the layer is a thin wrapper over buffers the PPO tests run under ASan, and its
+# executable was the sanitized build's second heaviest object (113 s of clang on the 2-core Xeon).
+if(FABRICS_SANITIZE)
+elseif(TARGET fabrics::ppo_mpi AND MPIEXEC_EXECUTABLE)
   add_executable(fabrics_mpi_tests test_mpi.cpp)
   target_link_libraries(fabrics_mpi_tests PRIVATE fabrics::ppo_mpi Catch2::Catch2)
   fabrics_test_target(fabrics_mpi_tests)

@@ -390,6 +390,8 @@ TEST_CASE("Policy export: ppo::Policy reproduces the trainer's deterministic act
   std::remove(path.c_str());
 }
 
+// Plain build only: the sanitize test preset excludes it by name (CMakePresets.json; README "What the
+// tests show"): its claim is statistical, and the code it runs runs under ASan in the determinism test.
 TEST_CASE("PPO learns the Pendulum swing-up within 300k steps (mean deterministic return ≥ −200)", "[ppo][learning]") {
   PPOConfig c;
   c.horizon = 1024;
