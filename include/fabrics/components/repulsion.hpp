@@ -749,7 +749,7 @@ class SelfRepulsion : public BarrierPairs<N> {
       const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
       if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
       const int begin = g.begin, end = g.end;
-      for (int i = begin; i < end; ++i) {  // no store but d2: vectorised (indexed loads) where the ISA has gathers
+      for (int i = begin; i < end; ++i) {  // the squared centre distances (g++ 12 keeps this loop scalar: indexed loads)
         const int a = pa[i], c = pb[i];
         const double dx = cx[a] - cx[c], dy = cy[a] - cy[c], dz = cz[a] - cz[c];
         d2s[i] = dx * dx + dy * dy + dz * dz;
