@@ -9,8 +9,11 @@ target_link_libraries(reach PRIVATE ${FABRICS_LIB})
 add_executable(ppo_point_mass ppo_point_mass.cpp)
 target_link_libraries(ppo_point_mass PRIVATE fabrics::ppo)
 # The example trainer: fabrics + ppo (the only place they meet).
-add_executable(trainer trainer/trainer.cpp)
+add_executable(trainer trainer/trainer.cpp trainer/demonstrations.cpp)
 target_link_libraries(trainer PRIVATE trainer_core)
+if(TARGET fabrics_planner)  # planner demonstrations for the warm start (demonstrations.hpp)
+  target_link_libraries(trainer PRIVATE fabrics_planner)
+endif()
 if(TARGET fabrics::ppo_mpi)  # mpirun -np K trainer …
   target_link_libraries(trainer PRIVATE fabrics::ppo_mpi)
   target_compile_definitions(trainer PRIVATE FABRICS_TRAINER_MPI)

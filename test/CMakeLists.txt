@@ -27,7 +27,10 @@ target_link_libraries(fabrics_core_tests PRIVATE fabrics::core Catch2::Catch2)
 # Eigen's malloc guard armed and its assertions throwing, in every TU of the binary (see eigen_config.hpp).
 target_compile_options(fabrics_core_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_core_tests)
-catch_discover_tests(fabrics_core_tests)
+# Every discovered test runs with --warn NoTests: a ctest name that matches no Catch2 case fails
+# instead of passing with nothing run (catch_discover_tests splits names at ';', so a case whose
+# name held one never ran under ctest until 2026-12-20; no name may hold one).
+catch_discover_tests(fabrics_core_tests EXTRA_ARGS --warn NoTests)
 
 # The tests that drive the command-line tools, the examples or an installed package are the plain
 # build's: `if(NOT FABRICS_SANITIZE)` below (a sanitized build is the suite of the test executables).
@@ -52,10 +55,10 @@ fabrics_test_target(fabrics_robot_tests)
 set(FABRICS_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the shared third-party robot data")
 target_compile_definitions(fabrics_robot_tests PRIVATE FABRICS_SHARED_DATA="${FABRICS_DATA_DIR}" FABRICS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(EXISTS "${FABRICS_DATA_DIR}/robots/panda")
-  catch_discover_tests(fabrics_robot_tests)
+  catch_discover_tests(fabrics_robot_tests EXTRA_ARGS --warn NoTests)
 else()
   message(WARNING "FABRICS_DATA_DIR=${FABRICS_DATA_DIR} not found: the [data] tests and the Panda regeneration test are not run")
-  catch_discover_tests(fabrics_robot_tests TEST_SPEC "~[data]")
+  catch_discover_tests(fabrics_robot_tests TEST_SPEC "~[data]" EXTRA_ARGS --warn NoTests)
 endif()
 
 # The bundled model headers are fabrics-model-gen's output: regenerate them and compare.
@@ -83,7 +86,7 @@ add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> tes
 target_link_libraries(fabrics_controller_tests PRIVATE ${FABRICS_LIB} Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_controller_tests)
-catch_discover_tests(fabrics_controller_tests)
+catch_discover_tests(fabrics_controller_tests EXTRA_ARGS --warn NoTests)
 
 # The planners beside the fabric (fabrics_planner, top-level CMakeLists.txt), where OMPL is found.
 # Without it the rest of the suite is unchanged, and fabrics-eval --planner says it is not built.
@@ -92,7 +95,7 @@ if(FABRICS_HAVE_OMPL)
   target_link_libraries(fabrics_plan_tests PRIVATE fabrics_planner Catch2::Catch2)
   target_compile_options(fabrics_plan_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
   fabrics_test_target(fabrics_plan_tests)
-  catch_discover_tests(fabrics_plan_tests)
+  catch_discover_tests(fabrics_plan_tests EXTRA_ARGS --warn NoTests)
 elseif(NOT FABRICS_SANITIZE)
   add_test(NAME tools.eval_planner_not_built COMMAND fabrics-eval --problems none.json --planner rrtconnect)
   set_tests_properties(tools.eval_planner_not_built PROPERTIES PASS_REGULAR_EXPRESSION "--planner: not built")
@@ -108,14 +111,14 @@ target_link_libraries(fabrics_native_tests PRIVATE fabrics::fabrics Catch2::Catc
 # of Eigen's rounding intrinsics)
 target_compile_options(fabrics_native_tests PRIVATE -march=native -Wno-maybe-uninitialized -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_native_tests)
-catch_discover_tests(fabrics_native_tests TEST_PREFIX "native: ")
+catch_discover_tests(fabrics_native_tests TEST_PREFIX "native: " EXTRA_ARGS --warn NoTests)
 
 # ppo: networks, losses, optimiser, checkpoints, the Pendulum learning test (Eigen only).
 add_executable(fabrics_ppo_tests $<TARGET_OBJECTS:fabrics_catch_main> test_ppo_nn.cpp test_ppo_algo.cpp)
 target_link_libraries(fabrics_ppo_tests PRIVATE fabrics::ppo Catch2::Catch2)
 target_compile_options(fabrics_ppo_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
 fabrics_test_target(fabrics_ppo_tests)
-catch_discover_tests(fabrics_ppo_tests)
+catch_discover_tests(fabrics_ppo_tests EXTRA_ARGS --warn NoTests)
 
 # ppo over MPI: 2 ranks on loopback (Open MPI: --oversubscribe, and --allow-run-as-root for CI's root).
 # The plain build's only: under the sanitizers Open MPI's own allocations already needed leak
@@ -219,14 +222,18 @@ endif()
 endif()
 
 # The example trainer's environment, config and a short training run (fabrics + ppo).
-add_executable(fabrics_trainer_tests $<TARGET_OBJECTS:fabrics_catch_main> test_trainer.cpp)
+add_executable(fabrics_trainer_tests $<TARGET_OBJECTS:fabrics_catch_main> test_trainer.cpp ../examples/trainer/demonstrations.cpp)
 target_link_libraries(fabrics_trainer_tests PRIVATE trainer_core Catch2::Catch2)
+if(TARGET fabrics_planner)  # the planner demonstrations of the warm start
+  target_link_libraries(fabrics_trainer_tests PRIVATE fabrics_planner)
+endif()
 fabrics_test_target(fabrics_trainer_tests)
-catch_discover_tests(fabrics_trainer_tests)
+catch_discover_tests(fabrics_trainer_tests EXTRA_ARGS --warn NoTests)
 if(FABRICS_BUILD_EXAMPLES AND NOT FABRICS_SANITIZE)  # the trainer CLI, its --resume and fabrics-eval --policy end to end
   add_test(NAME tools.trainer_cli
            COMMAND ${CMAKE_COMMAND} -DTRAINER=$<TARGET_FILE:trainer> -DSCENES=$<TARGET_FILE:fabrics-scenes>
                    -DEVAL=$<TARGET_FILE:fabrics-eval> -DWORK=${CMAKE_CURRENT_BINARY_DIR} -DHAVE_THREE=${FABRICS_HAVE_THREE}
+                   -DHAVE_PLANNER=${FABRICS_HAVE_OMPL}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/trainer_cli.cmake)
   set_tests_properties(tools.trainer_cli PROPERTIES TIMEOUT 300)
   if(TARGET fabrics::ppo_mpi AND MPIEXEC_EXECUTABLE)  # mpirun -np 2 trainer ≡ trainer with twice the envs

@@ -75,7 +75,7 @@ Rollout roll_out(const RobotModel<7>& m, const World& w, const Eigen::Isometry3d
 
 }  // namespace
 
-TEST_CASE("goal approach map: value, slope and bend match finite differences; wall and shift kept", "[approach][fd]") {
+TEST_CASE("goal approach map: value, slope and bend match finite differences, wall and shift kept", "[approach][fd]") {
   const double knee = 0.004, offset = 0.25, h = 1e-7;
   auto f = [&](double d) {
     const PairRelief r = goal_approach_map(d, 0.0, knee, offset);
@@ -208,7 +208,7 @@ TEST_CASE("goal approach: away from the goal every pair keeps the barrier and th
   CHECK_THROWS_WITH(FabricController<7>(m, bad), Catch::Contains("min_clearance"));
 }
 
-TEST_CASE("allowed contact: an allowed obstacle is neither repelled nor a collision; the problem set carries it",
+TEST_CASE("allowed contact: an allowed obstacle is neither repelled nor a collision, the problem set carries it",
           "[approach][allowed]") {
   const RobotModel<7>& m = bundled_panda();
   const Vec<7> q = goal_configuration();

@@ -137,7 +137,7 @@ TEST_CASE("MPI: one update of K ranks x E environments equals one single-process
   CHECK(parallel.obs_normalizer().count() == single.obs_normalizer().count());
 }
 
-TEST_CASE("MPI: a collective checkpoint resumes every rank exactly; rank 0 alone writes it", "[ppo][mpi]") {
+TEST_CASE("MPI: a collective checkpoint resumes every rank exactly, rank 0 alone writes it", "[ppo][mpi]") {
   auto comm = world();
   const int K = comm->size();
   const std::string path = "mpi_test_checkpoint.safetensors";

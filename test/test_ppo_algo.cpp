@@ -160,7 +160,7 @@ TEST_CASE("GAE: a hand-worked rollout with a termination and a truncation", "[pp
   for (int k = 0; k < 6; ++k) REQUIRE(ret[k] == Approx(adv[k] + v[k]));
 }
 
-TEST_CASE("Adam matches hand-computed steps; gradient clipping; schedules", "[ppo][optim]") {
+TEST_CASE("Adam matches hand-computed steps, gradient clipping, schedules", "[ppo][optim]") {
   Adam<double> adam(2);
   Eigen::VectorXd p(2), g(2);
   p << 1.0, -2.0;
@@ -256,7 +256,7 @@ TEST_CASE("PPO updates are deterministic per seed, with 1 or 2 threads", "[ppo][
   REQUIRE(a.model().params() != d.model().params());
 }
 
-TEST_CASE("Checkpoints round-trip; corrupt files are refused; writes are atomic", "[ppo][checkpoint]") {
+TEST_CASE("Checkpoints round-trip, corrupt files are refused, writes are atomic", "[ppo][checkpoint]") {
   auto a = small_trainer(1, 7);
   a.update();
   const std::string path = temp_path("ckpt.safetensors");
@@ -388,6 +388,82 @@ TEST_CASE("Policy export: ppo::Policy reproduces the trainer's deterministic act
   Eigen::VectorXf wrong(2);
   REQUIRE_THROWS_AS(policy.act(wrong, action), ppo::Error);
   std::remove(path.c_str());
+}
+
+TEST_CASE("Behaviour cloning fits the policy mean to an expert, ignores zero-weight samples, deterministic", "[ppo][clone]") {
+  // An expert of the Pendulum's observation (cos θ, sin θ, θ̇): a smooth nonlinear map in [−1, 1].
+  auto expert = [](const Eigen::VectorXf& o) { return std::tanh(1.5f * o(1) - 0.4f * o(2) + 0.5f * o(0) * o(1)); };
+  auto draw = [](ppo::Rng& rng, Eigen::Index n) {
+    Eigen::MatrixXf obs(3, n);
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const double th = (2 * rng.uniform() - 1) * M_PI, thd = (2 * rng.uniform() - 1) * 8.0;
+      obs.col(k) << static_cast<float>(std::cos(th)), static_cast<float>(std::sin(th)), static_cast<float>(thd);
+    }
+    return obs;
+  };
+  ppo::Rng rng(11);
+  const Eigen::Index n = 3000, junk = 1000;
+  Eigen::MatrixXf obs(3, n + junk), act(1, n + junk), w(1, n + junk);
+  obs << draw(rng, n), draw(rng, junk);
+  for (Eigen::Index k = 0; k < n; ++k) act(0, k) = expert(obs.col(k)), w(0, k) = 1;
+  for (Eigen::Index k = n; k < n + junk; ++k) act(0, k) = 5.0f, w(0, k) = 0;  // far off and weightless: must not pull
+  const Eigen::MatrixXf test = draw(rng, 300);
+  auto error = [&](PPO<envs::Pendulum>& t) {
+    double e = 0;
+    for (Eigen::Index k = 0; k < test.cols(); ++k) e += std::abs(t.act_deterministic(test.col(k))(0) - expert(test.col(k)));
+    return e / static_cast<double>(test.cols());
+  };
+  CloneConfig cc;
+  cc.epochs = 60;
+  cc.minibatch_size = 200;
+  cc.lr = 3e-3;
+  cc.log_std = -1.25;
+  auto a = small_trainer(1, 5);
+  const double before = error(a);
+  const CloneStats st = a.clone(obs, act, w, cc);
+  const double after = error(a);
+  INFO("mean |μ − expert| on fresh observations: before " << before << ", after " << after);
+  REQUIRE(before > 0.2);   // the untrained policy does not already imitate
+  REQUIRE(after < 0.06);   // measured 0.02 (a 16-16 tanh MLP)
+  REQUIRE(st.train_loss.size() == 60);
+  REQUIRE(st.train_loss.back() < 0.1 * st.train_loss.front());
+  REQUIRE(st.train_samples == n + junk);
+  REQUIRE((a.model().log_std().array() == -1.25f).all());
+  // Held-back columns: the validation loss is reported and follows the training loss.
+  CloneConfig cv = cc;
+  cv.validation_fraction = 0.2;
+  Eigen::MatrixXf o2 = obs.leftCols(n), a2 = act.leftCols(n), w2 = w.leftCols(n);
+  auto v = small_trainer(1, 5);
+  const CloneStats sv = v.clone(o2, a2, w2, cv);
+  REQUIRE(sv.train_samples == n - 600);
+  REQUIRE(sv.validation_loss.size() == 60);
+  REQUIRE(sv.validation_loss.back() < 0.1 * sv.validation_loss.front() + 0.01);
+  // Bit-identical for a seed, with 1 or 2 threads.
+  auto b = small_trainer(1, 5), c = small_trainer(2, 5);
+  b.clone(obs, act, w, cc), c.clone(obs, act, w, cc);
+  REQUIRE(a.model().params() == b.model().params());
+  REQUIRE(a.model().params() == c.model().params());
+  // A fine-tune's critic warm-up: with the actor held, an update moves the critic alone (log σ
+  // included in the held part); released, the actor moves again.
+  a.set_actor_frozen(true);
+  const Eigen::VectorXf held = a.model().params();
+  const Eigen::Index co = a.model().critic_offset(), lo = a.model().log_std_offset();
+  a.update();
+  CHECK(a.model().params().head(co) == held.head(co));
+  CHECK(a.model().params().tail(held.size() - lo) == held.tail(held.size() - lo));
+  CHECK(a.model().params().segment(co, lo - co) != held.segment(co, lo - co));
+  a.set_actor_frozen(false);
+  a.update();
+  CHECK(a.model().params().head(co) != held.head(co));
+  // Wrong sizes and values are refused, naming the matrix.
+  REQUIRE_THROWS_WITH(a.clone(obs.topRows(2), act, w, cc), Catch::Contains("observations"));
+  REQUIRE_THROWS_WITH(a.clone(obs, act.leftCols(10), w, cc), Catch::Contains("actions"));
+  Eigen::MatrixXf neg = w;
+  neg(0, 3) = -1;
+  REQUIRE_THROWS_WITH(a.clone(obs, act, neg, cc), Catch::Contains("weights"));
+  CloneConfig bad = cc;
+  bad.lr = 0;
+  REQUIRE_THROWS_WITH(a.clone(obs, act, w, bad), Catch::Contains("lr"));
 }
 
 // Plain build only: the sanitize test preset excludes it by name (CMakePresets.json; README "What the

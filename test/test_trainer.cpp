@@ -258,7 +258,7 @@ TEST_CASE("trainer env: rewards on hand-made cases and the curriculum's switch r
   }
 }
 
-TEST_CASE("trainer env: a collision terminates the episode; bad actions are refused", "[trainer]") {
+TEST_CASE("trainer env: a collision terminates the episode, bad actions are refused", "[trainer]") {
   const fabrics::Vec<7> q0 = panda()->q_neutral;
   fabrics::KinematicsData<7> kin(*panda());
   fabrics::forward_kinematics(*panda(), kin, q0);
@@ -310,7 +310,7 @@ TEST_CASE("trainer env: switch on from the first step is pure fabrics (evaluate_
   CHECK(got.path_length == Approx(ref.path_length).margin(1e-9));
 }
 
-TEST_CASE("trainer: reset_switch_output makes the switch a constant above the threshold; the policy is pure fabrics", "[trainer]") {
+TEST_CASE("trainer: reset_switch_output makes the switch a constant above the threshold, the policy is pure fabrics", "[trainer]") {
   const fabrics::Problem p = fabrics::family_problem(*panda(), "shelves", "panda_hand", 5, 0, "shelves-0");
   EnvConfig c = small_config();
   c.switch_to_pure_fabrics = true;  // pure fabrics with the default fabric after the switch
@@ -405,7 +405,27 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
         std::vector<std::string>{"a.json", "b.json"});
   fails("{\"switch_bias\": \"on\"}", "'switch_bias'");
   fails("{\"eval_problems\": 3}", "'eval_problems'");
+  // The warm start's fields.
+  const trainer::TrainerConfig dm = trainer::config_from_json(
+      "{\"env\": {\"joint_action\": true, \"joint_posture_gain\": 50}, \"demonstrations\": {\"problems\": 40, \"planning_time\": 0.25, "
+      "\"lookahead\": 0.5, \"file\": \"d.safetensors\", \"epochs\": 7, \"lr\": 0.002, \"log_std\": -2, \"validation_fraction\": 0.1}}",
+      "cfg.json");
+  CHECK(dm.demos.problems == 40);
+  CHECK(dm.demos.planning_time == 0.25);
+  CHECK(dm.demos.lookahead == 0.5);
+  CHECK(dm.demo_file == "d.safetensors");
+  CHECK(dm.clone.epochs == 7);
+  CHECK(dm.clone.lr == 0.002);
+  CHECK(dm.clone.log_std == -2);
+  CHECK(dm.clone.validation_fraction == 0.1);
+  CHECK(dm.env.joint_posture_gain == 50);
+  CHECK(d.demos.problems == 0);  // no warm start by default
+  fails("{\"demonstrations\": {\"problemz\": 3}}", "demonstrations.problemz");
+  fails("{\"env\": {\"joint_action\": false}, \"demonstrations\": {\"problems\": 3}}", "joint_action");
+  fails("{\"demonstrations\": {\"epochs\": 0}}", "epochs");
+  fails("{\"demonstrations\": {\"planning_time\": -1}}", "planning_time");
   EnvConfig e;
+  e.joint_posture_gain = 20;
   e.translation_scale = 0.2;
   e.bps.resolution = 7;
   e.exploration_map = false;
@@ -511,3 +531,57 @@ TEST_CASE("trainer env: the UR5e (6 joints) has its own shapes and steps", "[tra
   CHECK(r.observation.size() == env.obs_dim());
   CHECK(r.observation.allFinite());
 }
+
+#ifdef FABRICS_HAVE_OMPL
+TEST_CASE("trainer: planner demonstrations reach goals pure fabrics misses, and their file round-trips", "[trainer][demonstrations]") {
+  // The wall family: a wall between the hand and the goal, pure fabrics' local minimum (README
+  // "Demonstration: escaping the local minimum of a wall").
+  std::vector<fabrics::Problem> problems;
+  for (int i = 0; i < 6; ++i) problems.push_back(fabrics::family_problem(*panda(), "wall", "panda_hand", 11, i, "w" + std::to_string(i)));
+  problems.push_back(free_problem(panda()->q_neutral, panda()->q_neutral + fabrics::Vec<7>::Constant(0.2)));  // free space: direct
+  EnvConfig c = small_config();
+  c.bps.resolution = 4, c.explore.resolution = 4;
+  c.joint_action = true, c.joint_posture_gain = 50, c.translation_scale = 0.3, c.rotation_scale = 0.5, c.switch_deadline = 0.75;
+  c.switch_to_pure_fabrics = true, c.switch_threshold = 0.5;
+  trainer::DemoConfig dc;
+  dc.problems = static_cast<int>(problems.size());
+  dc.planning_time = 1.0;
+  const trainer::Demonstrations d = trainer::demonstrate<7>(panda(), c, problems, dc, 2);
+  INFO("direct " << d.direct << ", planned " << d.planned << ", plans not found " << d.plan_failures << ", kept " << d.kept);
+  CHECK(d.problems == 7);
+  CHECK(d.direct + d.planned == 7);
+  CHECK(d.direct >= 1);               // the free-space problem at least
+  CHECK(d.planned >= 3);              // most walls defeat pure fabrics
+  CHECK(d.kept >= d.planned - d.plan_failures - 1);  // the expert reaches what it planned (measured: all)
+  const Eigen::Index A = 6 + 7 + 1;
+  REQUIRE(d.actions.rows() == A);
+  REQUIRE(d.obs.cols() == d.actions.cols());
+  CHECK(d.obs.cols() > d.direct + d.kept);  // a planned rollout gives several policy steps
+  CHECK(d.actions.cwiseAbs().maxCoeff() <= 1.0f);
+  // A direct problem's sample asks for the switch alone; a planned one's first sample weighs every action.
+  int switch_only = 0, full = 0;
+  for (Eigen::Index k = 0; k < d.weights.cols(); ++k) {
+    if (d.weights.col(k).head(A - 1).sum() == 0) {
+      ++switch_only;
+      CHECK(d.actions(A - 1, k) == 1.0f);
+    } else if (d.weights(A - 1, k) > 0) {
+      ++full;
+      CHECK(d.actions(A - 1, k) == -1.0f);
+    }
+  }
+  CHECK(switch_only >= d.direct);
+  CHECK(full >= d.kept);
+  // The file round-trips bit for bit; a missing one is named.
+  const std::string path = "trainer_test_demos.safetensors";
+  trainer::save_demonstrations(path, d);
+  const trainer::Demonstrations back = trainer::load_demonstrations(path);
+  CHECK(back.obs == d.obs);
+  CHECK(back.actions == d.actions);
+  CHECK(back.weights == d.weights);
+  CHECK(back.kept == d.kept);
+  std::remove(path.c_str());
+  REQUIRE_THROWS_WITH(trainer::load_demonstrations("no_such_demos.safetensors"), Catch::Contains("no_such_demos"));
+  c.joint_action = false;
+  REQUIRE_THROWS_WITH(trainer::demonstrate<7>(panda(), c, problems, dc, 1), Catch::Contains("joint_action"));
+}
+#endif

@@ -70,3 +70,43 @@ execute_process(COMMAND ${TRAINER} --config ${D}/bad.json --out ${D}/bad RESULT_
 if(rc EQUAL 0 OR NOT err MATCHES "unknown field 'envz'")
   message(FATAL_ERROR "a bad config was not refused clearly: ${err}")
 endif()
+# The warm start (where the planner is built): demonstrations of the wall pool, one cloning round
+# and one DAgger round, the cloned policy and its logs written, the log's first row the cloned
+# policy's evaluation; a second run reads the demonstrations file, and one with other settings is
+# refused naming it.
+if(HAVE_PLANNER)
+  file(WRITE ${D}/demo.json "{\"mix\": {\"wall\": 1.0}, \"pool_size\": 4, \"envs\": 2, \"threads\": 2, \"total_steps\": 16, \"eval_limit\": 2,
+ \"mlp_hidden\": [16], \"ppo\": {\"horizon\": 8, \"epochs\": 1, \"minibatch_size\": 16},
+ \"env\": {\"bps\": {\"resolution\": 4}, \"explore\": {\"resolution\": 4}, \"joint_action\": true, \"joint_posture_gain\": 50},
+ \"demonstrations\": {\"problems\": 4, \"planning_time\": 0.5, \"file\": \"${D}/demos.safetensors\", \"epochs\": 2,
+                     \"dagger_rounds\": 1, \"critic_warmup_updates\": 1}}")
+  execute_process(COMMAND ${TRAINER} --config ${D}/demo.json --out ${D}/demo --eval-problems ${D}/val.json
+                  RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0 OR NOT err MATCHES "demonstrations of 4 problems" OR NOT err MATCHES "DAgger round 1")
+    message(FATAL_ERROR "trainer with demonstrations failed: ${err}")
+  endif()
+  foreach(f ${D}/demos.safetensors ${D}/demo/policy_clone.safetensors ${D}/demo/policy_clone.safetensors.json ${D}/demo/clone.csv
+          ${D}/demo/clone_rounds.csv)
+    if(NOT EXISTS ${f})
+      message(FATAL_ERROR "the warm start did not write ${f}")
+    endif()
+  endforeach()
+  file(STRINGS ${D}/demo/clone_rounds.csv rounds)
+  file(STRINGS ${D}/demo/log.csv rows)
+  list(LENGTH rounds nr)
+  list(GET rows 1 first)
+  if(NOT nr EQUAL 3 OR NOT first MATCHES "^0,0,")
+    message(FATAL_ERROR "clone_rounds.csv has ${nr} lines (expected 3), log.csv's first row is '${first}' (expected update 0)")
+  endif()
+  execute_process(COMMAND ${TRAINER} --config ${D}/demo.json --out ${D}/demo2 --quiet RESULT_VARIABLE rc ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "trainer with a demonstrations file failed: ${err}")
+  endif()
+  file(READ ${D}/demo.json text)
+  string(REPLACE "\"planning_time\": 0.5" "\"planning_time\": 0.25" text "${text}")
+  file(WRITE ${D}/demo_other.json "${text}")
+  execute_process(COMMAND ${TRAINER} --config ${D}/demo_other.json --out ${D}/demo3 --quiet RESULT_VARIABLE rc ERROR_VARIABLE err)
+  if(rc EQUAL 0 OR NOT err MATCHES "demos.safetensors': demonstrations made with")
+    message(FATAL_ERROR "a demonstrations file of other settings was not refused: ${err}")
+  endif()
+endif()

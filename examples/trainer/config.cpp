@@ -55,7 +55,7 @@ nlohmann::json grid_to_json(const Grid& g) {
 /// Reads an EnvConfig from \p j over the defaults of \p cfg. \throws Error naming an unknown or mistyped field.
 void env_from_json(const nlohmann::json& j, EnvConfig& c) {
     check_keys(j, "env", {"policy_rate", "control_rate", "episode_time", "dynamics", "translation_scale", "rotation_scale",
-                                "joint_action", "switch_threshold", "switch_deadline", "switch_to_pure_fabrics", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
+                                "joint_action", "joint_posture_gain", "switch_threshold", "switch_deadline", "switch_to_pure_fabrics", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
                                 "success_reward", "dense_reward", "dense_weight", "intrinsic_reward", "intrinsic_weight",
                                 "intrinsic_offset", "intrinsic_decay", "collision_penalty"});
   get(j, "policy_rate", c.policy_rate, "env");
@@ -65,6 +65,7 @@ void env_from_json(const nlohmann::json& j, EnvConfig& c) {
   get(j, "translation_scale", c.translation_scale, "env");
   get(j, "rotation_scale", c.rotation_scale, "env");
   get(j, "joint_action", c.joint_action, "env");
+  get(j, "joint_posture_gain", c.joint_posture_gain, "env");
   get(j, "switch_threshold", c.switch_threshold, "env");
   get(j, "switch_deadline", c.switch_deadline, "env");
   get(j, "switch_to_pure_fabrics", c.switch_to_pure_fabrics, "env");
@@ -88,7 +89,8 @@ nlohmann::json env_to_json(const EnvConfig& c) {
   return {{"policy_rate", c.policy_rate},       {"control_rate", c.control_rate},
           {"episode_time", c.episode_time},     {"dynamics", c.dynamics},
           {"translation_scale", c.translation_scale}, {"rotation_scale", c.rotation_scale},
-          {"joint_action", c.joint_action},     {"switch_threshold", c.switch_threshold},
+          {"joint_action", c.joint_action},     {"joint_posture_gain", c.joint_posture_gain},
+          {"switch_threshold", c.switch_threshold},
           {"switch_deadline", c.switch_deadline},       {"switch_to_pure_fabrics", c.switch_to_pure_fabrics},
           {"bps", grid_to_json(c.bps)},
           {"bps_cap", c.bps_cap},               {"exploration_map", c.exploration_map},
@@ -112,7 +114,7 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   try {
     check_keys(j, "", {"robot", "envs", "threads", "total_steps", "seed", "network", "mlp_hidden", "ppo", "env", "mix",
                                "dataset", "pool_size", "eval_problems", "eval_limit", "eval_every", "checkpoint_every",
-                               "curriculum", "curriculum_threshold", "curriculum_max_steps", "switch_bias"});
+                               "curriculum", "curriculum_threshold", "curriculum_max_steps", "switch_bias", "demonstrations"});
     get(j, "robot", c.robot, "");
     get(j, "envs", c.envs, "");
     get(j, "threads", c.threads, "");
@@ -160,6 +162,24 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
     get(j, "curriculum_threshold", c.curriculum_threshold, "");
     get(j, "curriculum_max_steps", c.curriculum_max_steps, "");
     get(j, "switch_bias", c.switch_bias, "");
+    if (j.contains("demonstrations")) {
+      const auto& d = j["demonstrations"];
+      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "seed", "file", "epochs",
+                                       "minibatch_size", "lr", "log_std", "validation_fraction", "critic_warmup_updates", "dagger_rounds"});
+      get(d, "problems", c.demos.problems, "demonstrations");
+      get(d, "planning_time", c.demos.planning_time, "demonstrations");
+      get(d, "lookahead", c.demos.lookahead, "demonstrations");
+      get(d, "plan_direct", c.demos.plan_direct, "demonstrations");
+      get(d, "seed", c.demos.seed, "demonstrations");
+      get(d, "file", c.demo_file, "demonstrations");
+      get(d, "epochs", c.clone.epochs, "demonstrations");
+      get(d, "minibatch_size", c.clone.minibatch_size, "demonstrations");
+      get(d, "lr", c.clone.lr, "demonstrations");
+      get(d, "log_std", c.clone.log_std, "demonstrations");
+      get(d, "validation_fraction", c.clone.validation_fraction, "demonstrations");
+      get(d, "critic_warmup_updates", c.critic_warmup_updates, "demonstrations");
+      get(d, "dagger_rounds", c.demos.dagger_rounds, "demonstrations");
+    }
   } catch (const Error& e) {
     throw Error("'" + source + "': " + e.what());
   }
@@ -170,6 +190,17 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   if (c.total_steps < 1) fail("field 'total_steps' must be positive");
   if (c.pool_size < 1) fail("field 'pool_size' must be positive");
   if (!std::isfinite(c.switch_bias)) fail("field 'switch_bias' must be finite");
+  if (c.demos.dagger_rounds < 0) fail("field 'demonstrations.dagger_rounds' must be >= 0");
+  if (c.critic_warmup_updates < 0) fail("field 'demonstrations.critic_warmup_updates' must be >= 0");
+  if (c.demos.problems < 0) fail("field 'demonstrations.problems' must be >= 0");
+  if (!(c.demos.planning_time > 0)) fail("field 'demonstrations.planning_time' must be positive");
+  if (!(c.demos.lookahead > 0)) fail("field 'demonstrations.lookahead' must be positive");
+  if (c.demos.problems > 0 && !c.env.joint_action) fail("field 'demonstrations' needs env.joint_action true (the expert sets the joint target)");
+  try {
+    c.clone.validate();
+  } catch (const std::exception& e) {
+    fail(std::string("field 'demonstrations': ") + e.what());
+  }
   if (c.mix.empty()) fail("field 'mix' is empty");
   for (const auto& [family, w] : c.mix) {
     bool known = family == "dataset";

@@ -18,6 +18,7 @@
 #include <ppo/nn.hpp>
 #include <ppo/policy.hpp>
 
+#include "demonstrations.hpp"
 #include "fabric_env.hpp"
 
 namespace ppo {
@@ -72,6 +73,21 @@ struct TrainerConfig {
   /// worse than the fabric it steers"). Stage 1's hand motion, learned with the switch held off,
   /// is kept for the episodes in which the policy delays the switch.
   double switch_bias = 0.0;
+  /// Warm start (JSON object "demonstrations"): with demos.problems > 0 the policy is first cloned
+  /// from planner demonstrations of the training pool (demonstrations.hpp; ppo::PPO::clone with
+  /// `clone`), written as policy_clone.safetensors and evaluated; PPO then fine-tunes it in
+  /// curriculum stage 2 (the demonstrations replace stage 1's exploration). JSON keys: problems,
+  /// planning_time, lookahead, plan_direct, dagger_rounds, seed (DemoConfig), file (demo_file),
+  /// epochs, minibatch_size, lr, log_std, validation_fraction (`clone`) and critic_warmup_updates.
+  DemoConfig demos{};
+  ppo::CloneConfig clone{};  ///< Behaviour cloning's options.
+  /// PPO updates after cloning that train the critic alone (ppo::PPO::set_actor_frozen), so the
+  /// fine-tune's first policy gradients have a value baseline of the cloned policy (JSON
+  /// "demonstrations.critic_warmup_updates").
+  int critic_warmup_updates = 0;
+  /// Demonstrations file: read when it exists (its sizes must match), else written after the
+  /// demonstrations are made (empty: not kept). A data-parallel run needs one made beforehand.
+  std::string demo_file;
 };
 
 /// Makes \p ac's switch output (the last action's mean) the constant \p bias: its row of the

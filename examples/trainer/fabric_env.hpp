@@ -131,6 +131,10 @@ struct EnvConfig {
   double translation_scale = 0.15;  ///< Relative EE translation per unit action (m); actions are clipped to ±1.
   double rotation_scale = 0.3;      ///< Relative EE rotation per unit action (rad).
   bool joint_action = true;         ///< Policy sets the joint-space target (ablation: off → the attractor keeps q_neutral).
+  /// Before the switch, the joint-space target pulls as a posture (JointAttractor::set_posture) with
+  /// this forcing gain, as the planner + fabric follower pulls toward its carrot
+  /// (PostureParams::forcing_gain, 50); 0: the joint attractor's own gains (the thesis).
+  double joint_posture_gain = 0.0;
   /// The switch turns on when its action exceeds this. 0 is the thesis's rounding of a [0, 1] output
   /// (here ±1 around 0); a higher value makes an untrained Gaussian policy switch later on average.
   double switch_threshold = 0.0;

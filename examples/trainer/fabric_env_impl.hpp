@@ -20,6 +20,7 @@ FabricEnv<N>::FabricEnv(std::shared_ptr<const fabrics::RobotModel<N>> model, Env
       kin_(*model_), checker_(*model_), map_(cfg_.explore, cfg_.intrinsic_decay, cfg_.intrinsic_offset) {
   if (!(cfg_.policy_rate > 0 && cfg_.control_rate >= cfg_.policy_rate && cfg_.episode_time > 0))
     throw Error("EnvConfig: need 0 < policy_rate <= control_rate and episode_time > 0");
+  if (!(cfg_.joint_posture_gain >= 0 && std::isfinite(cfg_.joint_posture_gain))) throw Error("EnvConfig: joint_posture_gain must be >= 0");
   if (cfg_.bps.resolution < 1 || cfg_.explore.resolution < 1) throw Error("EnvConfig: grid resolutions must be positive");
   if (!((cfg_.bps.hi - cfg_.bps.lo).minCoeff() > 0) || !((cfg_.explore.hi - cfg_.explore.lo).minCoeff() > 0))
     throw Error("EnvConfig: grid boxes must have hi > lo on every axis");
@@ -164,7 +165,8 @@ void FabricEnv<N>::apply_action(const Eigen::VectorXd& a) {
   fabric_.set_goal(T, frame_);
   if (cfg_.joint_action) {
     const fabrics::Vec<N> u = 0.5 * (a.segment<N>(6).array() + 1.0);  // [−1, 1] → [0, 1] of each range
-    fabric_.set_joint_target(model_->configuration_at(u));
+    if (cfg_.joint_posture_gain > 0) fabric_.joint().set_posture(model_->configuration_at(u), cfg_.joint_posture_gain);
+    else fabric_.set_joint_target(model_->configuration_at(u));
   }
 }
 

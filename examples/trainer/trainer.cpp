@@ -34,6 +34,7 @@
 #include <ppo/ppo.hpp>
 
 #include "config.hpp"
+#include "demonstrations.hpp"
 #include "../../tools/plots.hpp"
 
 #ifdef FABRICS_TRAINER_MPI
@@ -285,12 +286,89 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
     r.eval_collision = x[1] / eval_count;
   };
 
+  // Warm start: behaviour cloning from planner demonstrations (issue 24), then PPO in stage 2.
+  if (cfg.demos.problems > 0 && !a.resume) {
+    if (comm->size() > 1 && cfg.demos.dagger_rounds > 0)
+      throw Error("demonstrations: DAgger rounds run in one process (clone there, then fine-tune on K ranks with --resume)");
+    Demonstrations d;
+    if (!cfg.demo_file.empty() && exists(cfg.demo_file)) {
+      d = load_demonstrations(cfg.demo_file);
+      if (d.settings != demo_settings(cfg.demos))
+        throw Error("'" + cfg.demo_file + "': demonstrations made with '" + d.settings + "', the config asks for '" +
+                    demo_settings(cfg.demos) + "' (remove the file or name another in demonstrations.file)");
+      if (d.obs.rows() != D || d.actions.rows() != A)
+        throw Error("'" + cfg.demo_file + "': demonstrations of obs/act dims " + std::to_string(d.obs.rows()) + "/" +
+                    std::to_string(d.actions.rows()) + ", this environment has " + std::to_string(D) + "/" + std::to_string(A));
+    } else {
+      if (comm->size() > 1)
+        throw Error("demonstrations: a data-parallel run needs 'demonstrations.file' made beforehand by one process (the plans depend on timing)");
+      d = demonstrate<N>(model, cfg.env, *pool, cfg.demos, cfg.threads);
+      if (!cfg.demo_file.empty()) save_demonstrations(cfg.demo_file, d);
+    }
+    if (!a.quiet)
+      std::fprintf(stderr, "trainer: demonstrations of %d problems: %d direct (pure fabrics), %d planned, %d plans not found, %d kept; %lld samples in %.0f s\n",
+                   d.problems, d.direct, d.planned, d.plan_failures, d.kept, static_cast<long long>(d.obs.cols()), d.seconds);
+    // Round 0 clones the expert's own rollouts; each DAgger round adds the expert's labels of the
+    // states the cloned policy visits and clones again (from the current weights).
+    const std::string clone_path = a.out + "/policy_clone.safetensors";
+    std::string text = "round,epoch,samples,train_loss,validation_loss,seconds\n", rounds = "round,samples,eval_success,eval_collision\n";
+    Row r;
+    r.stage = 2;
+    for (int round = 0; round <= cfg.demos.dagger_rounds; ++round) {
+      const auto tc = std::chrono::steady_clock::now();
+      if (round > 0) {
+        const Demonstrations more = relabel<N>(model, cfg.env, *pool, d, cfg.demos, clone_path,
+                                               [&](Eigen::Index obs_dim, Eigen::Index act_dim) {
+                                                 return make_actor(cfg.network, cfg.mlp_hidden, cfg.env, obs_dim, act_dim);
+                                               }, cfg.threads);
+        d.append_samples(more);
+        if (!a.quiet) std::fprintf(stderr, "trainer: DAgger round %d: %lld states relabelled in %.0f s\n", round, static_cast<long long>(more.obs.cols()), more.seconds);
+      }
+      ppo::CloneConfig cc = cfg.clone;
+      if (round > 0) cc.validation_fraction = 0;  // the held-back problems of round 0 are relabelled too
+      const ppo::CloneStats cs = algo.clone(d.obs, d.actions, d.weights, cc);
+      const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - tc).count();
+      for (std::size_t e = 0; e < cs.train_loss.size(); ++e)
+        text += std::to_string(round) + "," + std::to_string(e + 1) + "," + std::to_string(d.obs.cols()) + "," + fmt(cs.train_loss[e]) + "," +
+                (e < cs.validation_loss.size() ? fmt(cs.validation_loss[e]) : "") + "," + fmt(secs) + "\n";
+      if (root) {
+        fabrics::write_file_atomic(a.out + "/clone.csv", text);
+        algo.export_policy(clone_path);
+        save_policy_info(clone_path + ".json", info);
+      }
+      if (!a.quiet)
+        std::fprintf(stderr, "trainer: round %d cloned on %lld samples in %.0f s: loss %.4f (validation %s) after %d epochs\n", round,
+                     static_cast<long long>(d.obs.cols()), secs, cs.train_loss.back(),
+                     cs.validation_loss.empty() ? "-" : fmt(cs.validation_loss.back()).c_str(), cc.epochs);
+      if (round < cfg.demos.dagger_rounds || eval_count > 0) {
+        evaluate(r);
+        rounds += std::to_string(round) + "," + std::to_string(d.obs.cols()) + "," + fmt(r.eval_success) + "," + fmt(r.eval_collision) + "\n";
+        if (root) fabrics::write_file_atomic(a.out + "/clone_rounds.csv", rounds);
+        if (!a.quiet && !std::isnan(r.eval_success))
+          std::fprintf(stderr, "trainer: cloned policy (round %d): held-out success %.1f%%, collisions %.1f%%\n", round, 100 * r.eval_success,
+                       100 * r.eval_collision);
+      }
+    }
+    if (root) {  // the last round's clone stays beside the fine-tuned policy
+      algo.export_policy(clone_path);
+      save_policy_info(clone_path + ".json", info);
+    }
+    stage = 2;
+    for (auto& e : algo.envs()) e.set_stage(2);
+    if (cfg.critic_warmup_updates > 0) algo.set_actor_frozen(true);
+    r.seconds = 0;
+    rows.push_back(to_csv(r));
+    write_logs();
+  }
+  if (a.resume && cfg.demos.problems > 0 && algo.updates() < cfg.critic_warmup_updates) algo.set_actor_frozen(true);
+
   const std::int64_t per_update = static_cast<std::int64_t>(algo.global_envs()) * cfg.ppo.horizon;
   const std::int64_t planned = (cfg.total_steps + per_update - 1) / per_update;
   const auto t0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return seconds0 + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   while (algo.env_steps() < cfg.total_steps) {
     const ppo::UpdateStats u = algo.update(planned);
+    if (algo.actor_frozen() && u.update >= cfg.critic_warmup_updates) algo.set_actor_frozen(false);  // the critic has warmed up
     EpisodeStats es;
     for (auto& e : algo.envs()) es.merge(e.take_stats());
     if (comm->size() > 1) {  // all ranks' episodes: the curriculum switches everywhere at once

@@ -112,6 +112,36 @@ struct UpdateStats {
   double steps_per_second = 0;      ///< Rollout steps / (collect + learn) seconds.
 };
 
+/// Options of behaviour cloning (PPO::clone): a warm start of the policy from demonstrations.
+struct CloneConfig {
+  int epochs = 30;               ///< Passes over the demonstrations.
+  Index minibatch_size = 256;    ///< Samples per gradient step (the last minibatch may be smaller).
+  double lr = 1e-3;              ///< Adam learning rate (a fresh optimiser: PPO's own moments stay untouched).
+  double max_grad_norm = 1.0;    ///< Global gradient-norm clip; ≤ 0: off.
+  /// log σ of every action after cloning (the exploration of a PPO fine-tune that follows); NaN:
+  /// unchanged (the configured log_std_init).
+  double log_std = -1.0;
+  /// Fraction of the demonstrations (the last columns) kept out of training to measure the fit on
+  /// data the network did not see (CloneStats::validation_loss); 0: none.
+  double validation_fraction = 0.0;
+
+  /// \throws Error naming the field out of range.
+  void validate() const {
+    if (epochs < 1) throw Error("CloneConfig::epochs must be >= 1");
+    if (minibatch_size < 1) throw Error("CloneConfig::minibatch_size must be >= 1");
+    if (!(lr > 0 && std::isfinite(lr))) throw Error("CloneConfig::lr must be positive");
+    if (!(validation_fraction >= 0 && validation_fraction < 1)) throw Error("CloneConfig::validation_fraction must be in [0, 1)");
+  }
+};
+
+/// What behaviour cloning reports: the weighted mean squared error of the policy mean,
+/// Σ w (μ − a)² / Σ w, after every epoch.
+struct CloneStats {
+  std::vector<double> train_loss;       ///< On the training columns, after each epoch.
+  std::vector<double> validation_loss;  ///< On the held-back columns, after each epoch (empty without them).
+  Index train_samples = 0;              ///< Columns trained on.
+};
+
 /// The PPO trainer over environments of type Env (float32 networks).
 template <class Env>
 class PPO {
@@ -328,6 +358,116 @@ class PPO {
     add_norm(w, "obs_norm", obs_norm_);
     w.write(path);
   }
+
+  /// Behaviour cloning: fits the policy mean to demonstrated actions by weighted least squares,
+  /// minimising Σ w (μ(o) − a)² / Σ w over \p obs (obs_dim × n raw observations), \p actions
+  /// (act_dim × n, in the units step() receives) and \p weights (act_dim × n, ≥ 0: 0 where an
+  /// action does not matter, e.g. the hand motion of a step that hands over to the fabric). The
+  /// observation statistics first absorb the demonstrations (so the rollouts that follow are
+  /// normalised alike); the critic is left as it is. Then log σ is set to config.log_std, and PPO
+  /// updates may fine-tune the cloned policy. Deterministic for a seed and thread count.
+  /// Data-parallel: every rank passes the same demonstrations; rank 0's result is broadcast.
+  /// \throws Error naming the matrix whose size or values are wrong.
+  CloneStats clone(const Mat& obs, const Mat& actions, const Mat& weights, const CloneConfig& config) {
+    config.validate();
+    const Index D = model_.obs_dim(), A = model_.act_dim(), n = obs.cols();
+    if (obs.rows() != D) throw Error("PPO::clone: demonstration observations have " + std::to_string(obs.rows()) + " rows, expected " + std::to_string(D));
+    if (actions.rows() != A || actions.cols() != n)
+      throw Error("PPO::clone: demonstration actions are " + std::to_string(actions.rows()) + " x " + std::to_string(actions.cols()) +
+                  ", expected " + std::to_string(A) + " x " + std::to_string(n));
+    if (weights.rows() != A || weights.cols() != n)
+      throw Error("PPO::clone: demonstration weights are " + std::to_string(weights.rows()) + " x " + std::to_string(weights.cols()) +
+                  ", expected " + std::to_string(A) + " x " + std::to_string(n));
+    if (n == 0) throw Error("PPO::clone: no demonstrations");
+    if (!obs.allFinite()) throw Error("PPO::clone: demonstration observations are not finite");
+    if (!actions.allFinite()) throw Error("PPO::clone: demonstration actions are not finite");
+    if (!weights.allFinite() || (weights.array() < 0).any()) throw Error("PPO::clone: demonstration weights must be finite and >= 0");
+    const Index n_val = static_cast<Index>(std::floor(config.validation_fraction * static_cast<double>(n)));
+    const Index n_train = n - n_val;
+    if (n_train < 1) throw Error("PPO::clone: validation_fraction leaves no training samples");
+    if (cfg_.normalize_obs) obs_norm_.update(obs.leftCols(n_train));
+    Mat x(D, n);
+    normalize_obs(obs, x);
+    normalize_obs(raw_, cur_);  // the environments' current observations under the new statistics
+
+    const Index cap = cfg_.shard_size, M = std::min(config.minibatch_size, n_train);
+    const Index max_shards = (M + cap - 1) / cap;
+    std::vector<Vec> grads(static_cast<std::size_t>(max_shards), Vec::Zero(model_.params().size()));
+    std::vector<double> sq(static_cast<std::size_t>(max_shards), 0.0);
+    Adam<float> adam(model_.params().size());
+    Mat xb(D, M), ab(A, M), wb(A, M);
+    std::vector<Index> perm(static_cast<std::size_t>(n_train));
+    std::iota(perm.begin(), perm.end(), Index(0));
+    Vec grad(model_.params().size());
+    // Weighted squared error of columns [b, b + m) of (X, Act, W), gradient into grads when \p g.
+    auto pass = [&](const Mat& X, const Mat& Act, const Mat& W, Index m, double wsum, bool g) {
+      const Index shards = (m + cap - 1) / cap;
+      pool_.run(shards, [&](std::int64_t s, int w) {
+        const Index b = s * cap, len = std::min(cap, m - b);
+        auto& work = work_[static_cast<std::size_t>(w)];
+        model_.forward(work, X.middleCols(b, len));
+        const auto diff = (model_.mean(work, len) - Act.middleCols(b, len)).array();
+        sq[static_cast<std::size_t>(s)] = (W.middleCols(b, len).array() * diff.square()).template cast<double>().sum();
+        if (!g) return;
+        model_.dmean(work, len) = (W.middleCols(b, len).array() * diff * static_cast<float>(2.0 / wsum)).matrix();
+        model_.dvalue(work, len).setZero();
+        grads[static_cast<std::size_t>(s)].setZero();
+        model_.backward(work, X.middleCols(b, len), grads[static_cast<std::size_t>(s)].data());
+      });
+      double total = 0;
+      for (Index s = 0; s < shards; ++s) total += sq[static_cast<std::size_t>(s)];
+      return total;
+    };
+    // Loss over columns [b0, b0 + len) of x, in minibatches.
+    auto evaluate = [&](Index b0, Index len) {
+      double total = 0, wsum = 0;
+      for (Index b = b0; b < b0 + len; b += M) {
+        const Index m = std::min(M, b0 + len - b);
+        xb.leftCols(m) = x.middleCols(b, m), ab.leftCols(m) = actions.middleCols(b, m), wb.leftCols(m) = weights.middleCols(b, m);
+        total += pass(xb, ab, wb, m, 1.0, false);
+        wsum += weights.middleCols(b, m).template cast<double>().sum();
+      }
+      return wsum > 0 ? total / wsum : 0.0;
+    };
+    CloneStats stats;
+    stats.train_samples = n_train;
+    for (int epoch = 0; epoch < config.epochs; ++epoch) {
+      for (Index i = n_train - 1; i > 0; --i) std::swap(perm[static_cast<std::size_t>(i)], perm[rng_.below(static_cast<std::uint64_t>(i) + 1)]);
+      for (Index b0 = 0; b0 < n_train; b0 += M) {
+        const Index m = std::min(M, n_train - b0);
+        for (Index j = 0; j < m; ++j) {
+          const Index k = perm[static_cast<std::size_t>(b0 + j)];
+          xb.col(j) = x.col(k), ab.col(j) = actions.col(k), wb.col(j) = weights.col(k);
+        }
+        const double wsum = wb.leftCols(m).template cast<double>().sum();
+        if (!(wsum > 0)) continue;
+        pass(xb, ab, wb, m, wsum, true);
+        grad.setZero();
+        for (Index s = 0; s < (m + cap - 1) / cap; ++s) grad += grads[static_cast<std::size_t>(s)];
+        grad.tail(A).setZero();  // log σ is not fitted
+        clip_grad_norm(grad, config.max_grad_norm);
+        adam.step(model_.params(), grad, config.lr);
+      }
+      stats.train_loss.push_back(evaluate(0, n_train));
+      if (n_val > 0) stats.validation_loss.push_back(evaluate(n_train, n_val));
+    }
+    if (std::isfinite(config.log_std)) model_.params().tail(A).setConstant(static_cast<float>(config.log_std));
+    if (!model_.params().allFinite()) throw Error("PPO::clone: the parameters became non-finite (lower CloneConfig::lr)");
+    comm_->broadcast(model_.params().data(), sizeof(float) * static_cast<std::size_t>(model_.params().size()), 0);
+    return stats;
+  }
+
+  /// Holds the actor (its network and log σ) fixed while updates train the critic alone, e.g.
+  /// for a few updates after clone(), so that the first policy gradients of a fine-tune use a
+  /// value baseline fitted to the cloned policy instead of an untrained one. \throws Error for
+  /// a shared actor-critic network (its trunk is both).
+  void set_actor_frozen(bool frozen) {
+    if (frozen && model_.shared()) throw Error("PPO::set_actor_frozen: the actor and critic share one network");
+    actor_frozen_ = frozen;
+    if (frozen) frozen_.resize(model_.params().size());
+  }
+  /// Whether the actor is held fixed.
+  bool actor_frozen() const { return actor_frozen_; }
 
   /// Deterministic action (the mean) for one raw observation, normalised as in training.
   Vec act_deterministic(const Vec& obs) {
@@ -683,9 +823,18 @@ class PPO {
     const Index A = model_.act_dim();
     for (Index i = 0; i < A; ++i)
       if (model_.distribution().passes(raw_log_std(i))) grad_(model_.log_std_offset() + i) -= static_cast<float>(cfg_.loss.entropy_coef);
+    if (actor_frozen_) grad_.head(model_.critic_offset()).setZero(), grad_.tail(A).setZero();
     const double norm = clip_grad_norm(grad_, cfg_.max_grad_norm);
+    if (actor_frozen_) {  // Adam's moments must not move the held parameters either
+      frozen_.head(model_.critic_offset()) = model_.params().head(model_.critic_offset());
+      frozen_.tail(A) = model_.params().tail(A);
+    }
     adam_.step(model_.params(), grad_, sched_.lr);
-    sched_.on_minibatch(mbst.approx_kl);
+    if (actor_frozen_) {
+      model_.params().head(model_.critic_offset()) = frozen_.head(model_.critic_offset());
+      model_.params().tail(A) = frozen_.tail(A);
+    }
+    if (!actor_frozen_) sched_.on_minibatch(mbst.approx_kl);  // a held actor's KL of 0 must not raise the rate
     return norm;
   }
 
@@ -715,6 +864,8 @@ class PPO {
   std::vector<LossStats> shard_stats_;
   std::vector<Eigen::Matrix<float, 1, Eigen::Dynamic>> shard_work_;
   std::int64_t steps_ = 0, updates_ = 0;
+  bool actor_frozen_ = false;
+  Vec frozen_;  // the held actor parameters during an Adam step (set_actor_frozen)
 };
 
 }  // namespace ppo

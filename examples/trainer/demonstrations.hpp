@@ -1,0 +1,111 @@
+/// \file
+/// Demonstrations for a warm start of the policy (issue 24's route: behaviour cloning from planner
+/// paths, then PPO). The expert acts in FabricEnv's own action space, so the policy can imitate it:
+///
+/// - where pure fabrics reaches the goal from the start, the expert switches at its first step
+///   (one sample: the switch +1; the other actions weigh 0, the fabric ignores them);
+/// - where it does not, RRT-Connect plans a path (fabrics::plan_joint_path, the evaluator's own
+///   collision model) and every policy step sets a carrot `lookahead` rad of path ahead of the arm
+///   (fabrics::PathFollower): the joint target is the carrot (a posture pull with
+///   EnvConfig::joint_posture_gain), the hand moves toward the carrot's hand pose (clipped to the
+///   action's ±1), the switch stays −1 until the carrot reaches the path's end, then +1 (the fabric
+///   finishes with its goal approach). Only rollouts that reach the goal without a contact are kept.
+///
+/// The result is what ppo::PPO::clone fits: raw observations, actions in [−1, 1] and per-action
+/// weights. Needs the planner (fabrics_planner, built where OMPL is found).
+#pragma once
+
+#include <Eigen/Core>
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <fabrics/sim/problem_set.hpp>
+#include <ppo/nn.hpp>
+
+#include "fabric_env.hpp"
+
+namespace trainer {
+
+/// How demonstrations are made (the trainer config's "demonstrations" object).
+struct DemoConfig {
+  int problems = 0;            ///< Training-pool problems demonstrated, the pool's first ones (0: no warm start).
+  double planning_time = 0.5;  ///< RRT-Connect's budget per problem (s).
+  double lookahead = 0.6;      ///< Carrot distance along the path at each policy step (rad).
+  /// Plan also the problems pure fabrics solves: their planned rollouts train the hand and joint
+  /// actions (the switch weighs 0 in them), beside their one "switch now" sample, so the detours
+  /// are learned from every problem while the switch is learned from where pure fabrics fails.
+  bool plan_direct = false;
+  std::uint64_t seed = 1;      ///< OMPL's seed (plans stay time-limited, so repeatable only up to timing).
+  /// DAgger rounds after the first cloning (Ross et al. 2011): the cloned policy drives the arm on
+  /// the demonstrated problems, the expert labels the states it visits (its plan's carrot from
+  /// where the arm is, or "switch now" on a problem pure fabrics solves), the samples join the
+  /// demonstrations and the policy is cloned again. Corrects the drift of a policy that only saw
+  /// the expert's own states.
+  int dagger_rounds = 0;
+};
+
+/// The demonstrations of a set of problems.
+struct Demonstrations {
+  Eigen::MatrixXf obs;      ///< Raw observations (obs_dim × n).
+  Eigen::MatrixXf actions;  ///< Expert actions (act_dim × n), in [−1, 1].
+  Eigen::MatrixXf weights;  ///< Per-action weights (act_dim × n): 1, or 0 where the action is ignored.
+  int problems = 0;         ///< Problems tried.
+  int direct = 0;           ///< Of them, solved by pure fabrics (one "switch now" sample each).
+  int planned = 0;          ///< Planned (pure fabrics failed, or plan_direct).
+  int plan_failures = 0;    ///< Plans not found in time.
+  int kept = 0;             ///< Planned rollouts that reached the goal without contact (their samples kept).
+  double seconds = 0;       ///< Wall time.
+  std::string settings;     ///< demo_settings() of the configuration that made them.
+  /// Per problem demonstrated: 0 no sample (no plan, or the planned rollout failed), 1 direct
+  /// (pure fabrics solves it; with plan_direct its kept plan may be in paths), 2 planned and kept.
+  std::vector<std::int64_t> kinds;
+  /// Per problem: the kept plan's waypoints (N values each, flattened; empty when none was kept).
+  std::vector<std::vector<double>> paths;
+
+  /// Appends \p o's samples (the counts and per-problem records stay this one's).
+  void append_samples(const Demonstrations& o);
+};
+
+/// Demonstrates the first \p config.problems problems of \p pool in environments of \p env_config
+/// (stage 2) over \p threads threads. Samples are in problem order and do not depend on the thread
+/// count (the plans do depend on the machine's timing). \throws Error when the planner is not built
+/// in or the environment has no joint-space action.
+template <int N>
+Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, const EnvConfig& env_config,
+                           const std::vector<fabrics::Problem>& pool, const DemoConfig& config, int threads);
+
+/// One DAgger round (DemoConfig::dagger_rounds): rolls the exported policy \p policy_path
+/// (networks \p network, \p hidden) out on the problems \p first demonstrated and returns the
+/// expert's labels of the states it visits, up to the policy's switch: a kept plan's carrot
+/// action from the arm's configuration (PathFollower), or "switch now" on a direct problem.
+/// Deterministic (the policy's mean, the stored plans) and independent of \p threads.
+template <int N>
+Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, const EnvConfig& env_config,
+                       const std::vector<fabrics::Problem>& pool, const Demonstrations& first, const DemoConfig& config,
+                       const std::string& policy_path, const std::function<std::unique_ptr<ppo::Layer<float>>(Eigen::Index, Eigen::Index)>& actor,
+                       int threads);
+
+/// The settings a demonstrations file was made with, as its metadata records them ("problems=…;
+/// planning_time=…;lookahead=…;plan_direct=…"): a cached file is used only for the same ones.
+std::string demo_settings(const DemoConfig& c);
+
+/// Writes \p d as safetensors (tensors obs, actions, weights; counts in the metadata), atomically.
+void save_demonstrations(const std::string& path, const Demonstrations& d);
+/// Reads a file of save_demonstrations. \throws Error naming the file and the tensor at fault.
+Demonstrations load_demonstrations(const std::string& path);
+
+extern template Demonstrations demonstrate<6>(std::shared_ptr<const fabrics::RobotModel<6>>, const EnvConfig&,
+                                              const std::vector<fabrics::Problem>&, const DemoConfig&, int);
+extern template Demonstrations relabel<6>(std::shared_ptr<const fabrics::RobotModel<6>>, const EnvConfig&, const std::vector<fabrics::Problem>&,
+                                          const Demonstrations&, const DemoConfig&, const std::string&,
+                                          const std::function<std::unique_ptr<ppo::Layer<float>>(Eigen::Index, Eigen::Index)>&, int);
+extern template Demonstrations relabel<7>(std::shared_ptr<const fabrics::RobotModel<7>>, const EnvConfig&, const std::vector<fabrics::Problem>&,
+                                          const Demonstrations&, const DemoConfig&, const std::string&,
+                                          const std::function<std::unique_ptr<ppo::Layer<float>>(Eigen::Index, Eigen::Index)>&, int);
+extern template Demonstrations demonstrate<7>(std::shared_ptr<const fabrics::RobotModel<7>>, const EnvConfig&,
+                                              const std::vector<fabrics::Problem>&, const DemoConfig&, int);
+
+}  // namespace trainer
