@@ -543,9 +543,10 @@ TEST_CASE("trainer: planner demonstrations reach goals pure fabrics misses, and 
   c.bps.resolution = 4, c.explore.resolution = 4;
   c.joint_action = true, c.joint_posture_gain = 50, c.translation_scale = 0.3, c.rotation_scale = 0.5, c.switch_deadline = 0.75;
   c.switch_to_pure_fabrics = true, c.switch_threshold = 0.5;
+  c.episode_time = 12.0;  // the walls' expert needs about 8 s; shorter keeps the sanitized run short
   trainer::DemoConfig dc;
   dc.problems = static_cast<int>(problems.size());
-  dc.planning_time = 1.0;
+  dc.planning_time = 0.5;
   const trainer::Demonstrations d = trainer::demonstrate<7>(panda(), c, problems, dc, 2);
   INFO("direct " << d.direct << ", planned " << d.planned << ", plans not found " << d.plan_failures << ", kept " << d.kept);
   CHECK(d.problems == 7);
