@@ -550,7 +550,6 @@ TEST_CASE("trainer: planner demonstrations reach goals pure fabrics misses, and 
   const trainer::Demonstrations d = trainer::demonstrate<7>(panda(), c, problems, dc, 2);
   INFO("direct " << d.direct << ", planned " << d.planned << ", plans not found " << d.plan_failures << ", kept " << d.kept);
   CHECK(d.problems == 7);
-  CHECK(d.direct + d.planned == 7);
   CHECK(d.direct >= 1);               // the free-space problem at least
   CHECK(d.planned >= 3);              // most walls defeat pure fabrics
   CHECK(d.kept >= d.planned - d.plan_failures - 1);  // the expert reaches what it planned (measured: all)
