@@ -1,5 +1,6 @@
-// The batched barrier kernels (core/pair_batch.hpp) against the per-element path and against std::.
-// Compiled twice: into fabrics_controller_tests with the build's flags and into fabrics_native_tests
+// The batched barrier kernels (core/pair_batch.hpp) against the per-element path and against std::,
+// and the repulsions' batches (the box pass, the self pass, the batch rule) against the per-pair
+// formulas. Compiled twice: into fabrics_controller_tests with the build's flags and into fabrics_native_tests
 // with -march=native, so the kernels of the widest instruction set of the machine are checked too
 // (their lanes are 2 on a portable x86-64 build, 8 with AVX-512).
 #include "common.hpp"
@@ -12,6 +13,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <vector>
 
 using namespace fabrics;
 using namespace fabrics::test;
@@ -227,4 +230,202 @@ TEST_CASE("the batches' stored rows: whole padded packets, padding lanes 0, equa
   }
   CHECK(worst_projection < 1e-15);
   CHECK(rows > 1000);  // the batches were full: obstacle, self and limit pairs
+}
+
+TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule selects, with and without the goal approach",
+          "[world][components][batch]") {
+  // A box is evaluated over the span of spheres of the links that pass the screen in one packet
+  // pass (no gather; on AVX-512 builds 8 spheres a lane group, the last packet moved back inside the
+  // arrays), other shapes sphere by sphere. Every pair the rule keeps (within the activation range
+  // and approaching, or within the forcing range) must be there, the approaching ones first, each
+  // group in order, with the distance, rate, J̇q̇ and row of the exact surface query; with a goal
+  // configuration near the state, the relieved pairs carry the goal approach's map
+  // (goal_approach_map) of those values, from the goal positions' clearances.
+  const RobotModel<7> panda = robots::panda();
+  Rng rng(405);
+  const ObstacleRepulsionParams op;
+  const GoalApproachParams& ap = op.approach;
+  int kept = 0, relieved = 0;
+  for (int t = 0; t < 80; ++t) {
+    const bool with_goal = t % 2 == 1;
+    World w;
+    for (int k = 0; k < 6; ++k) {
+      Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+      X.translation() = Eigen::Vector3d(uniform(rng, 0.1, 0.7), uniform(rng, -0.5, 0.5), uniform(rng, 0.0, 0.9));
+      X.linear() = Eigen::AngleAxisd(uniform(rng, -3, 3), random_mat<3, 1>(rng).normalized()).toRotationMatrix();
+      Obstacle o = k % 3 == 2 ? Obstacle::capsule(0.05, 0.2, X) : Obstacle::box(random_mat<3, 1>(rng, 0.02, 0.3), X);
+      if (k == 1) {  // a moving one: rates relative to its surface
+        o.v_WO = random_mat<3, 1>(rng, -0.5, 0.5);
+        o.w_WO = random_mat<3, 1>(rng, -1, 1);
+      }
+      w.add(o);
+    }
+    const Vec<7> q = panda.configuration_at(random_mat<7, 1>(rng, 0.0, 1.0)), qd = random_mat<7, 1>(rng, -1, 1);
+    TickKinematics<7> tick(panda);
+    tick.set_world(&w);
+    tick.update(q, qd);
+    ObstacleRepulsion<7> rep(panda, op);
+    rep.reserve(w);
+    KinematicsData<7> goal(panda);  // the goal configuration's sphere centres: a few cm from the state's
+    if (with_goal) {
+      const Vec<7> q_goal = q + random_mat<7, 1>(rng, -0.05, 0.05);
+      rep.set_goal_configuration(q_goal);
+      forward_kinematics(panda, goal, q_goal);
+      sphere_kinematics(panda, goal);
+    }
+    rep.update(tick);
+    const PairBatch<7>& b = rep.pairs();
+    struct Want {
+      double x, xd, jdq;
+      Eigen::Matrix<double, 1, 7> row;
+    };
+    std::vector<Want> approaching, away;  // the batch lists the approaching pairs first, each group in order
+    double closest = std::numeric_limits<double>::infinity();
+    for (const Obstacle& o : w.obstacles()) {
+      for (int s = 0; s < static_cast<int>(panda.spheres.size()); ++s) {
+        if (panda.spheres[s].link < 0 && !op.base_spheres) continue;  // no joint moves the base's spheres: not repelled
+        const double r = panda.spheres[s].radius;
+        const Eigen::Vector3d c = tick.sphere_center(s);
+        const PointDistance pd = o.distance(c);
+        double x = pd.distance - r;
+        closest = std::min(closest, x);
+        const Eigen::Vector3d rel = tick.sphere_velocity(s) - o.velocity_at(c);
+        double xd = pd.normal.dot(rel), jdq = pd.normal.dot(tick.sphere_accel(s)) + rel.dot(pd.hessian * rel), slope = 1.0;
+        if (x < op.activation && rep.approach_weight(s) > 0) {  // relieved (ObstacleRepulsion::relieve, written out)
+          const double g = o.distance(Eigen::Vector3d(goal.sphere_centers.row(s).transpose())).distance - r;
+          const double lam = rep.approach_weight(s) * std::clamp((g + ap.contact_band) / (2 * ap.contact_band), 0.0, 1.0);
+          const double knee = std::max(g, ap.min_clearance);
+          const PairRelief m = goal_approach_map(x, xd, knee, lam * std::max(0.0, ap.reference - knee));
+          x = m.slope * x + m.offset;
+          xd = m.slope * xd;
+          jdq = m.slope * jdq + m.bend;
+          slope = m.slope;
+          relieved += slope != 1.0 || m.offset != 0.0;
+        }
+        if (!(x < op.activation) || (!(xd < 0) && !(x < op.forcing_range))) continue;
+        Want want{x, xd, jdq, {}};
+        tick.project(pd.normal, s, want.row);
+        want.row *= slope;
+        (xd < 0 ? approaching : away).push_back(want);
+      }
+    }
+    REQUIRE(b.size() == static_cast<int>(approaching.size() + away.size()));
+    CHECK(b.approach_end() == static_cast<int>(approaching.size()));
+    approaching.insert(approaching.end(), away.begin(), away.end());
+    for (int k = 0; k < b.size(); ++k) {
+      CHECK(b.x(k) == Approx(approaching[k].x).margin(1e-12));
+      CHECK(b.xd(k) == Approx(approaching[k].xd).margin(1e-12));
+      CHECK(b.jdot_qdot(k) == Approx(approaching[k].jdq).epsilon(1e-12).margin(1e-12));
+      CHECK((b.row(k) - approaching[k].row).norm() < 1e-12);
+    }
+    if (closest < op.activation) CHECK(rep.min_clearance() == Approx(closest).margin(1e-12));
+    kept += b.size();
+  }
+  CHECK(kept > 3000);  // the scenes put many pairs in range (6,671 when written)
+  CHECK(relieved > 800);  // and the goal approach relieved many of them (1,994)
+}
+
+TEST_CASE("the batch rule's selection keeps exactly the pairs of the per-pair rule, in order", "[components][batch]") {
+  // internal::select_pairs (BarrierPairs::add_all): 8 candidates at a time on AVX-512 builds, one
+  // at a time elsewhere; every count from 0 to 40 (whole lane groups and tails), NaN distances and
+  // rates (never kept where the rule's comparisons fail), both list modes.
+  Rng rng(77);
+  const double act = 0.5, range = 0.25;
+  for (int n = 0; n <= 40; ++n)
+    for (const bool partition : {true, false}) {
+      std::vector<double> x(static_cast<size_t>(n)), xd(static_cast<size_t>(n));
+      for (int i = 0; i < n; ++i) {
+        x[i] = uniform(rng, -0.05, 0.7);
+        xd[i] = i % 7 == 3 ? 0.0 : uniform(rng, -1.0, 1.0);
+        if (i % 11 == 5) x[i] = std::numeric_limits<double>::quiet_NaN();
+        if (i % 13 == 6) xd[i] = std::numeric_limits<double>::quiet_NaN();
+      }
+      std::vector<int> want1, want2;
+      int want_approaching = 0;
+      for (int i = 0; i < n; ++i) {
+        const bool closing = xd[i] < 0;
+        if (!(x[i] < act) || (!closing && !(x[i] < range))) continue;
+        want_approaching += closing;
+        (closing || !partition ? want1 : want2).push_back(i);
+      }
+      std::vector<int> sel(2 * static_cast<size_t>(n) + 1, -1);
+      int n1 = -1, n2 = -1;
+      const int approaching = internal::select_pairs(n, x.data(), xd.data(), act, range, partition, sel.data(), sel.data() + n, n1, n2);
+      CHECK(approaching == want_approaching);
+      REQUIRE(n1 == static_cast<int>(want1.size()));
+      REQUIRE(n2 == static_cast<int>(want2.size()));
+      CHECK(std::equal(want1.begin(), want1.end(), sel.begin()));
+      CHECK(std::equal(want2.begin(), want2.end(), sel.begin() + n));
+    }
+}
+
+TEST_CASE("the self batch holds exactly the sphere pairs its rule selects", "[world][components][batch]") {
+  // The self pass screens link pairs, gathers the pairs in range in blocks of 8 and evaluates them
+  // in one branch-free pass of whole packets; its rows skip the joints both links share (they move
+  // the pair rigidly).
+  // Every pair the rule keeps must be there, grouped by link pair, the approaching ones first,
+  // with the distance, rate, J̇q̇ and row of the plain per-pair formulas.
+  const RobotModel<7> panda = robots::panda();
+  Rng rng(406);
+  const SelfRepulsionParams sp;
+  std::vector<std::pair<int, int>> sorted = panda.self_pairs;  // the component's order: by link pair
+  auto key = [&](const std::pair<int, int>& q) {
+    const int a = panda.spheres[q.first].link, b = panda.spheres[q.second].link;
+    return std::make_pair(std::min(a, b), std::max(a, b));
+  };
+  std::stable_sort(sorted.begin(), sorted.end(), [&](const auto& x, const auto& y) { return key(x) < key(y); });
+  int kept = 0, approaching_total = 0;
+  for (int t = 0; t < 40; ++t) {
+    const Vec<7> q = panda.configuration_at(random_mat<7, 1>(rng, 0.0, 1.0)), qd = random_mat<7, 1>(rng, -2, 2);
+    TickKinematics<7> tick(panda);
+    tick.update(q, qd);
+    SelfRepulsion<7> rep(panda, sp);
+    rep.update(tick);
+    const PairBatch<7>& b = rep.pairs();
+    struct Want {
+      double x, xd, jdq;
+      Eigen::Matrix<double, 1, 7> row;
+    };
+    // A pair whose rate is 0 to rounding (spheres on the first joint's axis, say) is approaching
+    // or not by the last bit of its rate: such pairs are left out of the comparison.
+    auto tie = [](double xd) { return std::abs(xd) < 1e-12; };
+    std::vector<Want> approaching, away;
+    double closest = std::numeric_limits<double>::infinity();
+    for (const auto& [a, c] : sorted) {
+      const Eigen::Vector3d delta = tick.sphere_center(a) - tick.sphere_center(c);
+      const double rho = delta.norm();
+      const double x = rho - panda.spheres[a].radius - panda.spheres[c].radius;
+      closest = std::min(closest, x);
+      const Eigen::Vector3d n = delta / rho, dv = tick.sphere_velocity(a) - tick.sphere_velocity(c);
+      const double xd = n.dot(dv);
+      if (tie(xd) || !(x < sp.activation) || (!(xd < 0) && !(x < sp.forcing_range))) continue;
+      Want want{x, xd, n.dot(tick.sphere_accel(a) - tick.sphere_accel(c)) + (dv.squaredNorm() - xd * xd) / rho, {}};
+      tick.project(n, a, c, want.row);
+      (xd < 0 ? approaching : away).push_back(want);
+    }
+    std::vector<int> got;  // the batch's rows, ties left out
+    int got_approaching = 0;
+    for (int k = 0; k < b.size(); ++k) {
+      if (tie(b.xd(k))) continue;
+      got.push_back(k);
+      got_approaching += k < b.approach_end();
+    }
+    REQUIRE(got.size() == approaching.size() + away.size());
+    CHECK(got_approaching == static_cast<int>(approaching.size()));
+    approaching_total += static_cast<int>(approaching.size());
+    approaching.insert(approaching.end(), away.begin(), away.end());
+    for (size_t g = 0; g < got.size(); ++g) {
+      const int k = got[g];
+      CHECK(b.x(k) == Approx(approaching[g].x).margin(1e-12));
+      CHECK(b.xd(k) == Approx(approaching[g].xd).margin(1e-12));
+      CHECK(b.jdot_qdot(k) == Approx(approaching[g].jdq).epsilon(1e-12).margin(1e-12));
+      CHECK((b.row(k) - approaching[g].row).norm() < 1e-12);
+    }
+    // the least distance of any pair (the screen skips only link pairs whose spheres are all
+    // beyond the activation range)
+    if (closest < sp.activation) CHECK(rep.min_clearance() == Approx(closest).margin(1e-12));
+    kept += b.size();
+  }
+  CHECK(kept > 1000);  // random configurations fold the arm: many pairs in range
+  CHECK(approaching_total > 300);
 }

@@ -16,48 +16,136 @@ namespace fabrics {
 
 namespace internal {
 FABRICS_SIMD_BEGIN  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
-/// The self pairs' scalars over \p n pairs in range, from gathered differences a − b of the two
-/// spheres, quantity j of pair i at g[j·stride + i]: centres j = 0..2, velocities 3..5, J̇q̇ 6..8,
-/// radius sums 9 and squared centre distances 10. Writes the unit normals (a − b)/ρ, distances x = ρ − r_a − r_b (+∞ where the
-/// centres coincide: no direction, no term), rates ẋ and J̇q̇ = nᵀ(J̇q̇_a − J̇q̇_b) + (‖Δv‖² − ẋ²)/ρ;
-/// returns the least ρ − r_a − r_b.
-inline double self_pair_scalars(int n, const double* g, Eigen::Index stride, double* nx, double* ny, double* nz, double* x,
-                                double* xd, double* jdq) {
-  double best = std::numeric_limits<double>::infinity();
-  for_lanes(n, [&](int i, auto tag) {
-    using L = decltype(tag);
-    auto in = [&](int a) { return load<L>(g + a * stride + i); };
-    const L rho = ep::psqrt(in(10)), rr = in(9);
-    const L apart = ep::pcmp_le(ep::pset1<L>(1e-9), rho);
-    const L inv = ep::pand(apart, ep::pdiv(ep::pset1<L>(1.0), rho));
-    const L ux = ep::pmul(in(0), inv), uy = ep::pmul(in(1), inv), uz = ep::pmul(in(2), inv);
-    const L vx = in(3), vy = in(4), vz = in(5);
-    const L rate = ep::padd(ep::padd(ep::pmul(ux, vx), ep::pmul(uy, vy)), ep::pmul(uz, vz));
-    const L v2 = ep::padd(ep::padd(ep::pmul(vx, vx), ep::pmul(vy, vy)), ep::pmul(vz, vz));
-    const L na = ep::padd(ep::padd(ep::pmul(ux, in(6)), ep::pmul(uy, in(7))), ep::pmul(uz, in(8)));
-    const L xk = ep::psub(rho, rr);
-    best = std::min(best, lanes_min(xk));
-    store(nx + i, ux);
-    store(ny + i, uy);
-    store(nz + i, uz);
-    store(x + i, ep::pselect(apart, xk, ep::pset1<L>(std::numeric_limits<double>::infinity())));
-    store(xd + i, rate);
-    store(jdq + i, ep::padd(na, ep::pmul(ep::psub(v2, ep::pmul(rate, rate)), inv)));
-  });
-  return best;
+/// Pairs per block of the self pairs' gathered quantities (SelfRepulsion): the layout is the same
+/// on every instruction set (a block is 1, 2, 4 or 8 packets), so it is no ISA-dependent constant.
+constexpr int kSelfBlock = 8;
+/// Quantities gathered per self pair: centre, velocity and J̇q̇ differences, radius sum, squared distance.
+constexpr int kSelfQuantities = 11;
+
+/// Where the self pairs in range come from: their pair indices in[0..n), the pairs' spheres pa, pb,
+/// radius sums rr and squared centre distances d2 (by pair), the tick's sphere centres, velocities
+/// and J̇q̇ (by sphere).
+struct SelfPairSource {
+  const int *in, *pa, *pb;
+  const double *rr, *d2, *cx, *cy, *cz, *vx, *vy, *vz, *ax, *ay, *az;
+};
+/// The self pairs' outputs, by position in in[]: unit normals, distances, rates, J̇q̇.
+struct SelfPairOutputs {
+  double *nx, *ny, *nz, *x, *xd, *jdq;
+};
+
+/// One packet of self pairs from their quantities \p q (kSelfQuantities packets: differences a − b
+/// of the centres, velocities and J̇q̇, the radius sums and squared centre distances), written at
+/// position \p i of \p out; lowers \p best by the lanes in \p valid.
+template <class L>
+inline void self_pair_packet(const L* q, int i, const L& valid, const SelfPairOutputs& out, L& best) {
+  const L rho = ep::psqrt(q[10]), rr = q[9];
+  const L apart = ep::pcmp_le(ep::pset1<L>(1e-9), rho);
+  const L inv = ep::pand(apart, ep::pdiv(ep::pset1<L>(1.0), rho));
+  const L ux = ep::pmul(q[0], inv), uy = ep::pmul(q[1], inv), uz = ep::pmul(q[2], inv);
+  const L vx = q[3], vy = q[4], vz = q[5];
+  const L rate = ep::padd(ep::padd(ep::pmul(ux, vx), ep::pmul(uy, vy)), ep::pmul(uz, vz));
+  const L v2 = ep::padd(ep::padd(ep::pmul(vx, vx), ep::pmul(vy, vy)), ep::pmul(vz, vz));
+  const L na = ep::padd(ep::padd(ep::pmul(ux, q[6]), ep::pmul(uy, q[7])), ep::pmul(uz, q[8]));
+  const L xk = ep::psub(rho, rr);
+  const L inf = ep::pset1<L>(std::numeric_limits<double>::infinity());
+  best = ep::pmin(best, ep::pselect(valid, xk, inf));
+  store(out.nx + i, ux);
+  store(out.ny + i, uy);
+  store(out.nz + i, uz);
+  store(out.x + i, ep::pselect(apart, xk, inf));
+  store(out.xd + i, rate);
+  store(out.jdq + i, ep::padd(na, ep::pmul(ep::psub(v2, ep::pmul(rate, rate)), inv)));
 }
 
-/// A box's signed distances over \p n gathered sphere centres c[0..2] with radii c[3]: the
-/// centres in the box frame (rotation \p R, translation \p t) into l[0..2] and x = d − r into
-/// \p x, with d = ‖max(q, 0)‖ + min(max qₖ, 0), q = |l| − h.
-inline void box_distances(int n, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& h,
-                          const std::array<Eigen::ArrayXd, 4>& c, std::array<Eigen::ArrayXd, 3>& l, double* x) {
-  for_lanes(n, [&](int i, auto tag) {
+/// The self pairs' scalars over the \p n pairs in range of \p src: the unit normals (a − b)/ρ,
+/// distances x = ρ − r_a − r_b (+∞ where the centres coincide: no direction, no term), rates ẋ and
+/// J̇q̇ = nᵀ(J̇q̇_a − J̇q̇_b) + (‖Δv‖² − ẋ²)/ρ, written at each pair's position in src.in (the
+/// outputs have room up to the next whole kSelfBlock; lanes past n are computed and ignored);
+/// returns the least ρ − r_a − r_b over the n pairs. The quantities are gathered into \p g, blocks
+/// of kSelfBlock pairs × kSelfQuantities (quantity j of pair k at g[(k/8)·88 + 8j + k%8]: one base
+/// pointer a pair, whole packets after; AVX-512's hardware gathers were slower, see self_screen),
+/// which must hold that many blocks.
+inline double self_pair_scalars(int n, const SelfPairSource& src, double* g, const SelfPairOutputs& out) {
+  using L = DoublePacket;
+  L best = ep::pset1<L>(std::numeric_limits<double>::infinity());
+  constexpr int B = kSelfBlock;
+  const int *__restrict in = src.in, *__restrict pa = src.pa, *__restrict pb = src.pb;
+  const double *__restrict cx = src.cx, *__restrict cy = src.cy, *__restrict cz = src.cz, *__restrict vx = src.vx,
+                           *__restrict vy = src.vy, *__restrict vz = src.vz, *__restrict ax = src.ax, *__restrict ay = src.ay,
+                           *__restrict az = src.az, *__restrict rr = src.rr, *__restrict d2 = src.d2;
+  for (int k = 0; k < n; ++k) {  // gathered through one base pointer a pair
+    const int i = in[k], a = pa[i], c = pb[i];
+    double* __restrict q = g + (k / B) * (B * kSelfQuantities) + k % B;
+    q[0] = cx[a] - cx[c];
+    q[B] = cy[a] - cy[c];
+    q[2 * B] = cz[a] - cz[c];
+    q[3 * B] = vx[a] - vx[c];
+    q[4 * B] = vy[a] - vy[c];
+    q[5 * B] = vz[a] - vz[c];
+    q[6 * B] = ax[a] - ax[c];
+    q[7 * B] = ay[a] - ay[c];
+    q[8 * B] = az[a] - az[c];
+    q[9 * B] = rr[i];
+    q[10 * B] = d2[i];
+  }
+  const L count = ep::pset1<L>(static_cast<double>(n));
+  for (int i = 0; i < n; i += kDoubleLanes) {
+    const double* p = g + (i / B) * (B * kSelfQuantities) + i % B;
+    L q[kSelfQuantities];
+    for (int j = 0; j < kSelfQuantities; ++j) q[j] = load<L>(p + j * B);
+    self_pair_packet(q, i, ep::pcmp_lt(ep::plset<L>(static_cast<double>(i)), count), out, best);  // lanes of the n pairs
+  }
+  return lanes_min(best);
+}
+
+/// The self pairs' screen over the pairs [\p begin, \p end) (spheres pa[i], pb[i], radius sums
+/// rr[i]) of one link pair, in one pass: the squared centre distances into d2[i], the indices of
+/// the pairs in range (d2 < (rr + act)²) appended to \p in from position \p m without a branch, and
+/// \p best lowered to the least ρ − rr of the pairs out of range (the root only where it lowers
+/// best). Returns the new count. Scalar: the centres are indexed loads, and AVX-512's hardware
+/// gathers were slower here than the loads they replace (2-core AVX-512 Xeon; the microcode's
+/// gather mitigation, README "Measured figures").
+inline int self_screen(int begin, int end, const int* pa, const int* pb, const double* cx, const double* cy, const double* cz,
+                       const double* rr, double act, double* d2, int* in, int m, double& best) {
+  for (int i = begin; i < end; ++i) {
+    const int a = pa[i], c = pb[i];
+    const double dx = cx[a] - cx[c], dy = cy[a] - cy[c], dz = cz[a] - cz[c];
+    const double q = dx * dx + dy * dy + dz * dz, lim = rr[i] + act;
+    d2[i] = q;
+    in[m] = i;
+    const bool near = q < lim * lim;
+    m += near;
+    if (!near && q < (rr[i] + best) * (rr[i] + best)) best = std::sqrt(q) - rr[i];
+  }
+  return m;
+}
+
+/// Runs \p body(i, lanes) over the spheres [\p begin, \p end) of arrays of \p size entries, in packets
+/// of kDoubleLanes that never leave [0, size): the last packet is moved back to end at \p size where
+/// it would run past it, so lanes outside [begin, end) are computed too (on real entries) and the
+/// caller ignores them; packets may overlap (they write the same values twice). Arrays shorter than
+/// one packet run as single doubles. No scalar tail and no gather: the body loads straight from the
+/// tick's by-sphere columns.
+template <class Body>
+inline void for_span(int begin, int end, int size, Body&& body) {
+  if (size < kDoubleLanes) {
+    for (int i = begin; i < end; ++i) body(i, 0.0);
+    return;
+  }
+  for (int i = begin; i < end; i += kDoubleLanes) body(std::min(i, size - kDoubleLanes), ep::pset1<DoublePacket>(0.0));
+}
+
+/// A box's signed distances x = d − r of the spheres [\p begin, \p end) (for_span's packets over
+/// arrays of \p size entries) with centres \p cx, \p cy, \p cz and radii \p r, into x[s]: d =
+/// ‖max(q, 0)‖ + min(max qₖ, 0), q = |Rᵀ(c − t)| − h.
+inline void box_distances(int begin, int end, int size, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& h,
+                          const double* cx, const double* cy, const double* cz, const double* r, double* x) {
+  for_span(begin, end, size, [&](int i, auto tag) {
     using L = decltype(tag);
     auto k = [](double v) { return ep::pset1<L>(v); };
     const L zero = ep::pzero(tag);
-    const L dx = ep::psub(load<L>(c[0].data() + i), k(t.x())), dy = ep::psub(load<L>(c[1].data() + i), k(t.y())),
-            dz = ep::psub(load<L>(c[2].data() + i), k(t.z()));
+    const L dx = ep::psub(load<L>(cx + i), k(t.x())), dy = ep::psub(load<L>(cy + i), k(t.y())), dz = ep::psub(load<L>(cz + i), k(t.z()));
     // Rᵀ d
     const L lx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), dx), ep::pmul(k(R(1, 0)), dy)), ep::pmul(k(R(2, 0)), dz));
     const L ly = ep::padd(ep::padd(ep::pmul(k(R(0, 1)), dx), ep::pmul(k(R(1, 1)), dy)), ep::pmul(k(R(2, 1)), dz));
@@ -66,44 +154,58 @@ inline void box_distances(int n, const Eigen::Matrix3d& R, const Eigen::Vector3d
     const L ox = ep::pmax(qx, zero), oy = ep::pmax(qy, zero), oz = ep::pmax(qz, zero);
     const L qm = ep::pmax(ep::pmax(qx, qy), qz);
     const L d = ep::padd(ep::psqrt(ep::padd(ep::padd(ep::pmul(ox, ox), ep::pmul(oy, oy)), ep::pmul(oz, oz))), ep::pmin(qm, zero));
-    store(l[0].data() + i, lx);
-    store(l[1].data() + i, ly);
-    store(l[2].data() + i, lz);
-    store(x + i, ep::psub(d, load<L>(c[3].data() + i)));
+    store(x + i, ep::psub(d, load<L>(r + i)));
   });
 }
 
-/// Obstacle::surface_local for boxes over \p n gathered spheres in range, without a branch: from
-/// box-frame centres g[0..2], velocities relative to the surface g[3..5] (world) and sphere J̇q̇
-/// g[6..8] (world), the world normals (inside: the nearest face's, the first on ties; outside: to
-/// the closest point), rates ẋ = nᵀv and J̇q̇ = nᵀ(J̇q̇) + vᵀ∇²d v (0 inside and over a face: flat).
-inline void box_surface_scalars(int n, const Eigen::Matrix3d& R, const Eigen::Vector3d& h, const std::array<Eigen::ArrayXd, 10>& g,
-                                double* nx, double* ny, double* nz, double* xd, double* jdq) {
-  for_lanes(n, [&](int i, auto tag) {
+/// The inputs of box_pair_scalars, by sphere: centres, radii, velocities relative to the box's
+/// surface and J̇q̇ of the sphere centres (world), each an array over the model's spheres.
+struct BoxPairInputs {
+  const double *cx, *cy, *cz, *r, *vx, *vy, *vz, *ax, *ay, *az;
+};
+/// The outputs of box_pair_scalars, by sphere: distances, world normals, rates and J̇q̇.
+struct BoxPairOutputs {
+  double *x, *nx, *ny, *nz, *xd, *jdq;
+};
+
+/// Every scalar of a box's sphere pairs in one branch-free pass over the spheres [\p begin, \p end)
+/// (for_span's packets over arrays of \p size entries), with no gather: the signed distances x = d −
+/// r (as box_distances), the world normals of Obstacle::surface_local (inside: the nearest face's,
+/// the first on ties; outside: to the closest point), the rates ẋ = nᵀv and J̇q̇ = nᵀ(J̇q̇) + vᵀ∇²d v
+/// (0 inside and over a face: flat), each written at the sphere's index.
+inline void box_pair_scalars(int begin, int end, int size, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& h,
+                             const BoxPairInputs& in, const BoxPairOutputs& out) {
+  for_span(begin, end, size, [&](int i, auto tag) {
     using L = decltype(tag);
     auto k = [](double v) { return ep::pset1<L>(v); };
-    auto in = [&](int a) { return load<L>(g[a].data() + i); };
     const L zero = ep::pzero(tag), one = k(1.0);
-    const L lx = in(0), ly = in(1), lz = in(2);
+    const L dx = ep::psub(load<L>(in.cx + i), k(t.x())), dy = ep::psub(load<L>(in.cy + i), k(t.y())),
+            dz = ep::psub(load<L>(in.cz + i), k(t.z()));
+    // the centre in the box frame: Rᵀ d
+    const L lx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), dx), ep::pmul(k(R(1, 0)), dy)), ep::pmul(k(R(2, 0)), dz));
+    const L ly = ep::padd(ep::padd(ep::pmul(k(R(0, 1)), dx), ep::pmul(k(R(1, 1)), dy)), ep::pmul(k(R(2, 1)), dz));
+    const L lz = ep::padd(ep::padd(ep::pmul(k(R(0, 2)), dx), ep::pmul(k(R(1, 2)), dy)), ep::pmul(k(R(2, 2)), dz));
     const L qx = ep::psub(ep::pabs(lx), k(h.x())), qy = ep::psub(ep::pabs(ly), k(h.y())), qz = ep::psub(ep::pabs(lz), k(h.z()));
     const L ox = ep::pcmp_lt(zero, qx), oy = ep::pcmp_lt(zero, qy), oz = ep::pcmp_lt(zero, qz);  // outside along each axis
-    const L out = ep::por(ep::por(ox, oy), oz);
-    // the differences to the closest point (0 along the axes within the box)
+    const L out_any = ep::por(ep::por(ox, oy), oz);
+    // the differences to the closest point (0 along the axes within the box); ‖e‖ = ‖max(q, 0)‖
     const L ex = ep::psub(lx, ep::pmin(ep::pmax(lx, k(-h.x())), k(h.x())));
     const L ey = ep::psub(ly, ep::pmin(ep::pmax(ly, k(-h.y())), k(h.y())));
     const L ez = ep::psub(lz, ep::pmin(ep::pmax(lz, k(-h.z())), k(h.z())));
     const L dist = ep::psqrt(ep::padd(ep::padd(ep::pmul(ex, ex), ep::pmul(ey, ey)), ep::pmul(ez, ez)));
-    const L inv = ep::pand(out, ep::pdiv(one, dist));
+    const L qm = ep::pmax(ep::pmax(qx, qy), qz);
+    store(out.x + i, ep::psub(ep::padd(dist, ep::pmin(qm, zero)), load<L>(in.r + i)));
+    const L inv = ep::pand(out_any, ep::pdiv(one, dist));
     // inside: ±e_k of the largest q
     const L fx = ep::pand(ep::pcmp_le(qy, qx), ep::pcmp_le(qz, qx));
     const L fy = ep::pandnot(ep::pcmp_le(qz, qy), fx);
     const L fz = ep::pandnot(ep::pandnot(ep::ptrue(tag), fx), fy);
     auto face = [&](const L& f, const L& l) { return ep::pand(f, ep::pselect(ep::pcmp_le(zero, l), one, k(-1.0))); };
-    const L ux = ep::pselect(out, ep::pmul(ex, inv), face(fx, lx));
-    const L uy = ep::pselect(out, ep::pmul(ey, inv), face(fy, ly));
-    const L uz = ep::pselect(out, ep::pmul(ez, inv), face(fz, lz));
+    const L ux = ep::pselect(out_any, ep::pmul(ex, inv), face(fx, lx));
+    const L uy = ep::pselect(out_any, ep::pmul(ey, inv), face(fy, ly));
+    const L uz = ep::pselect(out_any, ep::pmul(ez, inv), face(fz, lz));
     // the velocity in the box frame: Rᵀ v
-    const L rx = in(3), ry = in(4), rz = in(5);
+    const L rx = load<L>(in.vx + i), ry = load<L>(in.vy + i), rz = load<L>(in.vz + i);
     const L bx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), rx), ep::pmul(k(R(1, 0)), ry)), ep::pmul(k(R(2, 0)), rz));
     const L by = ep::padd(ep::padd(ep::pmul(k(R(0, 1)), rx), ep::pmul(k(R(1, 1)), ry)), ep::pmul(k(R(2, 1)), rz));
     const L bz = ep::padd(ep::padd(ep::pmul(k(R(0, 2)), rx), ep::pmul(k(R(1, 2)), ry)), ep::pmul(k(R(2, 2)), rz));
@@ -117,11 +219,12 @@ inline void box_surface_scalars(int n, const Eigen::Matrix3d& R, const Eigen::Ve
     const L wx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), ux), ep::pmul(k(R(0, 1)), uy)), ep::pmul(k(R(0, 2)), uz));
     const L wy = ep::padd(ep::padd(ep::pmul(k(R(1, 0)), ux), ep::pmul(k(R(1, 1)), uy)), ep::pmul(k(R(1, 2)), uz));
     const L wz = ep::padd(ep::padd(ep::pmul(k(R(2, 0)), ux), ep::pmul(k(R(2, 1)), uy)), ep::pmul(k(R(2, 2)), uz));
-    store(nx + i, wx);
-    store(ny + i, wy);
-    store(nz + i, wz);
-    store(xd + i, ep::padd(ep::padd(ep::pmul(wx, rx), ep::pmul(wy, ry)), ep::pmul(wz, rz)));
-    store(jdq + i, ep::padd(ep::padd(ep::padd(ep::pmul(wx, in(6)), ep::pmul(wy, in(7))), ep::pmul(wz, in(8))), curvature));
+    store(out.nx + i, wx);
+    store(out.ny + i, wy);
+    store(out.nz + i, wz);
+    store(out.xd + i, ep::padd(ep::padd(ep::pmul(wx, rx), ep::pmul(wy, ry)), ep::pmul(wz, rz)));
+    const L acc = ep::padd(ep::padd(ep::pmul(wx, load<L>(in.ax + i)), ep::pmul(wy, load<L>(in.ay + i))), ep::pmul(wz, load<L>(in.az + i)));
+    store(out.jdq + i, ep::padd(acc, curvature));
   });
 }
 FABRICS_SIMD_END
@@ -316,26 +419,8 @@ class BarrierPairs {
     if (static_cast<int>(sel_.size()) < 2 * n) sel_.resize(2 * static_cast<size_t>(n));  // beyond the reserved room: grows
     int* first = sel_.data();
     int* second = first + n;
-    int n1 = 0, n2 = 0, approaching = 0;
-    const double act = activation_, range = forcing_range_;
-    if (partition_) {  // approaching → the batch, moving away → staged
-      for (int i = 0; i < n; ++i) {
-        const bool closing = xd[i] < 0, keep = (x[i] < act) & (closing | (x[i] < range));  // no branch: bitwise
-        first[n1] = i;
-        n1 += keep & closing;
-        second[n2] = i;
-        n2 += keep & !closing;
-      }
-      approaching = n1;
-    } else {  // one list in candidate order
-      for (int i = 0; i < n; ++i) {
-        const bool closing = xd[i] < 0, keep = (x[i] < act) & (closing | (x[i] < range));
-        first[n1] = i;
-        n1 += keep;
-        approaching += keep & closing;
-      }
-    }
-    approaching_ += approaching;
+    int n1 = 0, n2 = 0;  // partitioned: approaching → the batch, moving away → staged; else one list in candidate order
+    approaching_ += internal::select_pairs(n, x, xd, activation_, forcing_range_, partition_, first, second, n1, n2);
     auto store = [&](PairBatch<N>& b, const int* idx, int m) {
       if (m == 0) return;
       const int begin = b.push_gathered(m, idx, x, xd, jdq, relief);
@@ -399,9 +484,11 @@ class BarrierPairs {
 };
 
 /// Repulsion from the world's obstacles: every collision sphere × obstacle pair whose signed
-/// distance x = d(c) − r is within the activation range (link and sphere bounding boxes screen the
-/// pairs first; the normal and curvature are computed only in range). Moving obstacles: ẋ is the
-/// rate relative to the obstacle's surface velocity.
+/// distance x = d(c) − r is within the activation range. The links' bounding spheres screen the
+/// pairs first; a box then evaluates the spheres of the links that pass in one packet pass over
+/// the tick's by-sphere arrays (distance, normal, rate and curvature of every sphere in the span,
+/// no gather), other shapes query each sphere their bounding box lets through. Moving obstacles: ẋ
+/// is the rate relative to the obstacle's surface velocity.
 template <int N>
 class ObstacleRepulsion : public BarrierPairs<N> {
   using Base = BarrierPairs<N>;
@@ -419,11 +506,8 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     const int S = static_cast<int>(model.spheres.size());
     radius_.resize(S);
     for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
-    for (Eigen::ArrayXd* a : {&x_, &lambda_, &nx_, &ny_, &nz_, &cand_x_, &cand_xd_, &cand_jdq_, &goal_x_}) a->resize(S);
-    for (Eigen::ArrayXd& a : c_) a.resize(S);
-    for (Eigen::ArrayXd& a : l_) a.resize(S);
-    for (Eigen::ArrayXd& a : g_) a.resize(S);
-    for (std::vector<int>* v : {&spheres_, &sel_, &cand_s_}) v->resize(static_cast<size_t>(S));
+    for (Eigen::ArrayXd* a : {&x_, &lambda_, &nx_, &ny_, &nz_, &xd_, &jdq_, &goal_x_}) a->setZero(S);
+    rel_v_.setZero(S, 3);  // the box pass's packets read entries beyond a span: always finite
     relief_.resize(static_cast<size_t>(S));
     lambda_.setZero();
     goal_centers_.setZero(S, 3);
@@ -477,18 +561,25 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     const double act = this->activation();
     for (const Obstacle& ob : world->obstacles()) {
       const Aabb box = ob.aabb();
-      int n = 0;  // a box's candidate spheres: those of every link that passes the screen
+      const bool is_box = ob.type == ShapeType::kBox;
+      // a box's candidates: the span of spheres from the first to the last link that passes the
+      // screen (a link's spheres are contiguous), the links between that fail it masked
+      int begin = std::numeric_limits<int>::max(), end = 0;
+      std::array<bool, N + 1> passed{};
       for (int k = first_link_; k < N; ++k) {
         if (tick.link_radius(k) < 0 || ob.allows_contact(k)) continue;
         const double reach = tick.link_radius(k) + act;
         if (box.squared_distance(tick.link_center(k)) > reach * reach) continue;  // broad phase: link
         const int s_begin = tick.kin.link_begin[k + 1], s_end = tick.kin.link_begin[k + 2];
-        if (ob.type == ShapeType::kBox)
-          for (int s = s_begin; s < s_end; ++s) spheres_[n++] = s;
-        else
+        if (is_box) {
+          passed[static_cast<size_t>(k + 1)] = true;
+          begin = std::min(begin, s_begin);
+          end = std::max(end, s_end);
+        } else {
           add_pairs(tick, ob, box, s_begin, s_end);
+        }
       }
-      if (n > 0) add_box_pairs(tick, ob, n);
+      if (end > begin) add_box_pairs(tick, ob, begin, end, passed);
     }
     this->finish();
   }
@@ -548,98 +639,61 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       if (sq.full) offer(tick, ob, s, sq, rel);
     }
   }
-  /// Boxes: the signed distances of the \p n candidate spheres spheres_[0..n) in one pass in the
-  /// box frame, the spheres in range gathered, then one branch-free pass over them for the normal,
-  /// the curvature, the rate and J̇q̇ (internal::box_distances and box_surface_scalars, over the
-  /// build's packets), and the rows nᵀJ_s (only the joints that move the sphere's link).
-  void add_box_pairs(const TickKinematics<N>& tick, const Obstacle& ob, int n) {
+  /// Boxes: every scalar of the spheres [\p begin, \p end) in one branch-free pass straight from
+  /// the tick's by-sphere columns (internal::box_pair_scalars, over the build's packets; no gather),
+  /// the spheres of links in the span that failed the screen (\p passed, by link + 1) masked, then
+  /// the batch rule over the span (BarrierPairs::add_all) and the rows nᵀJ_s of the kept pairs.
+  void add_box_pairs(const TickKinematics<N>& tick, const Obstacle& ob, int begin, int end, const std::array<bool, N + 1>& passed) {
     const double act = this->activation();
+    const int S = static_cast<int>(radius_.size());
     const Eigen::Matrix3d& R = ob.X_WO.linear();
     const Eigen::Vector3d& t = ob.X_WO.translation();
     const Eigen::Vector3d h = 0.5 * ob.size;
     const auto& C = tick.kin.sphere_centers;
-    {
-      const double *px = C.col(0).data(), *py = C.col(1).data(), *pz = C.col(2).data(), *pr = radius_.data();
-      double *__restrict c0 = c_[0].data(), *__restrict c1 = c_[1].data(), *__restrict c2 = c_[2].data(), *__restrict c3 = c_[3].data();
-      const int* __restrict sph = spheres_.data();
-      for (int i = 0; i < n; ++i) {
-        const int s = sph[i];
-        c0[i] = px[s];
-        c1[i] = py[s];
-        c2[i] = pz[s];
-        c3[i] = pr[s];
-      }
-    }
-    double* x = x_.data();
-    internal::box_distances(n, R, t, h, c_, l_, x);
-    // the spheres in range, gathered without a branch
-    int m = 0;
-    double closest = min_clearance_;
-    for (int i = 0; i < n; ++i) {
-      closest = std::min(closest, x[i]);
-      sel_[m] = i;
-      m += x[i] < act;
-    }
-    min_clearance_ = closest;
-    if (m == 0) return;
     const auto& V = tick.sphere_velocities();
     const auto& Acc = tick.kin.sphere_jdot_qdot;
-    const double *vx = V.col(0).data(), *vy = V.col(1).data(), *vz = V.col(2).data();
-    const double *ax = Acc.col(0).data(), *ay = Acc.col(1).data(), *az = Acc.col(2).data();
-    const double *l0 = l_[0].data(), *l1 = l_[1].data(), *l2 = l_[2].data(), *xs = x;
-    double* __restrict g[9];
-    for (int a = 0; a < 9; ++a) g[a] = g_[static_cast<size_t>(a)].data();
-    double* __restrict cx = cand_x_.data();
-    int* __restrict cs = cand_s_.data();
-    const int* __restrict sel = sel_.data();
-    const int* __restrict sph = spheres_.data();
-    const double* __restrict lam = lambda_.data();
+    internal::BoxPairInputs in{C.col(0).data(), C.col(1).data(), C.col(2).data(), radius_.data(), V.col(0).data(), V.col(1).data(),
+                               V.col(2).data(),  Acc.col(0).data(), Acc.col(1).data(), Acc.col(2).data()};
+    if (ob.is_moving()) {  // velocities relative to the obstacle's surface
+      for (int s = begin; s < end; ++s) {
+        const Eigen::Vector3d v = tick.sphere_velocity(s) - ob.velocity_at(tick.sphere_center(s));
+        for (int a = 0; a < 3; ++a) rel_v_(s, a) = v[a];
+      }
+      in.vx = rel_v_.col(0).data();
+      in.vy = rel_v_.col(1).data();
+      in.vz = rel_v_.col(2).data();
+    }
+    double *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
+    internal::box_pair_scalars(begin, end, S, R, t, h, in, {x, nx_.data(), ny_.data(), nz_.data(), xd, jdq});
+    for (int k = first_link_; k < N; ++k)  // links in the span that failed the screen: no pairs
+      if (!passed[static_cast<size_t>(k + 1)])
+        for (int s = std::max(begin, tick.kin.link_begin[k + 1]); s < std::min(end, tick.kin.link_begin[k + 2]); ++s)
+          x[s] = std::numeric_limits<double>::infinity();
+    double closest = min_clearance_;
     bool relieved = false;
-    for (int k = 0; k < m; ++k) {  // the candidates in range: box-frame centres, velocities, J̇q̇
-      const int i = sel[k], s = sph[i];
-      cs[k] = s;
-      g[0][k] = l0[i];
-      g[1][k] = l1[i];
-      g[2][k] = l2[i];
-      g[3][k] = vx[s];
-      g[4][k] = vy[s];
-      g[5][k] = vz[s];
-      g[6][k] = ax[s];
-      g[7][k] = ay[s];
-      g[8][k] = az[s];
-      cx[k] = xs[i];
-      relieved |= lam[s] > 0;
+    const double* lam = lambda_.data();
+    for (int s = begin; s < end; ++s) {
+      closest = std::min(closest, x[s]);
+      relieved |= (x[s] < act) & (lam[s] > 0);
     }
-    if (ob.is_moving())  // velocities relative to the obstacle's surface
-      for (int k = 0; k < m; ++k) {
-        const int i = sel[k];
-        const Eigen::Vector3d v = ob.velocity_at(Eigen::Vector3d(c_[0][i], c_[1][i], c_[2][i]));
-        g[3][k] -= v.x();
-        g[4][k] -= v.y();
-        g[5][k] -= v.z();
-      }
-    double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *xd = cand_xd_.data(), *jdq = cand_jdq_.data();
-    internal::box_surface_scalars(m, R, h, g_, nx, ny, nz, xd, jdq);
+    min_clearance_ = closest;
     if (relieved) {  // the goal approach (GoalApproachParams): the goal positions' clearances in one pass, then per pair
-      for (int k = 0; k < m; ++k) {
-        const int s = cand_s_[k];
-        for (int a = 0; a < 3; ++a) c_[a][k] = goal_centers_(s, a);
-        c_[3][k] = radius_[s];
-      }
-      internal::box_distances(m, R, t, h, c_, l_, goal_x_.data());
-      for (int k = 0; k < m; ++k) relief_[k] = relieve(cand_s_[k], goal_x_[k], cand_x_[k], cand_xd_[k], cand_jdq_[k]);
+      internal::box_distances(begin, end, S, R, t, h, goal_centers_.col(0).data(), goal_centers_.col(1).data(),
+                              goal_centers_.col(2).data(), radius_.data(), goal_x_.data());
+      for (int s = begin; s < end; ++s)
+        relief_[static_cast<size_t>(s)] = x[s] < act ? relieve(s, goal_x_[s], x[s], xd[s], jdq[s]) : PairRelief{};
     }
-    // rows nᵀ J_s over the joints that move the sphere's link (the others' columns are 0)
+    // rows nᵀ J_s (J_s is 0 beyond its link's joints)
     this->add_all(
-        m, cand_x_.data(), xd, jdq,
+        end - begin, x + begin, xd + begin, jdq + begin,
         [&](const int* idx, int count, auto&& rows) {
-          for (int k = 0; k < count; ++k) {  // J_s is 0 beyond its link's joints
-            const int c = idx[k], s = cand_s_[c];
-            const double slope = relieved ? relief_[c].slope : 1.0;
-            rows.row(k) = slope * tick.project_padded(nx[c], ny[c], nz[c], s);
+          for (int k = 0; k < count; ++k) {
+            const int s = begin + idx[k];
+            const double slope = relieved ? relief_[static_cast<size_t>(s)].slope : 1.0;
+            rows.row(k) = slope * tick.project_padded(nx_[s], ny_[s], nz_[s], s);
           }
         },
-        relieved ? relief_.data() : nullptr);
+        relieved ? relief_.data() + begin : nullptr);
   }
   /// The goal approach's relief of a pair of sphere \p s whose goal position is \p g clear of the
   /// obstacle: maps its distance \p x, rate \p xd and J̇q̇ \p jdq in place and returns the relief
@@ -663,16 +717,12 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   GoalApproachParams approach_;
   int first_link_;               // −1: the base's spheres are repelled too
   Eigen::ArrayXd radius_;        // sphere radii, model order
-  Eigen::ArrayXd x_;             // scratch of the box pass: distances
   Eigen::ArrayXd lambda_;        // this tick's relief weights of the goal approach
-  // the box pass's candidates (spheres of one link in range of one box): sphere offsets, normals
-  // (world), distances, rates, J̇q̇, reliefs
-  std::vector<int> spheres_, sel_, cand_s_;  // a box's candidate spheres; those in range; their spheres
-  std::array<Eigen::ArrayXd, 4> c_;   // candidates' centres and radii
-  std::array<Eigen::ArrayXd, 3> l_;   // candidates' centres in the box frame
-  std::array<Eigen::ArrayXd, 10> g_;  // in range: box-frame centres, relative velocities, J̇q̇
-  Eigen::ArrayXd nx_, ny_, nz_, cand_x_, cand_xd_, cand_jdq_, goal_x_;  // …, goal positions' clearances
+  // the box pass's scalars by sphere (one box at a time): distances, world normals, rates, J̇q̇,
+  // the goal positions' clearances and the reliefs
+  Eigen::ArrayXd x_, nx_, ny_, nz_, xd_, jdq_, goal_x_;
   std::vector<PairRelief> relief_;
+  Eigen::Matrix<double, Eigen::Dynamic, 3> rel_v_;  // sphere velocities relative to a moving box's surface
   Eigen::Matrix<double, Eigen::Dynamic, 3> goal_centers_;  // spheres' goal positions (base frame)
   std::vector<char> has_goal_;   // sphere s has a goal position
   double min_clearance_ = std::numeric_limits<double>::infinity();
@@ -703,8 +753,9 @@ class SelfRepulsion : public BarrierPairs<N> {
       groups_.back().end = static_cast<int>(i) + 1;
     }
     const int P = static_cast<int>(sorted.size());
-    for (Eigen::ArrayXd* v : {&nx_, &ny_, &nz_, &x_, &xd_, &jdq_}) v->resize(P);
-    g_.resize(P, 11);
+    const int blocks = (P + internal::kSelfBlock - 1) / internal::kSelfBlock;  // the kernel writes whole blocks
+    for (Eigen::ArrayXd* v : {&nx_, &ny_, &nz_, &x_, &xd_, &jdq_}) v->setZero(blocks * internal::kSelfBlock);
+    g_.setZero(blocks * internal::kSelfBlock * internal::kSelfQuantities);  // finite in every lane the kernel reads
     for (std::vector<int>* v : {&far_, &joint_lo_, &joint_hi_}) v->resize(static_cast<size_t>(P));
     far_sign_.resize(static_cast<size_t>(P));
     a_.resize(P);
@@ -748,51 +799,17 @@ class SelfRepulsion : public BarrierPairs<N> {
     for (const Group& g : groups_) {
       const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
       if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
-      const int begin = g.begin, end = g.end;
-      for (int i = begin; i < end; ++i) {  // the squared centre distances (g++ 12 keeps this loop scalar: indexed loads)
-        const int a = pa[i], c = pb[i];
-        const double dx = cx[a] - cx[c], dy = cy[a] - cy[c], dz = cz[a] - cz[c];
-        d2s[i] = dx * dx + dy * dy + dz * dz;
-      }
-      for (int i = begin; i < end; ++i) {  // the pairs in range, gathered without a branch
-        const double lim = rr[i] + act;
-        in[m] = i;
-        m += d2s[i] < lim * lim;
-      }
-      for (int i = begin; i < end; ++i) {  // the closest pair out of range (cheap rejection before the root)
-        const double d2 = d2s[i], r = rr[i];
-        if (d2 >= (r + act) * (r + act) && d2 < (r + best) * (r + best)) best = std::sqrt(d2) - r;
-      }
+      // the squared centre distances, the pairs in range and the closest pair out of range
+      m = internal::self_screen(g.begin, g.end, pa, pb, cx, cy, cz, rr, act, d2s, in, m, best);
     }
     if (m > 0) {
-      // gathered: centre, velocity and J̇q̇ differences of the pairs in range, radius sums, squared
-      // distances (one block, row k of quantity j at G[j·stride + k], so one base pointer)
+      // the pairs in range: centre, velocity and J̇q̇ differences, radius sums, squared distances
       const auto& V = tick.sphere_velocities();
       const auto& Acc = tick.kin.sphere_jdot_qdot;
-      const double* vx = V.col(0).data();
-      const double* vy = V.col(1).data();
-      const double* vz = V.col(2).data();
-      const double* ax = Acc.col(0).data();
-      const double* ay = Acc.col(1).data();
-      const double* az = Acc.col(2).data();
-      const Eigen::Index P = g_.rows();
-      double* __restrict G = g_.data();
-      for (int k = 0; k < m; ++k) {
-        const int i = in[k], a = pa[i], c = pb[i];
-        G[k] = cx[a] - cx[c];
-        G[P + k] = cy[a] - cy[c];
-        G[2 * P + k] = cz[a] - cz[c];
-        G[3 * P + k] = vx[a] - vx[c];
-        G[4 * P + k] = vy[a] - vy[c];
-        G[5 * P + k] = vz[a] - vz[c];
-        G[6 * P + k] = ax[a] - ax[c];
-        G[7 * P + k] = ay[a] - ay[c];
-        G[8 * P + k] = az[a] - az[c];
-        G[9 * P + k] = rr[i];
-        G[10 * P + k] = d2s[i];
-      }
+      const internal::SelfPairSource src{in, pa, pb, rr, d2s, cx, cy, cz, V.col(0).data(), V.col(1).data(), V.col(2).data(),
+                                         Acc.col(0).data(), Acc.col(1).data(), Acc.col(2).data()};
       double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
-      best = std::min(best, internal::self_pair_scalars(m, G, P, nx, ny, nz, x, xd, jdq));
+      best = std::min(best, internal::self_pair_scalars(m, src, g_.data(), {nx, ny, nz, x, xd, jdq}));
       // rows nᵀ(J_a − J_b): the joints both links share move them rigidly (that column is 0); the
       // others move only the farther link's sphere
       this->add_all(m, x, xd, jdq, [&](const int* idx, int count, auto&& rows) {
@@ -828,7 +845,7 @@ class SelfRepulsion : public BarrierPairs<N> {
   std::vector<int> far_, joint_lo_, joint_hi_;  // per pair: the sphere on the farther link; the joints of its row
   std::vector<double> far_sign_;                // +1 where that sphere is the pair's first
   std::array<typename PairBatch<N>::PaddedRow, N + 1> from_joint_;  // lanes j ≥ l are 1 (l = 0…N), the others 0
-  Eigen::ArrayXXd g_;  // (pairs × 11): the gathered differences, one quantity a column
+  Eigen::ArrayXd g_;  // the gathered differences, in blocks of 8 pairs × 11 quantities (internal::self_pair_scalars)
   Eigen::ArrayXd nx_, ny_, nz_, x_, xd_, jdq_;
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };

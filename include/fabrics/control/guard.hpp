@@ -69,10 +69,14 @@ void guard_screen(const PairBatch<N>& batch, const double* capacity, const doubl
     auto k = [](double v) { return ep::pset1<L>(v); };
     const L zero = ep::pzero(tag), one = k(1.0);
     const L sl = load<L>(slope + i), cap = load<L>(capacity + i);
-    const L gap = ep::psub(ep::pdiv(ep::psub(load<L>(x + i), load<L>(off + i)), sl), ep::pmin(k(p.margin), load<L>(keep + i)));
-    const L brake = ep::pdiv(ep::pmul(k(p.brake_fraction), cap), sl);
-    const L v_in = ep::pmax(zero, ep::pnegate(ep::pdiv(load<L>(xd + i), sl)));
-    const L reach = ep::padd(ep::padd(ep::pmul(v_in, k(dt)), ep::pdiv(ep::pmul(k(0.5), ep::pmul(v_in, v_in)), brake)),
+    // two divisions a packet (the divider is the narrowest unit): 1/slope and 1/brake
+    const L inv_sl = ep::pdiv(one, sl);
+    const L gap = ep::psub(ep::pmul(ep::psub(load<L>(x + i), load<L>(off + i)), inv_sl), ep::pmin(k(p.margin), load<L>(keep + i)));
+    const L brake_sl = ep::pmul(k(p.brake_fraction), cap);  // brake · slope
+    const L brake = ep::pmul(brake_sl, inv_sl);
+    const L inv_brake = ep::pdiv(sl, brake_sl);
+    const L v_in = ep::pmax(zero, ep::pnegate(ep::pmul(load<L>(xd + i), inv_sl)));
+    const L reach = ep::padd(ep::padd(ep::pmul(v_in, k(dt)), ep::pmul(ep::pmul(k(0.5), ep::pmul(v_in, v_in)), inv_brake)),
                              ep::pmul(k(0.5 * dt * dt), brake));
     const L movable = ep::pand(ep::pcmp_lt(k(1e-9), cap), ep::pcmp_lt(k(1e-12), load<L>(n2 + i)));
     // rejected only where the gap surely exceeds the reach (a NaN goes on to the exact test)

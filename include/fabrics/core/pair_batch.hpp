@@ -348,17 +348,22 @@ inline DoublePacket exp_nonpositive(const DoublePacket& x) { return ep::pexp(x);
 
 /// exp(−|z|) and ψ′ of a barrier on lanes of distances \p x (no cutoff applied): the ramp's
 /// z = −α(max(x, x_min) − x₀), e = exp(−|z|), ψ′ = −k_b/xₑ² − k_r σ(z) with σ(z) = 1/(1 + e) for
-/// z ≥ 0 and e/(1 + e) below (as BarrierPotential::derivative).
+/// z ≥ 0 and e/(1 + e) below (as BarrierPotential::derivative), and 1/xₑ. One division gives both
+/// reciprocals: q = 1/(xₑ(1 + e)), 1/xₑ = (1 + e)q and 1/(1 + e) = xₑq (a few ulp; the divider is
+/// the kernels' narrowest unit).
 template <class L>
 struct BarrierLanes {
-  L xe, z, e, d;
+  L xe, z, e, d, inv;
   BarrierLanes(const BarrierParams& p, const L& x) {
     const L one = ep::pset1<L>(1.0);
     xe = ep::pmax(x, ep::pset1<L>(p.floor));
     z = ep::pmul(ep::pset1<L>(-p.sharpness), ep::psub(xe, ep::pset1<L>(p.offset)));
     e = exp_nonpositive(ep::pnegate(ep::pabs(z)));
-    const L sigma = ep::pdiv(ep::pselect(ep::pcmp_le(ep::pzero(x), z), one, e), ep::padd(one, e));
-    d = ep::psub(ep::pnegate(ep::pdiv(ep::pset1<L>(p.barrier_gain), ep::pmul(xe, xe))), ep::pmul(ep::pset1<L>(p.relu_gain), sigma));
+    const L one_e = ep::padd(one, e);
+    const L q = ep::pdiv(one, ep::pmul(xe, one_e));
+    inv = ep::pmul(one_e, q);
+    const L sigma = ep::pmul(ep::pselect(ep::pcmp_le(ep::pzero(x), z), one, e), ep::pmul(xe, q));
+    d = ep::psub(ep::pnegate(ep::pmul(ep::pset1<L>(p.barrier_gain), ep::pmul(inv, inv))), ep::pmul(ep::pset1<L>(p.relu_gain), sigma));
   }
 };
 /// log1p(e) for e in [0, 1] by arithmetic alone: 2 atanh(s) = 2(s + s³/3 + … + s¹⁹/19) with
@@ -404,26 +409,69 @@ inline double lanes_min(const DoublePacket& v) { return ep::predux_min(v); }
 /// A double's own value (the tail's "minimum").
 inline double lanes_min(double v) { return v; }
 
+/// The rule of BarrierPairs::add_all over \p n candidates: candidate i is kept when x[i] < \p act
+/// and (ẋ[i] < 0 or x[i] < \p range). With \p partition the kept approaching candidates' indices
+/// go to \p first and the other kept ones' to \p second (each room for n), else every kept index
+/// to \p first; in candidate order. Sets \p n1 and \p n2 to the counts and returns how many kept
+/// candidates approach. On AVX-512 (VL) builds 8 candidates at a time: the rule as mask
+/// comparisons and the indices compressed in a register (a whole 8-lane store, which the room for
+/// n always holds); elsewhere, and for the last candidates, one at a time without a branch.
+inline int select_pairs(int n, const double* x, const double* xd, double act, double range, bool partition, int* first, int* second,
+                        int& n1, int& n2) {
+  int k1 = 0, k2 = 0, approaching = 0, i = 0;
+#if defined(__AVX512F__) && defined(__AVX512VL__)
+  const __m512d vact = _mm512_set1_pd(act), vrange = _mm512_set1_pd(range), zero = _mm512_setzero_pd();
+  __m256i idx = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+  const __m256i step = _mm256_set1_epi32(8);
+  for (; i + 8 <= n; i += 8) {
+    const __m512d xv = _mm512_loadu_pd(x + i), vv = _mm512_loadu_pd(xd + i);
+    const __mmask8 closing = _mm512_cmp_pd_mask(vv, zero, _CMP_LT_OQ);
+    const __mmask8 keep = _mm512_cmp_pd_mask(xv, vact, _CMP_LT_OQ) & (closing | _mm512_cmp_pd_mask(xv, vrange, _CMP_LT_OQ));
+    const __mmask8 a = partition ? static_cast<__mmask8>(keep & closing) : keep;
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(first + k1), _mm256_maskz_compress_epi32(a, idx));
+    k1 += __builtin_popcount(a);
+    approaching += __builtin_popcount(static_cast<unsigned>(keep & closing));
+    if (partition) {
+      const __mmask8 b = static_cast<__mmask8>(keep & ~closing);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(second + k2), _mm256_maskz_compress_epi32(b, idx));
+      k2 += __builtin_popcount(b);
+    }
+    idx = _mm256_add_epi32(idx, step);
+  }
+#endif
+  for (; i < n; ++i) {
+    const bool closing = xd[i] < 0, keep = (x[i] < act) & (closing | (x[i] < range));  // no branch: bitwise
+    first[k1] = i;
+    k1 += keep & (closing | !partition);
+    second[k2] = i;
+    k2 += keep & !closing & partition;
+    approaching += keep & closing;
+  }
+  n1 = k1;
+  n2 = k2;
+  return approaching;
+}
+
 /// The barrier term's per-pair scalars over a batch: metric w, energy force fₑ + wJ̇q̇, geometry
 /// w(h₂ + J̇q̇), from distances x, rates ẋ and curvature terms c; returns Σ w ẋ² (= 2Lₑ).
 inline double barrier_term_scalars(const BarrierParams& P, const BarrierEnergy& E, int n, const double* x, const double* xd,
                                    const double* c, double* w, double* fe, double* g) {
   double twice_L = 0;
+  const bool same_floor = E.floor() == P.floor;  // the energy's 1/xₑ is the geometry's (the built-in repulsions)
   for_lanes(n, [&](int i, auto tag) {
     using L = decltype(tag);
     const L zero = ep::pzero(tag);
     const L xi = load<L>(x + i), vi = load<L>(xd + i), ci = load<L>(c + i);
     const L v2 = ep::pmul(vi, vi);
+    const BarrierLanes<L> b(P, xi);
     // energy: w = k(1/xₑ − 1/x_c) while approaching inside the cutoff, fₑ = −k ẋ²/(2xₑ²) above the floor
-    const L xe = ep::pmax(xi, ep::pset1<L>(E.floor()));
-    const L inv = ep::pdiv(ep::pset1<L>(1.0), xe);
+    const L inv = same_floor ? b.inv : ep::pdiv(ep::pset1<L>(1.0), ep::pmax(xi, ep::pset1<L>(E.floor())));
     const L ic = ep::pset1<L>(E.inv_cutoff());
     const L on = ep::pand(ep::pcmp_lt(vi, zero), ep::pcmp_lt(ic, inv));
     const L wi = ep::pand(on, ep::pmul(ep::pset1<L>(E.gain()), ep::psub(inv, ic)));
     const L fi = ep::pmul(ep::pmul(ep::pmul(ep::pset1<L>(-0.5 * E.gain()), v2), inv), inv);
     const L f_on = ep::pand(ep::pand(on, ep::pcmp_lt(ep::pset1<L>(E.floor()), xi)), fi);
     // geometry h₂ = ẋ² ψ′(x) (ψ′ = 0 beyond the geometry's cutoff)
-    const BarrierLanes<L> b(P, xi);
     const L h = ep::pand(ep::pcmp_lt(xi, ep::pset1<L>(P.cutoff)), ep::pmul(v2, b.d));
     store(w + i, wi);
     store(fe + i, ep::padd(f_on, ep::pmul(wi, ci)));
@@ -445,7 +493,7 @@ inline double barrier_potential_scalars(const BarrierParams& P, double psi_cutof
     const L fl = ep::pset1<L>(P.floor);
     const L ramp = ep::pmul(ep::pset1<L>(P.relu_gain / P.sharpness), ep::padd(ep::pmax(b.z, zero), log1p_unit(b.e)));
     const L below = ep::pand(ep::pcmp_lt(xi, fl), ep::pmul(b.d, ep::psub(xi, fl)));  // tangent line below the floor
-    const L p = ep::padd(ep::padd(ep::pdiv(ep::pset1<L>(P.barrier_gain), b.xe), ramp), below);
+    const L p = ep::padd(ep::padd(ep::pmul(ep::pset1<L>(P.barrier_gain), b.inv), ramp), below);
     const L in = ep::pcmp_lt(xi, ep::pset1<L>(P.cutoff));
     store(d + i, ep::pand(in, b.d));
     psi += lanes_sum(ep::pand(in, ep::psub(p, ep::pset1<L>(psi_cutoff))));
