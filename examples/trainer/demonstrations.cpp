@@ -17,14 +17,19 @@
 
 namespace trainer {
 
-namespace {
-
-// One problem's samples.
+namespace detail {
+// One problem's samples (not in the anonymous namespace: the jobs of the exported templates below
+// hold them, and a member whose type has internal linkage draws g++'s -Wsubobject-linkage).
 struct Episode {
   std::vector<Eigen::VectorXf> obs, act, w;
   bool direct = false, planned = false, plan_failed = false, kept = false;
   std::vector<double> path;  // the kept plan, flattened
 };
+}  // namespace detail
+
+namespace {
+
+using detail::Episode;
 
 // The samples of \p eps, in order, as matrices of \p env's sizes.
 template <class Env>
