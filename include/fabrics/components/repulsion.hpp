@@ -136,6 +136,28 @@ inline void for_span(int begin, int end, int size, Body&& body) {
   for (int i = begin; i < end; i += kDoubleLanes) body(std::min(i, size - kDoubleLanes), ep::pset1<DoublePacket>(0.0));
 }
 
+/// Three lanes of a vector, one per axis.
+template <class L>
+struct Lanes3 {
+  L x, y, z;
+};
+/// Rᵀ(x, y, z) on lanes: a world vector in the frame of a box with rotation \p R.
+template <class L>
+inline Lanes3<L> to_box_frame(const Eigen::Matrix3d& R, const L& x, const L& y, const L& z) {
+  auto k = [](double v) { return ep::pset1<L>(v); };
+  return {ep::padd(ep::padd(ep::pmul(k(R(0, 0)), x), ep::pmul(k(R(1, 0)), y)), ep::pmul(k(R(2, 0)), z)),
+          ep::padd(ep::padd(ep::pmul(k(R(0, 1)), x), ep::pmul(k(R(1, 1)), y)), ep::pmul(k(R(2, 1)), z)),
+          ep::padd(ep::padd(ep::pmul(k(R(0, 2)), x), ep::pmul(k(R(1, 2)), y)), ep::pmul(k(R(2, 2)), z))};
+}
+/// R(x, y, z) on lanes: a box-frame vector in the world.
+template <class L>
+inline Lanes3<L> to_world(const Eigen::Matrix3d& R, const L& x, const L& y, const L& z) {
+  auto k = [](double v) { return ep::pset1<L>(v); };
+  return {ep::padd(ep::padd(ep::pmul(k(R(0, 0)), x), ep::pmul(k(R(0, 1)), y)), ep::pmul(k(R(0, 2)), z)),
+          ep::padd(ep::padd(ep::pmul(k(R(1, 0)), x), ep::pmul(k(R(1, 1)), y)), ep::pmul(k(R(1, 2)), z)),
+          ep::padd(ep::padd(ep::pmul(k(R(2, 0)), x), ep::pmul(k(R(2, 1)), y)), ep::pmul(k(R(2, 2)), z))};
+}
+
 /// A box's signed distances x = d − r of the spheres [\p begin, \p end) (for_span's packets over
 /// arrays of \p size entries) with centres \p cx, \p cy, \p cz and radii \p r, into x[s]: d =
 /// ‖max(q, 0)‖ + min(max qₖ, 0), q = |Rᵀ(c − t)| − h.
@@ -146,10 +168,8 @@ inline void box_distances(int begin, int end, int size, const Eigen::Matrix3d& R
     auto k = [](double v) { return ep::pset1<L>(v); };
     const L zero = ep::pzero(tag);
     const L dx = ep::psub(load<L>(cx + i), k(t.x())), dy = ep::psub(load<L>(cy + i), k(t.y())), dz = ep::psub(load<L>(cz + i), k(t.z()));
-    // Rᵀ d
-    const L lx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), dx), ep::pmul(k(R(1, 0)), dy)), ep::pmul(k(R(2, 0)), dz));
-    const L ly = ep::padd(ep::padd(ep::pmul(k(R(0, 1)), dx), ep::pmul(k(R(1, 1)), dy)), ep::pmul(k(R(2, 1)), dz));
-    const L lz = ep::padd(ep::padd(ep::pmul(k(R(0, 2)), dx), ep::pmul(k(R(1, 2)), dy)), ep::pmul(k(R(2, 2)), dz));
+    const Lanes3<L> l = to_box_frame(R, dx, dy, dz);
+    const L lx = l.x, ly = l.y, lz = l.z;
     const L qx = ep::psub(ep::pabs(lx), k(h.x())), qy = ep::psub(ep::pabs(ly), k(h.y())), qz = ep::psub(ep::pabs(lz), k(h.z()));
     const L ox = ep::pmax(qx, zero), oy = ep::pmax(qy, zero), oz = ep::pmax(qz, zero);
     const L qm = ep::pmax(ep::pmax(qx, qy), qz);
@@ -181,10 +201,8 @@ inline void box_pair_scalars(int begin, int end, int size, const Eigen::Matrix3d
     const L zero = ep::pzero(tag), one = k(1.0);
     const L dx = ep::psub(load<L>(in.cx + i), k(t.x())), dy = ep::psub(load<L>(in.cy + i), k(t.y())),
             dz = ep::psub(load<L>(in.cz + i), k(t.z()));
-    // the centre in the box frame: Rᵀ d
-    const L lx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), dx), ep::pmul(k(R(1, 0)), dy)), ep::pmul(k(R(2, 0)), dz));
-    const L ly = ep::padd(ep::padd(ep::pmul(k(R(0, 1)), dx), ep::pmul(k(R(1, 1)), dy)), ep::pmul(k(R(2, 1)), dz));
-    const L lz = ep::padd(ep::padd(ep::pmul(k(R(0, 2)), dx), ep::pmul(k(R(1, 2)), dy)), ep::pmul(k(R(2, 2)), dz));
+    const Lanes3<L> l = to_box_frame(R, dx, dy, dz);  // the centre in the box frame
+    const L lx = l.x, ly = l.y, lz = l.z;
     const L qx = ep::psub(ep::pabs(lx), k(h.x())), qy = ep::psub(ep::pabs(ly), k(h.y())), qz = ep::psub(ep::pabs(lz), k(h.z()));
     const L ox = ep::pcmp_lt(zero, qx), oy = ep::pcmp_lt(zero, qy), oz = ep::pcmp_lt(zero, qz);  // outside along each axis
     const L out_any = ep::por(ep::por(ox, oy), oz);
@@ -206,9 +224,8 @@ inline void box_pair_scalars(int begin, int end, int size, const Eigen::Matrix3d
     const L uz = ep::pselect(out_any, ep::pmul(ez, inv), face(fz, lz));
     // the velocity in the box frame: Rᵀ v
     const L rx = load<L>(in.vx + i), ry = load<L>(in.vy + i), rz = load<L>(in.vz + i);
-    const L bx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), rx), ep::pmul(k(R(1, 0)), ry)), ep::pmul(k(R(2, 0)), rz));
-    const L by = ep::padd(ep::padd(ep::pmul(k(R(0, 1)), rx), ep::pmul(k(R(1, 1)), ry)), ep::pmul(k(R(2, 1)), rz));
-    const L bz = ep::padd(ep::padd(ep::pmul(k(R(0, 2)), rx), ep::pmul(k(R(1, 2)), ry)), ep::pmul(k(R(2, 2)), rz));
+    const Lanes3<L> b = to_box_frame(R, rx, ry, rz);
+    const L bx = b.x, by = b.y, bz = b.z;
     const L bx2 = ep::pmul(bx, bx), by2 = ep::pmul(by, by), bz2 = ep::pmul(bz, bz);
     const L along = ep::padd(ep::padd(ep::pandnot(bx2, ox), ep::pandnot(by2, oy)), ep::pandnot(bz2, oz));  // axes within the box
     const L nv = ep::padd(ep::padd(ep::pmul(ux, bx), ep::pmul(uy, by)), ep::pmul(uz, bz));
@@ -216,9 +233,8 @@ inline void box_pair_scalars(int begin, int end, int size, const Eigen::Matrix3d
     const L edge = ep::por(ep::por(ep::pand(ox, oy), ep::pand(ox, oz)), ep::pand(oy, oz));
     const L curvature =
         ep::pand(edge, ep::pmul(ep::psub(ep::psub(ep::padd(ep::padd(bx2, by2), bz2), ep::pmul(nv, nv)), along), inv));
-    const L wx = ep::padd(ep::padd(ep::pmul(k(R(0, 0)), ux), ep::pmul(k(R(0, 1)), uy)), ep::pmul(k(R(0, 2)), uz));
-    const L wy = ep::padd(ep::padd(ep::pmul(k(R(1, 0)), ux), ep::pmul(k(R(1, 1)), uy)), ep::pmul(k(R(1, 2)), uz));
-    const L wz = ep::padd(ep::padd(ep::pmul(k(R(2, 0)), ux), ep::pmul(k(R(2, 1)), uy)), ep::pmul(k(R(2, 2)), uz));
+    const Lanes3<L> w = to_world(R, ux, uy, uz);  // the normal in the world
+    const L wx = w.x, wy = w.y, wz = w.z;
     store(out.nx + i, wx);
     store(out.ny + i, wy);
     store(out.nz + i, wz);
