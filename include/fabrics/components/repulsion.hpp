@@ -10,35 +10,31 @@
 
 #include <algorithm>
 #include <array>
+#include <string>
 #include <vector>
 
 namespace fabrics {
 
 namespace internal {
 FABRICS_SIMD_BEGIN  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
-/// Pairs per block of the self pairs' gathered quantities (SelfRepulsion): the layout is the same
-/// on every instruction set (a block is 1, 2, 4 or 8 packets), so it is no ISA-dependent constant.
-constexpr int kSelfBlock = 8;
-/// Quantities gathered per self pair: centre, velocity and J̇q̇ differences, radius sum, squared distance.
-constexpr int kSelfQuantities = 11;
+/// Slots per link of the self pairs' padded sphere columns (SelfRepulsion): a link's spheres start
+/// at a multiple of it and its block rows are padded to it, so every instruction set's packets (1,
+/// 2, 4 or 8 doubles) tile them exactly; the layout is the same on every ISA (no ISA-dependent constant).
+constexpr int kSelfSlots = 8;
+/// By-sphere columns of the self pairs' kernel: centres, velocities and J̇q̇ (x, y, z each).
+constexpr int kSelfColumns = 9;
 
-/// Where the self pairs in range come from: their pair indices in[0..n), the pairs' spheres pa, pb,
-/// radius sums rr and squared centre distances d2 (by pair), the tick's sphere centres, velocities
-/// and J̇q̇ (by sphere).
-struct SelfPairSource {
-  const int *in, *pa, *pb;
-  const double *rr, *d2, *cx, *cy, *cz, *vx, *vy, *vz, *ax, *ay, *az;
-};
-/// The self pairs' outputs, by position in in[]: unit normals, distances, rates, J̇q̇.
+/// The self pairs' outputs, by lane of a link pair's block: unit normals (nearer − farther sphere),
+/// distances, rates, J̇q̇.
 struct SelfPairOutputs {
   double *nx, *ny, *nz, *x, *xd, *jdq;
 };
 
-/// One packet of self pairs from their quantities \p q (kSelfQuantities packets: differences a − b
-/// of the centres, velocities and J̇q̇, the radius sums and squared centre distances), written at
-/// position \p i of \p out; lowers \p best by the lanes in \p valid.
+/// One packet of self pairs from their quantities \p q (differences a − b of the centres (0–2),
+/// velocities (3–5) and J̇q̇ (6–8), the radius sums (9) and squared centre distances (10)), written
+/// at position \p i of \p out; lowers \p best by its distances ρ − r_a − r_b.
 template <class L>
-inline void self_pair_packet(const L* q, int i, const L& valid, const SelfPairOutputs& out, L& best) {
+inline void self_pair_packet(const L* q, int i, const SelfPairOutputs& out, L& best) {
   const L rho = ep::psqrt(q[10]), rr = q[9];
   const L apart = ep::pcmp_le(ep::pset1<L>(1e-9), rho);
   const L inv = ep::pand(apart, ep::pdiv(ep::pset1<L>(1.0), rho));
@@ -48,77 +44,38 @@ inline void self_pair_packet(const L* q, int i, const L& valid, const SelfPairOu
   const L v2 = ep::padd(ep::padd(ep::pmul(vx, vx), ep::pmul(vy, vy)), ep::pmul(vz, vz));
   const L na = ep::padd(ep::padd(ep::pmul(ux, q[6]), ep::pmul(uy, q[7])), ep::pmul(uz, q[8]));
   const L xk = ep::psub(rho, rr);
-  const L inf = ep::pset1<L>(std::numeric_limits<double>::infinity());
-  best = ep::pmin(best, ep::pselect(valid, xk, inf));
+  best = ep::pmin(best, xk);
   store(out.nx + i, ux);
   store(out.ny + i, uy);
   store(out.nz + i, uz);
-  store(out.x + i, ep::pselect(apart, xk, inf));
+  store(out.x + i, ep::pselect(apart, xk, ep::pset1<L>(std::numeric_limits<double>::infinity())));
   store(out.xd + i, rate);
   store(out.jdq + i, ep::padd(na, ep::pmul(ep::psub(v2, ep::pmul(rate, rate)), inv)));
 }
 
-/// The self pairs' scalars over the \p n pairs in range of \p src: the unit normals (a − b)/ρ,
-/// distances x = ρ − r_a − r_b (+∞ where the centres coincide: no direction, no term), rates ẋ and
-/// J̇q̇ = nᵀ(J̇q̇_a − J̇q̇_b) + (‖Δv‖² − ẋ²)/ρ, written at each pair's position in src.in (the
-/// outputs have room up to the next whole kSelfBlock; lanes past n are computed and ignored);
-/// returns the least ρ − r_a − r_b over the n pairs. The quantities are gathered into \p g, blocks
-/// of kSelfBlock pairs × kSelfQuantities (quantity j of pair k at g[(k/8)·88 + 8j + k%8]: one base
-/// pointer a pair, whole packets after; AVX-512's hardware gathers were slower, see self_screen),
-/// which must hold that many blocks.
-inline double self_pair_scalars(int n, const SelfPairSource& src, double* g, const SelfPairOutputs& out) {
+/// A link pair's self pairs as one dense block, with no gather and no per-pair screen: each of the
+/// \p na spheres rows[0..na) of the nearer link (by-sphere columns \p a[0..9)) against the \p nb
+/// slots (a multiple of kSelfSlots) of the farther link in \p b (column c at b + c·\p stride).
+/// Lane i·nb + j gets the normal (c_a − c_b)/ρ, distance x = ρ − rr (+∞ where the centres
+/// coincide: no direction, no term), rate ẋ and J̇q̇ = nᵀ(J̇q̇_a − J̇q̇_b) + (‖Δv‖² − ẋ²)/ρ, where
+/// rr = \p rr[i·nb + j] is the radius sum of a listed pair and −∞ elsewhere (the lane's x is then
+/// +∞: no pair). Returns the least x of the block.
+inline double self_block_scalars(int na, const int* rows, int nb, const double* const* a, const double* b, int stride, const double* rr,
+                                 const SelfPairOutputs& out) {
   using L = DoublePacket;
   L best = ep::pset1<L>(std::numeric_limits<double>::infinity());
-  constexpr int B = kSelfBlock;
-  const int *__restrict in = src.in, *__restrict pa = src.pa, *__restrict pb = src.pb;
-  const double *__restrict cx = src.cx, *__restrict cy = src.cy, *__restrict cz = src.cz, *__restrict vx = src.vx,
-                           *__restrict vy = src.vy, *__restrict vz = src.vz, *__restrict ax = src.ax, *__restrict ay = src.ay,
-                           *__restrict az = src.az, *__restrict rr = src.rr, *__restrict d2 = src.d2;
-  for (int k = 0; k < n; ++k) {  // gathered through one base pointer a pair
-    const int i = in[k], a = pa[i], c = pb[i];
-    double* __restrict q = g + (k / B) * (B * kSelfQuantities) + k % B;
-    q[0] = cx[a] - cx[c];
-    q[B] = cy[a] - cy[c];
-    q[2 * B] = cz[a] - cz[c];
-    q[3 * B] = vx[a] - vx[c];
-    q[4 * B] = vy[a] - vy[c];
-    q[5 * B] = vz[a] - vz[c];
-    q[6 * B] = ax[a] - ax[c];
-    q[7 * B] = ay[a] - ay[c];
-    q[8 * B] = az[a] - az[c];
-    q[9 * B] = rr[i];
-    q[10 * B] = d2[i];
-  }
-  const L count = ep::pset1<L>(static_cast<double>(n));
-  for (int i = 0; i < n; i += kDoubleLanes) {
-    const double* p = g + (i / B) * (B * kSelfQuantities) + i % B;
-    L q[kSelfQuantities];
-    for (int j = 0; j < kSelfQuantities; ++j) q[j] = load<L>(p + j * B);
-    self_pair_packet(q, i, ep::pcmp_lt(ep::plset<L>(static_cast<double>(i)), count), out, best);  // lanes of the n pairs
+  for (int i = 0; i < na; ++i) {
+    L ai[kSelfColumns];
+    for (int c = 0; c < kSelfColumns; ++c) ai[c] = ep::pset1<L>(a[c][rows[i]]);
+    for (int j = 0; j < nb; j += kDoubleLanes) {
+      L q[kSelfColumns + 2];
+      for (int c = 0; c < kSelfColumns; ++c) q[c] = ep::psub(ai[c], load<L>(b + c * stride + j));
+      q[9] = load<L>(rr + i * nb + j);
+      q[10] = ep::padd(ep::padd(ep::pmul(q[0], q[0]), ep::pmul(q[1], q[1])), ep::pmul(q[2], q[2]));
+      self_pair_packet(q, i * nb + j, out, best);
+    }
   }
   return lanes_min(best);
-}
-
-/// The self pairs' screen over the pairs [\p begin, \p end) (spheres pa[i], pb[i], radius sums
-/// rr[i]) of one link pair, in one pass: the squared centre distances into d2[i], the indices of
-/// the pairs in range (d2 < (rr + act)²) appended to \p in from position \p m without a branch, and
-/// \p best lowered to the least ρ − rr of the pairs out of range (the root only where it lowers
-/// best). Returns the new count. Scalar: the centres are indexed loads, and AVX-512's hardware
-/// gathers were slower here than the loads they replace (2-core AVX-512 Xeon; the microcode's
-/// gather mitigation, README "Measured figures").
-inline int self_screen(int begin, int end, const int* pa, const int* pb, const double* cx, const double* cy, const double* cz,
-                       const double* rr, double act, double* d2, int* in, int m, double& best) {
-  for (int i = begin; i < end; ++i) {
-    const int a = pa[i], c = pb[i];
-    const double dx = cx[a] - cx[c], dy = cy[a] - cy[c], dz = cz[a] - cz[c];
-    const double q = dx * dx + dy * dy + dz * dz, lim = rr[i] + act;
-    d2[i] = q;
-    in[m] = i;
-    const bool near = q < lim * lim;
-    m += near;
-    if (!near && q < (rr[i] + best) * (rr[i] + best)) best = std::sqrt(q) - rr[i];
-  }
-  return m;
 }
 
 /// Runs \p body(i, lanes) over the spheres [\p begin, \p end) of arrays of \p size entries, in packets
@@ -192,9 +149,13 @@ struct BoxPairOutputs {
 /// (for_span's packets over arrays of \p size entries), with no gather: the signed distances x = d −
 /// r (as box_distances), the world normals of Obstacle::surface_local (inside: the nearest face's,
 /// the first on ties; outside: to the closest point), the rates ẋ = nᵀv and J̇q̇ = nᵀ(J̇q̇) + vᵀ∇²d v
-/// (0 inside and over a face: flat), each written at the sphere's index.
-inline void box_pair_scalars(int begin, int end, int size, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& h,
-                             const BoxPairInputs& in, const BoxPairOutputs& out) {
+/// (0 inside and over a face: flat), each written at the sphere's index. Returns the least x over
+/// [begin, end).
+inline double box_pair_scalars(int begin, int end, int size, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& h,
+                               const BoxPairInputs& in, const BoxPairOutputs& out) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  DoublePacket least = ep::pset1<DoublePacket>(inf);
+  double least1 = inf;  // arrays shorter than a packet: single doubles
   for_span(begin, end, size, [&](int i, auto tag) {
     using L = decltype(tag);
     auto k = [](double v) { return ep::pset1<L>(v); };
@@ -212,7 +173,14 @@ inline void box_pair_scalars(int begin, int end, int size, const Eigen::Matrix3d
     const L ez = ep::psub(lz, ep::pmin(ep::pmax(lz, k(-h.z())), k(h.z())));
     const L dist = ep::psqrt(ep::padd(ep::padd(ep::pmul(ex, ex), ep::pmul(ey, ey)), ep::pmul(ez, ez)));
     const L qm = ep::pmax(ep::pmax(qx, qy), qz);
-    store(out.x + i, ep::psub(ep::padd(dist, ep::pmin(qm, zero)), load<L>(in.r + i)));
+    const L xs = ep::psub(ep::padd(dist, ep::pmin(qm, zero)), load<L>(in.r + i));
+    store(out.x + i, xs);
+    const L lane = ep::plset<L>(static_cast<double>(i));  // lanes outside [begin, end) do not count
+    const L span = ep::pand(ep::pcmp_le(k(static_cast<double>(begin)), lane), ep::pcmp_lt(lane, k(static_cast<double>(end))));
+    if constexpr (std::is_same<L, double>::value)
+      least1 = std::min(least1, ep::pselect(span, xs, inf));
+    else
+      least = ep::pmin(least, ep::pselect(span, xs, k(inf)));
     const L inv = ep::pand(out_any, ep::pdiv(one, dist));
     // inside: ±e_k of the largest q
     const L fx = ep::pand(ep::pcmp_le(qy, qx), ep::pcmp_le(qz, qx));
@@ -242,6 +210,7 @@ inline void box_pair_scalars(int begin, int end, int size, const Eigen::Matrix3d
     const L acc = ep::padd(ep::padd(ep::pmul(wx, load<L>(in.ax + i)), ep::pmul(wy, load<L>(in.ay + i))), ep::pmul(wz, load<L>(in.az + i)));
     store(out.jdq + i, ep::padd(acc, curvature));
   });
+  return std::min(least1, lanes_min(least));
 }
 FABRICS_SIMD_END
 }  // namespace internal
@@ -578,24 +547,26 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     for (const Obstacle& ob : world->obstacles()) {
       const Aabb box = ob.aabb();
       const bool is_box = ob.type == ShapeType::kBox;
-      // a box's candidates: the span of spheres from the first to the last link that passes the
-      // screen (a link's spheres are contiguous), the links between that fail it masked
-      int begin = std::numeric_limits<int>::max(), end = 0;
-      std::array<bool, N + 1> passed{};
+      // a box's candidates: each run of consecutive links that pass the screen, one span of spheres
+      // (a link's spheres are contiguous)
+      int begin = 0, end = 0;  // the open run
       for (int k = first_link_; k < N; ++k) {
-        if (tick.link_radius(k) < 0 || ob.allows_contact(k)) continue;
-        const double reach = tick.link_radius(k) + act;
-        if (box.squared_distance(tick.link_center(k)) > reach * reach) continue;  // broad phase: link
         const int s_begin = tick.kin.link_begin[k + 1], s_end = tick.kin.link_begin[k + 2];
-        if (is_box) {
-          passed[static_cast<size_t>(k + 1)] = true;
-          begin = std::min(begin, s_begin);
-          end = std::max(end, s_end);
-        } else {
+        const double reach = tick.link_radius(k) + act;
+        const bool pass = tick.link_radius(k) >= 0 && !ob.allows_contact(k) &&
+                          box.squared_distance(tick.link_center(k)) <= reach * reach;  // broad phase: link
+        if (!pass) continue;
+        if (!is_box) {
           add_pairs(tick, ob, box, s_begin, s_end);
+        } else if (s_begin == end) {
+          end = s_end;  // extends the run
+        } else {
+          if (end > begin) add_box_pairs(tick, ob, begin, end);
+          begin = s_begin;
+          end = s_end;
         }
       }
-      if (end > begin) add_box_pairs(tick, ob, begin, end, passed);
+      if (end > begin) add_box_pairs(tick, ob, begin, end);
     }
     this->finish();
   }
@@ -630,6 +601,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   }
   /// The relief weights λ of this tick: smoothstep of the spheres' distances to their goal positions.
   void update_approach(const TickKinematics<N>& tick) {
+    relieving_ = false;
     if (!approach_.enabled) return;
     const double in = approach_.inner_radius, out = approach_.outer_radius;
     for (Eigen::Index s = 0; s < lambda_.size(); ++s) {
@@ -640,6 +612,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       const double d = (tick.kin.sphere_centers.row(s) - goal_centers_.row(s)).norm();
       const double u = std::clamp((out - d) / (out - in), 0.0, 1.0);
       lambda_[s] = u * u * (3.0 - 2.0 * u);
+      relieving_ |= lambda_[s] > 0;
     }
   }
   /// Any shape: each sphere screened by the obstacle's bounding box, then queried.
@@ -655,11 +628,11 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       if (sq.full) offer(tick, ob, s, sq, rel);
     }
   }
-  /// Boxes: every scalar of the spheres [\p begin, \p end) in one branch-free pass straight from
-  /// the tick's by-sphere columns (internal::box_pair_scalars, over the build's packets; no gather),
-  /// the spheres of links in the span that failed the screen (\p passed, by link + 1) masked, then
-  /// the batch rule over the span (BarrierPairs::add_all) and the rows nᵀJ_s of the kept pairs.
-  void add_box_pairs(const TickKinematics<N>& tick, const Obstacle& ob, int begin, int end, const std::array<bool, N + 1>& passed) {
+  /// Boxes: every scalar of the spheres [\p begin, \p end) (a run of links that passed the screen)
+  /// in one branch-free pass straight from the tick's by-sphere columns (internal::box_pair_scalars,
+  /// over the build's packets; no gather), then the batch rule over the span (BarrierPairs::add_all)
+  /// and the rows nᵀJ_s of the kept pairs.
+  void add_box_pairs(const TickKinematics<N>& tick, const Obstacle& ob, int begin, int end) {
     const double act = this->activation();
     const int S = static_cast<int>(radius_.size());
     const Eigen::Matrix3d& R = ob.X_WO.linear();
@@ -680,19 +653,12 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       in.vz = rel_v_.col(2).data();
     }
     double *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
-    internal::box_pair_scalars(begin, end, S, R, t, h, in, {x, nx_.data(), ny_.data(), nz_.data(), xd, jdq});
-    for (int k = first_link_; k < N; ++k)  // links in the span that failed the screen: no pairs
-      if (!passed[static_cast<size_t>(k + 1)])
-        for (int s = std::max(begin, tick.kin.link_begin[k + 1]); s < std::min(end, tick.kin.link_begin[k + 2]); ++s)
-          x[s] = std::numeric_limits<double>::infinity();
-    double closest = min_clearance_;
+    min_clearance_ = std::min(min_clearance_, internal::box_pair_scalars(begin, end, S, R, t, h, in, {x, nx_.data(), ny_.data(), nz_.data(), xd, jdq}));
     bool relieved = false;
-    const double* lam = lambda_.data();
-    for (int s = begin; s < end; ++s) {
-      closest = std::min(closest, x[s]);
-      relieved |= (x[s] < act) & (lam[s] > 0);
+    if (relieving_) {  // some sphere has a relief weight this tick
+      const double* lam = lambda_.data();
+      for (int s = begin; s < end; ++s) relieved |= (x[s] < act) & (lam[s] > 0);
     }
-    min_clearance_ = closest;
     if (relieved) {  // the goal approach (GoalApproachParams): the goal positions' clearances in one pass, then per pair
       internal::box_distances(begin, end, S, R, t, h, goal_centers_.col(0).data(), goal_centers_.col(1).data(),
                               goal_centers_.col(2).data(), radius_.data(), goal_x_.data());
@@ -741,11 +707,16 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   Eigen::Matrix<double, Eigen::Dynamic, 3> rel_v_;  // sphere velocities relative to a moving box's surface
   Eigen::Matrix<double, Eigen::Dynamic, 3> goal_centers_;  // spheres' goal positions (base frame)
   std::vector<char> has_goal_;   // sphere s has a goal position
+  bool relieving_ = false;       // some relief weight of this tick is > 0
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };
 
 /// Repulsion between the model's self-collision sphere pairs (RobotModel::self_pairs): x = ‖c_a − c_b‖
-/// − r_a − r_b, screened by the links' bounding spheres, rejected before the square root.
+/// − r_a − r_b. The pairs are grouped by link pair; a link pair whose bounding spheres are within
+/// reach is evaluated as one dense block (every sphere of the nearer link against every sphere of
+/// the farther one, the unlisted combinations masked), straight from the sphere columns: no
+/// per-pair screen, gather or branch. The batch lists a link pair's pairs by nearer-link sphere,
+/// then farther-link sphere (a pair listed twice counts once).
 template <int N>
 class SelfRepulsion : public BarrierPairs<N> {
   using Base = BarrierPairs<N>;
@@ -754,85 +725,116 @@ class SelfRepulsion : public BarrierPairs<N> {
   using Params = SelfRepulsionParams;  ///< its parameters
   static constexpr bool tick_only = true;  ///< update() reads only the tick and its own members
 
-  /// \throws Error on a bad parameter.
+  /// \throws Error on a bad parameter or a self pair naming no sphere of the model.
   SelfRepulsion(const RobotModel<N>& model, const Params& p)
       : Base(p, "SelfRepulsionParams", static_cast<int>(model.self_pairs.size())) {
-    std::vector<std::pair<int, int>> sorted = model.self_pairs;  // grouped by link pair
-    auto key = [&](const std::pair<int, int>& q) {
-      const int a = model.spheres[q.first].link, b = model.spheres[q.second].link;
-      return std::make_pair(std::min(a, b), std::max(a, b));
-    };
-    std::stable_sort(sorted.begin(), sorted.end(), [&](const auto& x, const auto& y) { return key(x) < key(y); });
-    for (size_t i = 0; i < sorted.size(); ++i) {
-      if (i == 0 || key(sorted[i]) != key(sorted[i - 1]))
-        groups_.push_back(Group{key(sorted[i]).first, key(sorted[i]).second, static_cast<int>(i), static_cast<int>(i)});
-      groups_.back().end = static_cast<int>(i) + 1;
+    constexpr int K = internal::kSelfSlots;
+    const int S = static_cast<int>(model.spheres.size());
+    std::array<int, N + 2> begin{};  // spheres of link k (−1 = base) are [begin[k + 1], begin[k + 2]), as the tick's
+    for (const CollisionSphere& sp : model.spheres)
+      for (int k = sp.link + 2; k < N + 2; ++k) ++begin[static_cast<size_t>(k)];
+    int slots = 0;  // each link's padded slots
+    for (int l = -1; l < N; ++l) {
+      slot_[static_cast<size_t>(l + 1)] = slots;
+      const int n = begin[static_cast<size_t>(l + 2)] - begin[static_cast<size_t>(l + 1)];
+      slots += (n + K - 1) / K * K;
     }
-    const int P = static_cast<int>(sorted.size());
-    const int blocks = (P + internal::kSelfBlock - 1) / internal::kSelfBlock;  // the kernel writes whole blocks
-    for (Eigen::ArrayXd* v : {&nx_, &ny_, &nz_, &x_, &xd_, &jdq_}) v->setZero(blocks * internal::kSelfBlock);
-    g_.setZero(blocks * internal::kSelfBlock * internal::kSelfQuantities);  // finite in every lane the kernel reads
-    for (std::vector<int>* v : {&far_, &joint_lo_, &joint_hi_}) v->resize(static_cast<size_t>(P));
-    far_sign_.resize(static_cast<size_t>(P));
-    a_.resize(P);
-    b_.resize(P);
-    in_.resize(P);
-    rr_.resize(P);
-    d2_.resize(P);
-    for (int i = 0; i < P; ++i) {
-      a_[i] = sorted[i].first;
-      b_[i] = sorted[i].second;
-      rr_[i] = model.spheres[a_[i]].radius + model.spheres[b_[i]].radius;
-      // joints j ≤ the nearer link move both spheres rigidly; nearer < j ≤ farther move the farther's
-      const int la = model.spheres[a_[i]].link, lb = model.spheres[b_[i]].link;
-      far_[i] = la >= lb ? a_[i] : b_[i];
-      far_sign_[i] = la >= lb ? 1.0 : -1.0;
-      joint_lo_[i] = std::min(la, lb) + 1;
-      joint_hi_[i] = std::max(la, lb);
+    stride_ = std::max(slots, K);
+    pad_.setZero(internal::kSelfColumns * stride_);  // padding stays 0: finite in every lane the kernel reads
+    // the listed pairs by link pair (nearer, farther), as (nearer-link sphere, farther-link sphere)
+    std::vector<std::array<int, 4>> listed;  // nearer link, farther link, nearer sphere, farther sphere
+    for (const auto& [s, t] : model.self_pairs) {
+      if (s < 0 || t < 0 || s >= S || t >= S || s == t)
+        throw Error("SelfRepulsion: self pair (" + std::to_string(s) + ", " + std::to_string(t) + ") names no pair of the model's " +
+                    std::to_string(S) + " spheres");
+      const int ls = model.spheres[s].link, lt = model.spheres[t].link;
+      const bool swap = ls > lt || (ls == lt && s > t);
+      listed.push_back(swap ? std::array<int, 4>{lt, ls, t, s} : std::array<int, 4>{ls, lt, s, t});
     }
+    std::sort(listed.begin(), listed.end());
+    listed.erase(std::unique(listed.begin(), listed.end()), listed.end());
+    // a block per link pair: the nearer link's spheres that have a pair (rows), against the slots of
+    // the farther link from the first listed one's to the last's (whole kSelfSlots)
+    for (size_t i = 0; i < listed.size(); ++i) {
+      const auto& [lo, hi, a, c] = listed[i];
+      if (i == 0 || lo != groups_.back().link_a || hi != groups_.back().link_b) {
+        Group g;
+        g.link_a = lo;
+        g.link_b = hi;
+        g.row0 = static_cast<int>(rows_.size());
+        g.j0 = std::numeric_limits<int>::max();
+        groups_.push_back(g);
+      }
+      Group& g = groups_.back();
+      if (g.na == 0 || rows_.back() != a) {
+        rows_.push_back(a);
+        ++g.na;
+      }
+      const int j = c - begin[static_cast<size_t>(hi + 1)];  // slot within the farther link's
+      g.j0 = std::min(g.j0, j / K * K);
+      g.nb = std::max(g.nb, j + 1);  // the span's end, for now
+    }
+    int lanes = 0, widest = K;
+    for (Group& g : groups_) {
+      g.nb = (g.nb - g.j0 + K - 1) / K * K;
+      g.lane0 = lanes;
+      lanes += g.na * g.nb;
+      widest = std::max(widest, g.na * g.nb);
+    }
+    rr_.assign(static_cast<size_t>(lanes), -std::numeric_limits<double>::infinity());  // no pair
+    far_.assign(static_cast<size_t>(lanes), 0);
+    for (const Group& g : groups_)
+      for (int k = 0; k < g.na * g.nb; ++k)
+        far_[static_cast<size_t>(g.lane0 + k)] = std::min(begin[static_cast<size_t>(g.link_b + 1)] + g.j0 + k % g.nb, S - 1);
+    for (size_t i = 0, gi = 0, r = 0; i < listed.size(); ++i) {  // listed and groups_ / rows_ run in the same order
+      const auto& [lo, hi, a, c] = listed[i];
+      while (groups_[gi].link_a != lo || groups_[gi].link_b != hi) ++gi;
+      const Group& g = groups_[gi];
+      r = std::max(r, static_cast<size_t>(g.row0));
+      while (rows_[r] != a) ++r;
+      const int j = c - begin[static_cast<size_t>(hi + 1)] - g.j0;
+      rr_[static_cast<size_t>(g.lane0 + (static_cast<int>(r) - g.row0) * g.nb + j)] = model.spheres[a].radius + model.spheres[c].radius;
+    }
+    for (Eigen::ArrayXd* v : {&nx_, &ny_, &nz_, &x_, &xd_, &jdq_}) v->setZero(widest);
+    this->reserve_pairs(std::max(widest, static_cast<int>(listed.size())));  // add_all's selection over a whole block
     for (int l = 0; l <= N; ++l)
       for (int j = 0; j < PairBatch<N>::padded; ++j) from_joint_[l][j] = j >= l && j < N ? 1.0 : 0.0;
     if (p.approaching_first) this->partition_approaching_first();
   }
 
-  /// This tick's self pairs: per link pair that passes the bounding-sphere screen, the squared centre
-  /// distances of all its pairs in one pass and the pairs in range gathered (no branch); then one
-  /// branch-free pass over every pair in range (distance, normal, rate, J̇q̇) and add_all.
+  /// This tick's self pairs: per link pair that passes the bounding-sphere screen, one dense block
+  /// pass (distance, normal, rate, J̇q̇ of every sphere pair; internal::self_block_scalars) and
+  /// add_all over its lanes.
   void update(const TickKinematics<N>& tick) {
     this->clear();
     double best = std::numeric_limits<double>::infinity();
     const double act = this->activation();
     const auto& C = tick.kin.sphere_centers;
-    const double* cx = C.col(0).data();
-    const double* cy = C.col(1).data();
-    const double* cz = C.col(2).data();
-    int m = 0;  // pairs in range, over every group
-    const int* __restrict pa = a_.data();
-    const int* __restrict pb = b_.data();
-    const double* __restrict rr = rr_.data();
-    double* __restrict d2s = d2_.data();
-    int* __restrict in = in_.data();
+    const auto& V = tick.sphere_velocities();
+    const auto& Acc = tick.kin.sphere_jdot_qdot;
+    const double* cols[internal::kSelfColumns] = {C.col(0).data(),   C.col(1).data(),   C.col(2).data(),
+                                                  V.col(0).data(),   V.col(1).data(),   V.col(2).data(),
+                                                  Acc.col(0).data(), Acc.col(1).data(), Acc.col(2).data()};
+    bool packed = false;
+    double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
     for (const Group& g : groups_) {
       const double reach = tick.link_radius(g.link_a) + tick.link_radius(g.link_b) + act;
       if ((tick.link_center(g.link_a) - tick.link_center(g.link_b)).squaredNorm() > reach * reach) continue;
-      // the squared centre distances, the pairs in range and the closest pair out of range
-      m = internal::self_screen(g.begin, g.end, pa, pb, cx, cy, cz, rr, act, d2s, in, m, best);
-    }
-    if (m > 0) {
-      // the pairs in range: centre, velocity and J̇q̇ differences, radius sums, squared distances
-      const auto& V = tick.sphere_velocities();
-      const auto& Acc = tick.kin.sphere_jdot_qdot;
-      const internal::SelfPairSource src{in, pa, pb, rr, d2s, cx, cy, cz, V.col(0).data(), V.col(1).data(), V.col(2).data(),
-                                         Acc.col(0).data(), Acc.col(1).data(), Acc.col(2).data()};
-      double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
-      best = std::min(best, internal::self_pair_scalars(m, src, g_.data(), {nx, ny, nz, x, xd, jdq}));
-      // rows nᵀ(J_a − J_b): the joints both links share move them rigidly (that column is 0); the
-      // others move only the farther link's sphere
-      this->add_all(m, x, xd, jdq, [&](const int* idx, int count, auto&& rows) {
-        for (int k = 0; k < count; ++k) {  // J_f is 0 beyond its link's joints; the mask clears the shared ones
-          const int c = idx[k], i = in_[c], f = far_[i];
-          const double sg = far_sign_[i];
-          rows.row(k) = tick.project_padded(sg * nx[c], sg * ny[c], sg * nz[c], f).cwiseProduct(from_joint_[joint_lo_[i]]);
+      if (!packed) {  // the farther links' spheres in their padded slots, once a tick
+        pack(tick, cols);
+        packed = true;
+      }
+      const double* b = pad_.data() + slot_[static_cast<size_t>(g.link_b + 1)] + g.j0;
+      best = std::min(best, internal::self_block_scalars(g.na, rows_.data() + g.row0, g.nb, cols, b, stride_, rr_.data() + g.lane0,
+                                                         {nx, ny, nz, x, xd, jdq}));
+      // rows nᵀ(J_b − J_a) with n = (c_b − c_a)/ρ: the joints both links share move them rigidly
+      // (that column is 0); the others move only the farther link's sphere b
+      const int* far = far_.data() + g.lane0;
+      const typename PairBatch<N>::PaddedRow& mask = from_joint_[static_cast<size_t>(g.link_a + 1)];
+      this->add_all(g.na * g.nb, x, xd, jdq, [&](const int* idx, int count, auto&& rows) {
+        for (int k = 0; k < count; ++k) {  // J_b is 0 beyond its link's joints; the mask clears the shared ones
+          const int c = idx[k];
+          rows.row(k) = tick.project_padded(-nx[c], -ny[c], -nz[c], far[c]).cwiseProduct(mask);
         }
       });
     }
@@ -846,23 +848,35 @@ class SelfRepulsion : public BarrierPairs<N> {
     s.self_pairs = this->approaching();
     s.min_self_clearance = min_clearance_;
   }
-  /// Smallest self-pair distance seen in the last update (m; +∞ when no pair was near).
+  /// Smallest self-pair distance of the link pairs within reach in the last update (m; +∞ when no
+  /// link pair was near).
   [[nodiscard]] double min_clearance() const { return min_clearance_; }
 
  private:
+  /// A link pair's block: nearer and farther link, its na rows (the nearer link's spheres
+  /// rows_[row0…row0 + na) that have a pair), the farther link's slots [j0, j0 + nb) (from its first
+  /// slot), the block's first lane in rr_ / far_.
   struct Group {
-    int link_a, link_b, begin, end;
+    int link_a = 0, link_b = 0, row0 = 0, na = 0, j0 = 0, nb = 0, lane0 = 0;
   };
+  /// Copies the tick's sphere columns \p cols into each link's padded slots.
+  void pack(const TickKinematics<N>& tick, const double* const* cols) {
+    for (int l = -1; l < N; ++l) {
+      const int s0 = tick.kin.link_begin[static_cast<size_t>(l + 1)], n = tick.kin.link_begin[static_cast<size_t>(l + 2)] - s0;
+      double* dst = pad_.data() + slot_[static_cast<size_t>(l + 1)];
+      for (int c = 0; c < internal::kSelfColumns; ++c) std::copy(cols[c] + s0, cols[c] + s0 + n, dst + c * stride_);
+    }
+  }
+
   std::vector<Group> groups_;
-  std::vector<int> a_, b_, in_;   // the pairs' spheres grouped by link pair; this tick's pairs in range
-  std::vector<double> rr_, d2_;   // radius sums; this tick's squared centre distances
-  // this tick's pairs in range (in_ order): spheres; gathered differences (centre, velocity, J̇q̇),
-  // radius sums and centre distances; normals, distances, rates, J̇q̇
-  std::vector<int> far_, joint_lo_, joint_hi_;  // per pair: the sphere on the farther link; the joints of its row
-  std::vector<double> far_sign_;                // +1 where that sphere is the pair's first
+  std::vector<int> rows_;   // the blocks' rows: nearer-link spheres
+  std::vector<double> rr_;  // per block lane: the pair's radius sum, −∞ where no pair is listed
+  std::vector<int> far_;    // per block lane: the farther link's sphere
+  std::array<int, N + 1> slot_{};  // link l's first slot in pad_ (l = −1…N−1 at l + 1)
+  int stride_ = 0;                 // slots per column of pad_
+  Eigen::ArrayXd pad_;             // kSelfColumns columns of stride_ slots: each link's spheres, padded with 0
   std::array<typename PairBatch<N>::PaddedRow, N + 1> from_joint_;  // lanes j ≥ l are 1 (l = 0…N), the others 0
-  Eigen::ArrayXd g_;  // the gathered differences, in blocks of 8 pairs × 11 quantities (internal::self_pair_scalars)
-  Eigen::ArrayXd nx_, ny_, nz_, x_, xd_, jdq_;
+  Eigen::ArrayXd nx_, ny_, nz_, x_, xd_, jdq_;  // one block's normals, distances, rates, J̇q̇ (by lane)
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };
 

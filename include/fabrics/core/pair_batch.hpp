@@ -42,6 +42,10 @@ class PairBatch : public SoaBatchTag {
  public:
   /// Dimension of each element's task space.
   static constexpr int dim = 1;
+  /// The distances, rates, J̇q̇ and scratch arrays have room (finite entries) up to the capacity
+  /// rounded up to a multiple of kPairSlots, so the batched kernels run whole packets on every
+  /// instruction set (1, 2, 4 or 8 doubles); the same on every ISA (no ISA-dependent constant).
+  static constexpr int kPairSlots = 8;
   /// Lanes of a stored row: N rounded up to a multiple of 4, so that a row is whole packets on
   /// every instruction set (SSE2: 2 lanes, AVX: 4, AVX-512: 8). Lanes N… of a row hold 0.
   static constexpr int padded = (N + 3) / 4 * 4;
@@ -62,15 +66,18 @@ class PairBatch : public SoaBatchTag {
     const Eigen::ArrayXd x0 = x_.head(n), xd0 = xd_.head(n), c0 = jdq_.head(n), o0 = offset_.head(n), l0 = slope_.head(n),
                          b0 = bend_.head(n), k0 = keep_.head(n);
     const Rows J0 = J_.topRows(n);
-    x_.resize(capacity);
-    xd_.resize(capacity);
-    jdq_.resize(capacity);
+    // the kernels' arrays run to whole kPairSlots (their last packet reads and writes past size()),
+    // finite where no pair was stored yet
+    const int slots = (capacity + kPairSlots - 1) / kPairSlots * kPairSlots;
+    x_.setZero(slots);
+    xd_.setZero(slots);
+    jdq_.setZero(slots);
     offset_.resize(capacity);
     slope_.resize(capacity);
     bend_.resize(capacity);
     keep_.resize(capacity);
     J_.setZero(capacity, padded);  // the padding lanes stay 0
-    for (auto* s : {&s0_, &s1_, &s2_, &s3_}) s->resize(capacity);
+    for (auto* s : {&s0_, &s1_, &s2_, &s3_}) s->setZero(slots);
     x_.head(n) = x0;
     xd_.head(n) = xd0;
     jdq_.head(n) = c0;
@@ -105,28 +112,24 @@ class PairBatch : public SoaBatchTag {
   int push_gathered(int m, const int* idx, const double* x, const double* xd, const double* jdq, const PairRelief* relief = nullptr) {
     if (size_ + m > capacity_) reserve(std::max(size_ + m, 2 * capacity_));
     const int begin = size_;
-    double *px = x_.data() + begin, *pxd = xd_.data() + begin, *pc = jdq_.data() + begin;
+    double *__restrict px = x_.data() + begin, *__restrict pxd = xd_.data() + begin, *__restrict pc = jdq_.data() + begin;
+    double *__restrict po = offset_.data() + begin, *__restrict pl = slope_.data() + begin, *__restrict pb = bend_.data() + begin,
+                       *__restrict pk = keep_.data() + begin;
     int last = -1;  // the last approaching pair
-    for (int k = 0; k < m; ++k) {
+    const PairRelief none{};
+    const PairRelief* rel = relief ? relief : &none;  // without reliefs every pair reads `none`
+    const int step = relief ? 1 : 0;
+    for (int k = 0; k < m; ++k) {  // one pass (the calls are short: a link pair's or a box's pairs)
       const int i = idx[k];
       px[k] = x[i];
       pxd[k] = xd[i];
       pc[k] = jdq[i];
       last = xd[i] < 0 ? k : last;
-    }
-    if (relief) {
-      for (int k = 0; k < m; ++k) {
-        const PairRelief& r = relief[idx[k]];
-        offset_[begin + k] = r.offset;
-        slope_[begin + k] = r.slope;
-        bend_[begin + k] = r.bend;
-        keep_[begin + k] = r.keep;
-      }
-    } else {
-      offset_.segment(begin, m).setZero();
-      slope_.segment(begin, m).setOnes();
-      bend_.segment(begin, m).setZero();
-      keep_.segment(begin, m).setConstant(std::numeric_limits<double>::infinity());
+      const PairRelief& r = rel[i * step];
+      po[k] = r.offset;
+      pl[k] = r.slope;
+      pb[k] = r.bend;
+      pk[k] = r.keep;
     }
     if (last >= 0) approach_end_ = begin + last + 1;
     if constexpr (padded > N) J_.middleRows(begin, m).template rightCols<padded - N>().setZero();
@@ -390,6 +393,15 @@ inline void for_lanes(int n, Body&& body) {
   for (; i + kDoubleLanes <= n; i += kDoubleLanes) body(i, ep::pset1<DoublePacket>(0.0));
   for (; i < n; ++i) body(i, 0.0);
 }
+/// Runs \p body(i, valid) over [0, n) in whole packets of kDoubleLanes: the last one reads and
+/// writes lanes up to n rounded up to kDoubleLanes (the caller's arrays have that room, e.g. a
+/// PairBatch's), and \p valid masks the lanes below n.
+template <class Body>
+inline void for_packets(int n, Body&& body) {
+  using L = DoublePacket;
+  const L count = ep::pset1<L>(static_cast<double>(n));
+  for (int i = 0; i < n; i += kDoubleLanes) body(i, ep::pcmp_lt(ep::plset<L>(static_cast<double>(i)), count));
+}
 /// Loads lanes of type L from \p p.
 template <class L>
 inline L load(const double* p) {
@@ -453,14 +465,15 @@ inline int select_pairs(int n, const double* x, const double* xd, double act, do
 }
 
 /// The barrier term's per-pair scalars over a batch: metric w, energy force fₑ + wJ̇q̇, geometry
-/// w(h₂ + J̇q̇), from distances x, rates ẋ and curvature terms c; returns Σ w ẋ² (= 2Lₑ).
+/// w(h₂ + J̇q̇), from distances x, rates ẋ and curvature terms c; returns Σ w ẋ² (= 2Lₑ). Whole
+/// packets (for_packets): every array has room up to n rounded up to kDoubleLanes, as a PairBatch's.
 inline double barrier_term_scalars(const BarrierParams& P, const BarrierEnergy& E, int n, const double* x, const double* xd,
                                    const double* c, double* w, double* fe, double* g) {
-  double twice_L = 0;
+  using L = DoublePacket;
+  L twice_L = ep::pset1<L>(0.0);
   const bool same_floor = E.floor() == P.floor;  // the energy's 1/xₑ is the geometry's (the built-in repulsions)
-  for_lanes(n, [&](int i, auto tag) {
-    using L = decltype(tag);
-    const L zero = ep::pzero(tag);
+  for_packets(n, [&](int i, const L& valid) {
+    const L zero = ep::pset1<L>(0.0);
     const L xi = load<L>(x + i), vi = load<L>(xd + i), ci = load<L>(c + i);
     const L v2 = ep::pmul(vi, vi);
     const BarrierLanes<L> b(P, xi);
@@ -476,18 +489,19 @@ inline double barrier_term_scalars(const BarrierParams& P, const BarrierEnergy& 
     store(w + i, wi);
     store(fe + i, ep::padd(f_on, ep::pmul(wi, ci)));
     store(g + i, ep::pmul(wi, ep::padd(h, ci)));
-    twice_L += lanes_sum(ep::pmul(wi, v2));
+    twice_L = ep::padd(twice_L, ep::pand(valid, ep::pmul(wi, v2)));
   });
-  return twice_L;
+  return lanes_sum(twice_L);
 }
 
 /// The forcing barrier over a batch: ψ′ (0 beyond the cutoff) into \p d; returns Σ ψ (each ψ shifted
-/// by \p psi_cutoff so it is 0 at the cutoff, tangent-line continued below the floor).
+/// by \p psi_cutoff so it is 0 at the cutoff, tangent-line continued below the floor). Whole packets,
+/// as barrier_term_scalars.
 inline double barrier_potential_scalars(const BarrierParams& P, double psi_cutoff, int n, const double* x, double* d) {
-  double psi = 0;
-  for_lanes(n, [&](int i, auto tag) {
-    using L = decltype(tag);
-    const L zero = ep::pzero(tag);
+  using L = DoublePacket;
+  L psi = ep::pset1<L>(0.0);
+  for_packets(n, [&](int i, const L& valid) {
+    const L zero = ep::pset1<L>(0.0);
     const L xi = load<L>(x + i);
     const BarrierLanes<L> b(P, xi);
     const L fl = ep::pset1<L>(P.floor);
@@ -496,9 +510,9 @@ inline double barrier_potential_scalars(const BarrierParams& P, double psi_cutof
     const L p = ep::padd(ep::padd(ep::pmul(ep::pset1<L>(P.barrier_gain), b.inv), ramp), below);
     const L in = ep::pcmp_lt(xi, ep::pset1<L>(P.cutoff));
     store(d + i, ep::pand(in, b.d));
-    psi += lanes_sum(ep::pand(in, ep::psub(p, ep::pset1<L>(psi_cutoff))));
+    psi = ep::padd(psi, ep::pand(ep::pand(valid, in), ep::psub(p, ep::pset1<L>(psi_cutoff))));
   });
-  return psi;
+  return lanes_sum(psi);
 }
 FABRICS_SIMD_END
 }  // namespace internal
