@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <vector>
 
@@ -120,6 +121,21 @@ TEST_CASE("the vectorised barrier derivative and log1p match std:: over the whol
     CHECK(smallest_e < 1e-8);  // the sweep reaches the ramp's tail, where 1 + e rounds
     CHECK(worst < 1e-14);
     CHECK(worst_log < 1e-14);
+  }
+  // the packets' e^x over the whole range of x ≤ 0 they see (−708…0; below, −708's value), against std::exp
+  {
+    const Eigen::ArrayXd z = -Eigen::ArrayXd::LinSpaced(20000, 0.0, 710.0);
+    double worst_exp = 0;
+    for (int k = 0; k + lanes <= z.size(); k += lanes) {
+      double e[lanes];
+      internal::store(e, internal::exp_nonpositive(internal::load<DoublePacket>(z.data() + k)));
+      for (int j = 0; j < lanes; ++j) {
+        const double want = std::exp(std::max(z[k + j], -708.0));
+        worst_exp = std::max(worst_exp, std::abs(e[j] - want) / want);
+      }
+    }
+    std::printf("exp_nonpositive on %d lanes: worst relative error %.2e over [-710, 0]\n", lanes, worst_exp);
+    CHECK(worst_exp < 2e-15);
   }
   // log1p of tiny and edge arguments: relative accuracy where 1 + e rounds to 1
   for (const double e : {1e-300, 1e-17, 3e-16, 1e-9, 0.5, 1.0}) CHECK(std::abs(internal::log1p_unit(e) - std::log1p(e)) <= 1e-15 * std::log1p(e));

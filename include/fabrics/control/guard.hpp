@@ -59,15 +59,17 @@ namespace internal {
 FABRICS_SIMD_BEGIN  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
 /// The guard's cheap rejection over a whole batch, on packets: \p flag[k] = 1 where pair k may not
 /// be able to stop in time (guard_gather_one's test, with a relative slack of 1e-9 so that rounding
-/// never drops a pair the exact test keeps), else 0.
+/// never drops a pair the exact test keeps), else 0. Whole packets (for_packets: \p capacity, \p n2
+/// and \p flag have the room of a PairBatch's scratch arrays); returns the number of pairs flagged.
 template <int N>
-void guard_screen(const PairBatch<N>& batch, const double* capacity, const double* n2, double dt, const GuardParams& p, double* flag) {
+int guard_screen(const PairBatch<N>& batch, const double* capacity, const double* n2, double dt, const GuardParams& p, double* flag) {
   const double *x = batch.x().data(), *xd = batch.xd().data(), *off = batch.relief_offsets().data(),
                *slope = batch.relief_slopes().data(), *keep = batch.relief_keeps().data();
-  for_lanes(batch.size(), [&](int i, auto tag) {
-    using L = decltype(tag);
+  using L = DoublePacket;
+  L flagged = ep::pset1<L>(0.0);
+  for_packets(batch.size(), [&](int i, const L& valid) {
     auto k = [](double v) { return ep::pset1<L>(v); };
-    const L zero = ep::pzero(tag), one = k(1.0);
+    const L zero = k(0.0), one = k(1.0);
     const L sl = load<L>(slope + i), cap = load<L>(capacity + i);
     // two divisions a packet (the divider is the narrowest unit): 1/slope and 1/brake
     const L inv_sl = ep::pdiv(one, sl);
@@ -81,8 +83,11 @@ void guard_screen(const PairBatch<N>& batch, const double* capacity, const doubl
     const L movable = ep::pand(ep::pcmp_lt(k(1e-9), cap), ep::pcmp_lt(k(1e-12), load<L>(n2 + i)));
     // rejected only where the gap surely exceeds the reach (a NaN goes on to the exact test)
     const L far = ep::pcmp_lt(ep::padd(reach, ep::pmul(k(1e-9), ep::padd(one, ep::pabs(reach)))), gap);
-    store(flag + i, ep::pand(ep::pandnot(movable, far), one));
+    const L f = ep::pand(ep::pandnot(movable, far), one);
+    store(flag + i, f);
+    flagged = ep::padd(flagged, ep::pand(valid, f));
   });
+  return static_cast<int>(lanes_sum(flagged));
 }
 
 /// Each row's capacity Σⱼ|Jⱼ| bound ⱼ and squared norm ‖J‖² over \p batch, in joint order: L rows
@@ -159,7 +164,7 @@ void guard_gather(ClearanceGuardData<N>& data, const PairBatch<N>& batch, double
   auto n2 = s.s1.head(n);
   internal::row_capacities(batch, bound, capacity.data(), n2.data());
   auto flag = s.s2.head(n);  // the cheap rejection on packets first; the exact test decides the flagged pairs
-  internal::guard_screen(batch, capacity.data(), n2.data(), dt, p, flag.data());
+  if (internal::guard_screen(batch, capacity.data(), n2.data(), dt, p, flag.data()) == 0) return;  // every pair can stop
   for (int pass = 0; pass < 2; ++pass)
     for (int k = 0; k < n; ++k)
       if (flag[k] != 0 && (batch.xd(k) < 0) == (pass == 0)) internal::guard_gather_one(data, batch, k, capacity[k], n2[k], dt, p);

@@ -42,7 +42,7 @@ class PairBatch : public SoaBatchTag {
  public:
   /// Dimension of each element's task space.
   static constexpr int dim = 1;
-  /// The distances, rates, J̇q̇ and scratch arrays have room (finite entries) up to the capacity
+  /// The distances, rates, J̇q̇, reliefs and scratch arrays have room (finite entries) up to the capacity
   /// rounded up to a multiple of kPairSlots, so the batched kernels run whole packets on every
   /// instruction set (1, 2, 4 or 8 doubles); the same on every ISA (no ISA-dependent constant).
   static constexpr int kPairSlots = 8;
@@ -72,10 +72,10 @@ class PairBatch : public SoaBatchTag {
     x_.setZero(slots);
     xd_.setZero(slots);
     jdq_.setZero(slots);
-    offset_.resize(capacity);
-    slope_.resize(capacity);
-    bend_.resize(capacity);
-    keep_.resize(capacity);
+    offset_.setZero(slots);
+    slope_.setOnes(slots);
+    bend_.setZero(slots);
+    keep_.setConstant(slots, std::numeric_limits<double>::infinity());
     J_.setZero(capacity, padded);  // the padding lanes stay 0
     for (auto* s : {&s0_, &s1_, &s2_, &s3_}) s->setZero(slots);
     x_.head(n) = x0;
@@ -316,38 +316,58 @@ using DoublePacket = ep::packet_traits<double>::type;
 /// Lanes of DoublePacket.
 constexpr int kDoubleLanes = ep::packet_traits<double>::size;
 
-/// e^x for x ≤ 0 (x below −708 is taken as −708: e^x ≈ 3e-308 instead of an underflow to 0).
-/// The tail's doubles use std::exp. SSE2-only builds have their own kernel, because Eigen's pexp
-/// there emulates the rounding instructions SSE2 lacks (BM_BarrierKernel compares): x = n ln2 + r with n
-/// rounded by the 1.5·2⁵² trick, |r| ≤ ln2/2, e^r by its Taylor series to degree 12 (truncation
-/// below 2.5e-16 relative) and 2ⁿ written into the exponent bits with 64-bit integer lanes.
-/// Wider instruction sets use Eigen's pexp.
+/// 2ⁿ from t = n + 1.5·2⁵² (n an integer in [−1022, 0] held in t's low mantissa bits): n + 1023
+/// written into the exponent bits with 64-bit integer lanes (SSE2, AVX2 and AVX-512 have them).
+#if defined(EIGEN_VECTORIZE_AVX512)
+#define FABRICS_EXP_POLY 1
+inline __m512d two_to_rounded(__m512d t, __m512d magic) {
+  const __m512i n = _mm512_sub_epi64(_mm512_castpd_si512(t), _mm512_castpd_si512(magic));
+  return _mm512_castsi512_pd(_mm512_slli_epi64(_mm512_add_epi64(n, _mm512_set1_epi64(1023)), 52));
+}
+#elif defined(EIGEN_VECTORIZE_AVX2)
+#define FABRICS_EXP_POLY 1
+inline __m256d two_to_rounded(__m256d t, __m256d magic) {
+  const __m256i n = _mm256_sub_epi64(_mm256_castpd_si256(t), _mm256_castpd_si256(magic));
+  return _mm256_castsi256_pd(_mm256_slli_epi64(_mm256_add_epi64(n, _mm256_set1_epi64x(1023)), 52));
+}
+#elif defined(EIGEN_VECTORIZE_SSE2) && !defined(EIGEN_VECTORIZE_AVX)
+#define FABRICS_EXP_POLY 1
+inline __m128d two_to_rounded(__m128d t, __m128d magic) {
+  const __m128i n = _mm_sub_epi64(_mm_castpd_si128(t), _mm_castpd_si128(magic));
+  return _mm_castsi128_pd(_mm_slli_epi64(_mm_add_epi64(n, _mm_set1_epi64x(1023)), 52));
+}
+#endif
+
+/// e^x for x ≤ 0 (x below −708 is taken as −708: e^x ≈ 3e-308 instead of an underflow to 0), on
+/// packets without a division (the divider is the kernels' narrowest unit; Eigen's pexp has one,
+/// and on SSE2 emulates the rounding instructions SSE2 lacks; BM_BarrierKernel compares): x = n ln2
+/// + r with n rounded by the 1.5·2⁵² trick, |r| ≤ ln2/2, e^r by its Taylor series to degree 12
+/// (truncation below 2.5e-16 relative) and 2ⁿ written into the exponent bits (two_to_rounded).
+/// Single doubles use std::exp; AVX builds without AVX2 (no 64-bit integer lanes) Eigen's pexp.
 inline double exp_nonpositive(double x) { return std::exp(x); }
-#if defined(EIGEN_VECTORIZE_SSE2) && !defined(EIGEN_VECTORIZE_AVX)
-inline __m128d exp_nonpositive(__m128d x) {
-  x = _mm_max_pd(x, _mm_set1_pd(-708.0));
-  const __m128d magic = _mm_set1_pd(6755399441055744.0);  // 1.5 · 2⁵²
-  const __m128d t = _mm_add_pd(_mm_mul_pd(x, _mm_set1_pd(1.4426950408889634)), magic);
-  const __m128d n = _mm_sub_pd(t, magic);  // round(x / ln2)
-  __m128d r = _mm_sub_pd(x, _mm_mul_pd(n, _mm_set1_pd(0.693147180369123816490)));  // Cody–Waite: ln2 high part (exact n·ln2_hi)
-  r = _mm_sub_pd(r, _mm_mul_pd(n, _mm_set1_pd(1.90821492927058770002e-10)));      // and low part
+#if defined(FABRICS_EXP_POLY)
+inline DoublePacket exp_nonpositive(const DoublePacket& xin) {
+  using L = DoublePacket;
+  auto c = [](double v) { return ep::pset1<L>(v); };
+  const L x = ep::pmax(xin, c(-708.0));
+  const L magic = c(6755399441055744.0);  // 1.5 · 2⁵²
+  const L t = ep::pmadd(x, c(1.4426950408889634), magic);
+  const L n = ep::psub(t, magic);  // round(x / ln2)
+  // Cody–Waite: ln2's high part (n·ln2_hi exact) and low part
+  const L r = ep::psub(ep::psub(x, ep::pmul(n, c(0.693147180369123816490))), ep::pmul(n, c(1.90821492927058770002e-10)));
   // e^r = Σₖ rᵏ/k!, k ≤ 12, by Estrin's scheme (a short dependency chain, so consecutive packets overlap)
-  auto c = [](double v) { return _mm_set1_pd(v); };
-  auto fma = [](__m128d a, __m128d b, __m128d d) { return _mm_add_pd(_mm_mul_pd(a, b), d); };  // a·b + d
-  const __m128d r2 = _mm_mul_pd(r, r), r4 = _mm_mul_pd(r2, r2), r8 = _mm_mul_pd(r4, r4);
-  const __m128d a0 = fma(r, c(1.0), c(1.0)), a1 = fma(r, c(1.0 / 6), c(1.0 / 2)), a2 = fma(r, c(1.0 / 120), c(1.0 / 24)),
-                a3 = fma(r, c(1.0 / 5040), c(1.0 / 720)), a4 = fma(r, c(1.0 / 362880), c(1.0 / 40320)),
-                a5 = fma(r, c(1.0 / 39916800), c(1.0 / 3628800));
-  const __m128d b0 = fma(a1, r2, a0), b1 = fma(a3, r2, a2), b2 = fma(a5, r2, a4);
-  const __m128d d0 = fma(b1, r4, b0), d1 = fma(c(1.0 / 479001600), r4, b2);
-  const __m128d p = fma(d1, r8, d0);
-  const __m128i ni = _mm_sub_epi64(_mm_castpd_si128(t), _mm_castpd_si128(magic));  // n as a 64-bit integer
-  const __m128i two_n = _mm_slli_epi64(_mm_add_epi64(ni, _mm_set1_epi64x(1023)), 52);
-  return _mm_mul_pd(p, _mm_castsi128_pd(two_n));
+  const L r2 = ep::pmul(r, r), r4 = ep::pmul(r2, r2), r8 = ep::pmul(r4, r4);
+  const L a0 = ep::pmadd(r, c(1.0), c(1.0)), a1 = ep::pmadd(r, c(1.0 / 6), c(1.0 / 2)), a2 = ep::pmadd(r, c(1.0 / 120), c(1.0 / 24)),
+          a3 = ep::pmadd(r, c(1.0 / 5040), c(1.0 / 720)), a4 = ep::pmadd(r, c(1.0 / 362880), c(1.0 / 40320)),
+          a5 = ep::pmadd(r, c(1.0 / 39916800), c(1.0 / 3628800));
+  const L b0 = ep::pmadd(a1, r2, a0), b1 = ep::pmadd(a3, r2, a2), b2 = ep::pmadd(a5, r2, a4);
+  const L d0 = ep::pmadd(b1, r4, b0), d1 = ep::pmadd(c(1.0 / 479001600), r4, b2);
+  return ep::pmul(ep::pmadd(d1, r8, d0), two_to_rounded(t, magic));
 }
 #elif defined(EIGEN_VECTORIZE)
 inline DoublePacket exp_nonpositive(const DoublePacket& x) { return ep::pexp(x); }
 #endif
+#undef FABRICS_EXP_POLY
 
 /// exp(−|z|) and ψ′ of a barrier on lanes of distances \p x (no cutoff applied): the ramp's
 /// z = −α(max(x, x_min) − x₀), e = exp(−|z|), ψ′ = −k_b/xₑ² − k_r σ(z) with σ(z) = 1/(1 + e) for
