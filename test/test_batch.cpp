@@ -122,20 +122,22 @@ TEST_CASE("the vectorised barrier derivative and log1p match std:: over the whol
     CHECK(worst < 1e-14);
     CHECK(worst_log < 1e-14);
   }
-  // the packets' e^x over the whole range of x ≤ 0 they see (−708…0; below, −708's value), against std::exp
+  // the packets' e^x over the whole range of x ≤ 0 they see, against std::exp: −708…0, and below
+  // it a tiny positive value (no underflow to 0)
   {
-    const Eigen::ArrayXd z = -Eigen::ArrayXd::LinSpaced(20000, 0.0, 710.0);
+    const Eigen::ArrayXd z = -Eigen::ArrayXd::LinSpaced(20000, 0.0, 708.0);
     double worst_exp = 0;
     for (int k = 0; k + lanes <= z.size(); k += lanes) {
       double e[lanes];
       internal::store(e, internal::exp_nonpositive(internal::load<DoublePacket>(z.data() + k)));
-      for (int j = 0; j < lanes; ++j) {
-        const double want = std::exp(std::max(z[k + j], -708.0));
-        worst_exp = std::max(worst_exp, std::abs(e[j] - want) / want);
-      }
+      for (int j = 0; j < lanes; ++j) worst_exp = std::max(worst_exp, std::abs(e[j] - std::exp(z[k + j])) / std::exp(z[k + j]));
     }
-    std::printf("exp_nonpositive on %d lanes: worst relative error %.2e over [-710, 0]\n", lanes, worst_exp);
+    std::printf("exp_nonpositive on %d lanes: worst relative error %.2e over [-708, 0]\n", lanes, worst_exp);
     CHECK(worst_exp < 2e-15);
+    double e[lanes];
+    internal::store(e, internal::exp_nonpositive(Eigen::internal::pset1<DoublePacket>(-1e6)));
+    CHECK(e[0] > 0.0);
+    CHECK(e[0] < 3.4e-308);
   }
   // log1p of tiny and edge arguments: relative accuracy where 1 + e rounds to 1
   for (const double e : {1e-300, 1e-17, 3e-16, 1e-9, 0.5, 1.0}) CHECK(std::abs(internal::log1p_unit(e) - std::log1p(e)) <= 1e-15 * std::log1p(e));

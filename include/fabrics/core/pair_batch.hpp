@@ -338,7 +338,8 @@ inline __m128d two_to_rounded(__m128d t, __m128d magic) {
 }
 #endif
 
-/// e^x for x ≤ 0 (x below −708 is taken as −708: e^x ≈ 3e-308 instead of an underflow to 0), on
+/// e^x for x ≤ 0 (x below −708 is taken as −708: e^x ≈ 3e-308 instead of an underflow to 0; Eigen's
+/// pexp, below, keeps e^x down to −709.78 and clamps there), on
 /// packets without a division (the divider is the kernels' narrowest unit; Eigen's pexp has one,
 /// and on SSE2 emulates the rounding instructions SSE2 lacks; BM_BarrierKernel compares): x = n ln2
 /// + r with n rounded by the 1.5·2⁵² trick, |r| ≤ ln2/2, e^r by its Taylor series to degree 12
