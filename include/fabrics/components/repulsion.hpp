@@ -53,25 +53,48 @@ inline void self_pair_packet(const L* q, int i, const SelfPairOutputs& out, L& b
   store(out.jdq + i, ep::padd(na, ep::pmul(ep::psub(v2, ep::pmul(rate, rate)), inv)));
 }
 
+/// Whether any lane of the comparison mask \p m is set.
+#if defined(EIGEN_VECTORIZE_AVX512)
+inline bool any_lane(const __m512d& m) { return _mm512_test_epi64_mask(_mm512_castpd_si512(m), _mm512_castpd_si512(m)) != 0; }
+#elif defined(EIGEN_VECTORIZE_AVX)
+inline bool any_lane(const __m256d& m) { return _mm256_movemask_pd(m) != 0; }
+#elif defined(EIGEN_VECTORIZE_SSE2)
+inline bool any_lane(const __m128d& m) { return _mm_movemask_pd(m) != 0; }
+#else
+template <class L>
+inline bool any_lane(const L& m) { return ep::predux_any(m); }
+#endif
+
 /// A link pair's self pairs as one dense block, with no gather and no per-pair screen: each of the
 /// \p na spheres rows[0..na) of the nearer link (by-sphere columns \p a[0..9)) against the \p nb
 /// slots (a multiple of kSelfSlots) of the farther link in \p b (column c at b + c·\p stride).
 /// Lane i·nb + j gets the normal (c_a − c_b)/ρ, distance x = ρ − rr (+∞ where the centres
 /// coincide: no direction, no term), rate ẋ and J̇q̇ = nᵀ(J̇q̇_a − J̇q̇_b) + (‖Δv‖² − ẋ²)/ρ, where
 /// rr = \p rr[i·nb + j] is the radius sum of a listed pair and −∞ elsewhere (the lane's x is then
-/// +∞: no pair). Returns the least x of the block.
+/// +∞: no pair). A packet with no lane inside the activation range \p act writes its distances
+/// alone (the batch rule rejects those lanes on x). Returns the least x of the block.
 inline double self_block_scalars(int na, const int* rows, int nb, const double* const* a, const double* b, int stride, const double* rr,
-                                 const SelfPairOutputs& out) {
+                                 double act, const SelfPairOutputs& out) {
   using L = DoublePacket;
   L best = ep::pset1<L>(std::numeric_limits<double>::infinity());
+  const L zero = ep::pset1<L>(0.0);
   for (int i = 0; i < na; ++i) {
     L ai[kSelfColumns];
     for (int c = 0; c < kSelfColumns; ++c) ai[c] = ep::pset1<L>(a[c][rows[i]]);
     for (int j = 0; j < nb; j += kDoubleLanes) {
       L q[kSelfColumns + 2];
-      for (int c = 0; c < kSelfColumns; ++c) q[c] = ep::psub(ai[c], load<L>(b + c * stride + j));
+      for (int c = 0; c < 3; ++c) q[c] = ep::psub(ai[c], load<L>(b + c * stride + j));
       q[9] = load<L>(rr + i * nb + j);
       q[10] = ep::padd(ep::padd(ep::pmul(q[0], q[0]), ep::pmul(q[1], q[1])), ep::pmul(q[2], q[2]));
+      const L lim = ep::padd(q[9], ep::pset1<L>(act));  // −∞ where no pair
+      if (!any_lane(ep::pand(ep::pcmp_lt(zero, lim), ep::pcmp_lt(q[10], ep::pmul(lim, lim))))) {
+        // no lane in range: its distances alone (x ≥ activation, so the rule reads nothing else)
+        const L xk = ep::psub(ep::psqrt(q[10]), q[9]);
+        best = ep::pmin(best, xk);
+        store(out.x + i * nb + j, xk);
+        continue;
+      }
+      for (int c = 3; c < kSelfColumns; ++c) q[c] = ep::psub(ai[c], load<L>(b + c * stride + j));
       self_pair_packet(q, i * nb + j, out, best);
     }
   }
@@ -825,7 +848,7 @@ class SelfRepulsion : public BarrierPairs<N> {
         packed = true;
       }
       const double* b = pad_.data() + slot_[static_cast<size_t>(g.link_b + 1)] + g.j0;
-      best = std::min(best, internal::self_block_scalars(g.na, rows_.data() + g.row0, g.nb, cols, b, stride_, rr_.data() + g.lane0,
+      best = std::min(best, internal::self_block_scalars(g.na, rows_.data() + g.row0, g.nb, cols, b, stride_, rr_.data() + g.lane0, act,
                                                          {nx, ny, nz, x, xd, jdq}));
       // rows nᵀ(J_b − J_a) with n = (c_b − c_a)/ρ: the joints both links share move them rigidly
       // (that column is 0); the others move only the farther link's sphere b
