@@ -516,7 +516,8 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
     for (Eigen::ArrayXd* a : {&x_, &lambda_, &nx_, &ny_, &nz_, &xd_, &jdq_, &goal_x_}) a->setZero(S);
     rel_v_.setZero(S, 3);  // the box pass's packets read entries beyond a span: always finite
-    relief_.resize(static_cast<size_t>(S));
+    relief_.resize(static_cast<size_t>(S));  // PairRelief{} but where a box pass relieves, until its add_all
+    weighted_.reserve(static_cast<size_t>(S));
     lambda_.setZero();
     goal_centers_.setZero(S, 3);
     has_goal_.assign(static_cast<size_t>(S), 0);
@@ -624,7 +625,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   }
   /// The relief weights λ of this tick: smoothstep of the spheres' distances to their goal positions.
   void update_approach(const TickKinematics<N>& tick) {
-    relieving_ = false;
+    weighted_.clear();
     if (!approach_.enabled) return;
     const double in = approach_.inner_radius, out = approach_.outer_radius;
     for (Eigen::Index s = 0; s < lambda_.size(); ++s) {
@@ -635,7 +636,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       const double d = (tick.kin.sphere_centers.row(s) - goal_centers_.row(s)).norm();
       const double u = std::clamp((out - d) / (out - in), 0.0, 1.0);
       lambda_[s] = u * u * (3.0 - 2.0 * u);
-      relieving_ |= lambda_[s] > 0;
+      if (lambda_[s] > 0) weighted_.push_back(static_cast<int>(s));
     }
   }
   /// Any shape: each sphere screened by the obstacle's bounding box, then queried.
@@ -677,16 +678,17 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     }
     double *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
     min_clearance_ = std::min(min_clearance_, internal::box_pair_scalars(begin, end, S, R, t, h, in, {x, nx_.data(), ny_.data(), nz_.data(), xd, jdq}));
+    // the goal approach (GoalApproachParams) on the spheres of the span with a relief weight that
+    // are in range: the goal positions' clearances in one pass, then per pair
+    const auto first = std::lower_bound(weighted_.begin(), weighted_.end(), begin);
+    const auto last = std::lower_bound(first, weighted_.end(), end);
     bool relieved = false;
-    if (relieving_) {  // some sphere has a relief weight this tick
-      const double* lam = lambda_.data();
-      for (int s = begin; s < end; ++s) relieved |= (x[s] < act) & (lam[s] > 0);
-    }
-    if (relieved) {  // the goal approach (GoalApproachParams): the goal positions' clearances in one pass, then per pair
+    for (auto it = first; it != last; ++it) relieved |= x[*it] < act;
+    if (relieved) {
       internal::box_distances(begin, end, S, R, t, h, goal_centers_.col(0).data(), goal_centers_.col(1).data(),
                               goal_centers_.col(2).data(), radius_.data(), goal_x_.data());
-      for (int s = begin; s < end; ++s)
-        relief_[static_cast<size_t>(s)] = x[s] < act ? relieve(s, goal_x_[s], x[s], xd[s], jdq[s]) : PairRelief{};
+      for (auto it = first; it != last; ++it)
+        if (x[*it] < act) relief_[static_cast<size_t>(*it)] = relieve(*it, goal_x_[*it], x[*it], xd[*it], jdq[*it]);
     }
     // rows nᵀ J_s (J_s is 0 beyond its link's joints)
     this->add_all(
@@ -699,6 +701,8 @@ class ObstacleRepulsion : public BarrierPairs<N> {
           }
         },
         relieved ? relief_.data() + begin : nullptr);
+    if (relieved)
+      for (auto it = first; it != last; ++it) relief_[static_cast<size_t>(*it)] = PairRelief{};  // the rest of relief_ stays none
   }
   /// The goal approach's relief of a pair of sphere \p s whose goal position is \p g clear of the
   /// obstacle: maps its distance \p x, rate \p xd and J̇q̇ \p jdq in place and returns the relief
@@ -730,7 +734,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   Eigen::Matrix<double, Eigen::Dynamic, 3> rel_v_;  // sphere velocities relative to a moving box's surface
   Eigen::Matrix<double, Eigen::Dynamic, 3> goal_centers_;  // spheres' goal positions (base frame)
   std::vector<char> has_goal_;   // sphere s has a goal position
-  bool relieving_ = false;       // some relief weight of this tick is > 0
+  std::vector<int> weighted_;    // this tick's spheres with a relief weight > 0, ascending
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };
 
