@@ -407,13 +407,6 @@ inline L log1p_unit(const L& e) {
   const L p = fma(a4, t8, fma(b1, t4, b0));
   return ep::padd(ep::pmul(ep::pmul(ep::pset1<L>(2.0), s), p), ep::pand(hi, ep::pset1<L>(0.69314718055994531)));
 }
-/// Runs \p body(i, lanes) over [0, n): packets of kDoubleLanes, then single doubles.
-template <class Body>
-inline void for_lanes(int n, Body&& body) {
-  int i = 0;
-  for (; i + kDoubleLanes <= n; i += kDoubleLanes) body(i, ep::pset1<DoublePacket>(0.0));
-  for (; i < n; ++i) body(i, 0.0);
-}
 /// Runs \p body(i, valid) over [0, n) in whole packets of kDoubleLanes: the last one reads and
 /// writes lanes up to n rounded up to kDoubleLanes (the caller's arrays have that room, e.g. a
 /// PairBatch's), and \p valid masks the lanes below n.
