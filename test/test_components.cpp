@@ -40,6 +40,29 @@ TEST_CASE("limit_acceleration: inside the bound, alpha bracketed as documented",
   CHECK(limited > 100);
 }
 
+TEST_CASE("SmallLDLT: solves shifted SPD systems like Eigen's LLT, refuses indefinite ones", "[components][limits]") {
+  Rng rng(1804);
+  for (int t = 0; t < 200; ++t) {
+    const Mat<7, 7> M = random_spd<7>(rng, 1e-3) * uniform(rng, 0.01, 10.0);
+    const Vec<7> b = random_mat<7, 1>(rng, -50, 50);
+    const double shift = t % 2 ? uniform(rng, 0.0, 5.0) : 0.0;
+    const Mat<7, 7> A = M + shift * Mat<7, 7>::Identity();
+    internal::SmallLDLT<7> f;
+    REQUIRE(f.compute(M, shift));
+    const Vec<7> x = f.solve(b);
+    CHECK(rel_err(x, Vec<7>(A.llt().solve(b))) < 1e-9);
+    CHECK((A * x - b).norm() <= 1e-10 * (A.norm() * x.norm() + b.norm()));
+    // an eigenvalue pushed below 0 (by more than rounding): no factor
+    const double lmin = Eigen::SelfAdjointEigenSolver<Mat<7, 7>>(M).eigenvalues()[0];
+    CHECK_FALSE(f.compute(M, -lmin - 1e-6 * M.norm()));
+  }
+  internal::SmallLDLT<6> f6;
+  CHECK_FALSE(f6.compute(Mat<6, 6>::Zero()));
+  Mat<6, 6> nan = Mat<6, 6>::Identity();
+  nan(3, 3) = std::numeric_limits<double>::quiet_NaN();
+  CHECK_FALSE(f6.compute(nan));
+}
+
 TEST_CASE("joint_box: every acceleration in the box keeps the next state inside the limits with room to brake",
           "[components][limits]") {
   const RobotModel<7>& m = bundled_panda();

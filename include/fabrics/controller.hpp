@@ -26,6 +26,8 @@
 #include <fabrics/world/clearance.hpp>
 #include <fabrics/world/world.hpp>
 
+#include <Eigen/Cholesky>
+
 #include <cstring>
 #include <memory>
 #include <tuple>
@@ -270,7 +272,11 @@ class ComposedController {
     return next;
   }
   /// The fabric's own acceleration q̈ = −Mₑ⁻¹ f (no limiter).
-  static Vec<N> fabric_acceleration(const Mat<N, N>& M, const Vec<N>& f) { return -Eigen::LLT<Mat<N, N>>(M).solve(f); }
+  static Vec<N> fabric_acceleration(const Mat<N, N>& M, const Vec<N>& f) {
+    internal::SmallLDLT<N> ldlt;
+    if (ldlt.compute(M)) return -ldlt.solve(f);
+    return -Eigen::LLT<Mat<N, N>>(M).solve(f);  // not numerically positive definite: as Eigen's LLT makes of it
+  }
   /// Room for every pair the guard may gather, so steps do not allocate.
   void reserve_guard();
 

@@ -7,11 +7,10 @@
 
 #include <fabrics/robot/model.hpp>
 
-#include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace fabrics {
 
@@ -29,9 +28,88 @@ struct LimitedAcceleration {
   double alpha = 0.0;  ///< α (0 when the unlimited acceleration was inside the bound)
 };
 
+namespace internal {
+/// Full unrolling of the fixed-trip loops below (so their scalars stay in registers).
+#if defined(__clang__)
+#define FABRICS_UNROLL _Pragma("unroll")
+#elif defined(__GNUC__)
+#define FABRICS_UNROLL _Pragma("GCC unroll 16")
+#else
+#define FABRICS_UNROLL
+#endif
+/// LDLᵀ factorisation of M + σI for a fixed-size symmetric matrix M (its lower triangle is read),
+/// written out for small N: fully unrolled scalar code whose entries stay in registers. Eigen's
+/// LLT runs its blocked code on dynamic-size blocks even for a 7×7 matrix (BM_PandaLimiter: the
+/// (Mₑ + αI) rule's trials cost several times their arithmetic). Right-looking (each pivot updates
+/// the trailing matrix at once), so the dependency chain a column adds is one division and one
+/// multiply-add, and no square root.
+template <int N>
+struct SmallLDLT {
+  double l[N][N];   ///< unit lower factor: l[i][j] for i > j
+  double inv_d[N];  ///< 1 / Dⱼ
+  /// Factors \p M + \p shift·I; false (the factor unusable) where a pivot is not positive or not
+  /// finite, i.e. M + σI is not numerically positive definite.
+  bool compute(const Mat<N, N>& M, double shift = 0.0) {
+    double a[N][N];  // the trailing matrix's lower triangle
+    FABRICS_UNROLL
+    for (int k = 0; k < N; ++k) {
+      FABRICS_UNROLL
+      for (int i = k; i < N; ++i) a[i][k] = M(i, k);
+    }
+    bool ok = true;
+    FABRICS_UNROLL
+    for (int j = 0; j < N; ++j) {
+      const double d = a[j][j] + shift;
+      ok &= d > 0 && d < std::numeric_limits<double>::infinity();
+      const double inv = 1.0 / d;
+      inv_d[j] = inv;
+      FABRICS_UNROLL
+      for (int i = j + 1; i < N; ++i) l[i][j] = a[i][j] * inv;
+      FABRICS_UNROLL
+      for (int k = j + 1; k < N; ++k) {
+        FABRICS_UNROLL
+        for (int i = k; i < N; ++i) a[i][k] -= l[i][j] * a[k][j];
+      }
+    }
+    return ok;
+  }
+  /// x = (LDLᵀ)⁻¹ \p b (after a successful compute()).
+  [[nodiscard]] Vec<N> solve(const Vec<N>& b) const {
+    double y[N];
+    FABRICS_UNROLL
+    for (int i = 0; i < N; ++i) y[i] = b[i];
+    FABRICS_UNROLL
+    for (int j = 0; j < N; ++j) {
+      FABRICS_UNROLL
+      for (int i = j + 1; i < N; ++i) y[i] -= l[i][j] * y[j];
+    }
+    FABRICS_UNROLL
+    for (int i = 0; i < N; ++i) y[i] *= inv_d[i];
+    FABRICS_UNROLL
+    for (int j = N - 1; j > 0; --j) {
+      FABRICS_UNROLL
+      for (int i = 0; i < j; ++i) y[i] -= l[j][i] * y[j];
+    }
+    Vec<N> x;
+    FABRICS_UNROLL
+    for (int i = 0; i < N; ++i) x[i] = y[i];
+    return x;
+  }
+};
+#undef FABRICS_UNROLL
+}  // namespace internal
+
 /// The (Mₑ + αI) rule (thesis eq. 3.9–3.10): q̈ = −(Mₑ + αI)⁻¹ f with α = 0 when that is inside
-/// |q̈ⱼ| ≤ \p bound ⱼ, else found by bisection on Mₑ's eigen-decomposition (negative eigenvalues of a
-/// numerically indefinite Mₑ are clipped to 0).
+/// |q̈ⱼ| ≤ \p bound ⱼ, else the α where the largest ratio r = |q̈ⱼ|/boundⱼ reaches 1, found on a
+/// bracket, one LDLᵀ factorisation of Mₑ + αI a trial (internal::SmallLDLT; an α where Mₑ + αI is
+/// not numerically positive definite counts as outside the bound). The bracket starts at
+/// [0, ‖f‖₂ / minⱼ boundⱼ]: for Mₑ ⪰ 0, ‖(Mₑ + αI)⁻¹f‖₂ ≤ ‖f‖₂/α, so its upper end is inside
+/// (it is grown where rounding or an indefinite Mₑ says otherwise). The root is sought on 1/r − 1,
+/// which is nearly linear in α (r falls as 1/α once α ≫ ‖Mₑ‖): the secant through the last two
+/// trials where it falls inside the bracket, else false position (Illinois), a bisection where the
+/// bracket has not halved in four trials, and every trial at least 0.4e-9 α from the bracket's
+/// ends, so the one next to a converged end closes it. About 6 to 8 trials (BM_PandaLimiter, UR5e),
+/// against the 30-odd of the eigen-decomposition and bisection this replaced.
 ///
 /// What it promises: the returned q̈ is inside the bound (for a positive bound and finite inputs),
 /// and either α = 0, or α is the upper end of a bracket [α_lo, α] with α_lo's acceleration outside
@@ -40,22 +118,57 @@ struct LimitedAcceleration {
 /// not be monotone in α (only ‖q̈(α)‖ is), so a smaller feasible α may exist in another interval.
 template <int N>
 [[nodiscard]] LimitedAcceleration<N> limit_acceleration(const Mat<N, N>& M, const Vec<N>& f, const Vec<N>& bound) {
-  auto inside = [&](const Vec<N>& a) { return (a.cwiseAbs() - bound).maxCoeff() <= 0; };
   LimitedAcceleration<N> out;
-  const Eigen::LLT<Mat<N, N>> llt(M);
-  out.qdd = -llt.solve(f);
-  if (llt.info() == Eigen::Success && out.qdd.allFinite() && inside(out.qdd)) return out;
-  const Eigen::SelfAdjointEigenSolver<Mat<N, N>> es(M);
-  const Vec<N> lambda = es.eigenvalues().cwiseMax(0.0);
-  const Vec<N> ftil = es.eigenvectors().transpose() * f;
-  auto accel = [&](double alpha) -> Vec<N> { return -(es.eigenvectors() * (ftil.array() / (lambda.array() + alpha)).matrix()); };
-  double lo = 0.0, hi = std::max(1e-6, lambda.maxCoeff());
-  for (int grow = 0; grow < 200 && !inside(accel(hi)); ++grow) hi *= 4.0;
-  for (int it = 0; it < 100 && hi - lo > 1e-9 * hi; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (inside(accel(mid)) ? hi : lo) = mid;
+  internal::SmallLDLT<N> llt;
+  // q̈(α) and its largest |q̈ⱼ|/boundⱼ (+∞ where Mₑ + αI does not factor or q̈ is not finite)
+  auto trial = [&](double alpha, Vec<N>& a) {
+    if (!llt.compute(M, alpha)) return std::numeric_limits<double>::infinity();
+    a = -llt.solve(f);
+    const double r = (a.cwiseAbs().array() / bound.array()).maxCoeff();
+    return std::isfinite(r) ? r : std::numeric_limits<double>::infinity();
+  };
+  auto inside = [&](const Vec<N>& a) { return (a.cwiseAbs() - bound).maxCoeff() <= 0; };
+  double r_lo = trial(0.0, out.qdd);
+  if (r_lo < std::numeric_limits<double>::infinity() && inside(out.qdd)) return out;
+  // the bracket [lo, hi]: lo outside, hi inside; g = 1/r − 1 (< 0 outside, ≥ 0 inside up to rounding)
+  Vec<N> a_hi;
+  double lo = 0.0, hi = std::max(f.norm() / bound.minCoeff(), 1e-300);
+  double r_hi = trial(hi, a_hi);
+  for (int grow = 0; grow < 200 && !(r_hi < std::numeric_limits<double>::infinity() && inside(a_hi)); ++grow) {
+    lo = hi, r_lo = r_hi;
+    hi *= 4.0;
+    r_hi = trial(hi, a_hi);
   }
-  out.qdd = accel(hi);
+  auto g = [](double r) { return r < std::numeric_limits<double>::infinity() ? 1.0 / r - 1.0 : -1.0; };
+  double g_lo = g(r_lo), g_hi = g(r_hi);
+  const double first_hi = hi;
+  int side = 0;  // the end the last trial replaced (Illinois: a second time in a row halves the other end's g)
+  double width = hi - lo;
+  Vec<N> a;
+  double x0 = lo, g0 = g_lo, x1 = hi, g1 = g_hi;  // the last two trials (the secant's points)
+  for (int it = 0; it < 410 && hi - lo > 1e-9 * hi && !(lo == 0.0 && hi <= 0x1p-100 * first_hi); ++it) {
+    double mid = g1 != g0 ? x1 - g1 * (x1 - x0) / (g1 - g0) : lo;
+    if (!(mid > lo && mid < hi)) mid = g_hi - g_lo > 0 ? hi - g_hi * (hi - lo) / (g_hi - g_lo) : 0.5 * (lo + hi);
+    // bisect where neither rule stays inside the bracket or it did not halve within four trials (so
+    // 4k trials halve it k times: with α_lo = 0 throughout, 400 take α to 2⁻¹⁰⁰ of the first)
+    if (!(mid > lo && mid < hi) || (it % 4 == 3 && hi - lo > 0.5 * width)) mid = 0.5 * (lo + hi);
+    if (it % 4 == 3) width = hi - lo;
+    // at least half the tolerance from either end: a trial next to a converged end closes the bracket
+    const double tol = 0.4e-9 * hi;
+    if (hi - lo > 2 * tol) mid = std::clamp(mid, lo + tol, hi - tol);
+    const double r = trial(mid, a);
+    x0 = x1, g0 = g1, x1 = mid, g1 = g(r);
+    if (r < std::numeric_limits<double>::infinity() && inside(a)) {
+      hi = mid, g_hi = g(r), a_hi = a;
+      if (side == 1) g_lo *= 0.5;
+      side = 1;
+    } else {
+      lo = mid, g_lo = g(r);
+      if (side == -1) g_hi *= 0.5;
+      side = -1;
+    }
+  }
+  out.qdd = a_hi;
   out.alpha = hi;
   return out;
 }
