@@ -36,11 +36,13 @@ struct PerElement : BatchMapTag {
 };
 
 /// A random batch: distances across the barrier's whole range (penetration, the floor, beyond the
-/// cutoff), rates of both signs, random rows.
-PairBatch<7> random_batch(Rng& rng, int n) {
+/// cutoff), rates of both signs, random rows. With \p far_run, its middle third lies at or beyond
+/// 0.25 m (every built-in forcing cutoff), so whole packets are beyond the forcing's cutoff there (the
+/// kernel skips them), as in an obstacle batch.
+PairBatch<7> random_batch(Rng& rng, int n, bool far_run = false) {
   PairBatch<7> b(n);
   for (int k = 0; k < n; ++k) {
-    double x = uniform(rng, -0.02, 0.6);
+    double x = far_run && 3 * k >= n && 3 * k < 2 * n ? uniform(rng, 0.25, 0.6) : uniform(rng, -0.02, 0.6);
     if (k % 17 == 0) x = 1e-3;        // exactly at the floor
     if (k % 23 == 0) x = 0.25;        // exactly at a cutoff
     const double xd = k % 5 == 0 ? 0.0 : uniform(rng, -2.0, 1.0);
@@ -74,7 +76,7 @@ TEST_CASE("batched barrier terms equal the per-pair path (obstacle, self and lim
     const BarrierTerm term(BarrierGeometry(BarrierPotential(p->barrier)), BarrierEnergy(p->metric, p->barrier.floor, p->activation));
     const BarrierPotential pot(forcing);
     for (int trial = 0; trial < 20; ++trial) {
-      const PairBatch<7> b = random_batch(rng, 301 + 7 * trial);
+      const PairBatch<7> b = random_batch(rng, 301 + 7 * trial, trial % 2 == 1);
       const PerElement<7> each{{}, &b};
       Workspace<7> w1, w2;
       w1.reset();

@@ -53,18 +53,6 @@ inline void self_pair_packet(const L* q, int i, const SelfPairOutputs& out, L& b
   store(out.jdq + i, ep::padd(na, ep::pmul(ep::psub(v2, ep::pmul(rate, rate)), inv)));
 }
 
-/// Whether any lane of the comparison mask \p m is set.
-#if defined(EIGEN_VECTORIZE_AVX512)
-inline bool any_lane(const __m512d& m) { return _mm512_test_epi64_mask(_mm512_castpd_si512(m), _mm512_castpd_si512(m)) != 0; }
-#elif defined(EIGEN_VECTORIZE_AVX)
-inline bool any_lane(const __m256d& m) { return _mm256_movemask_pd(m) != 0; }
-#elif defined(EIGEN_VECTORIZE_SSE2)
-inline bool any_lane(const __m128d& m) { return _mm_movemask_pd(m) != 0; }
-#else
-template <class L>
-inline bool any_lane(const L& m) { return ep::predux_any(m); }
-#endif
-
 /// A link pair's self pairs as one dense block, with no gather and no per-pair screen: each of the
 /// \p na spheres rows[0..na) of the nearer link (by-sphere columns \p a[0..9)) against the \p nb
 /// slots (a multiple of kSelfSlots) of the farther link in \p b (column c at b + c·\p stride).

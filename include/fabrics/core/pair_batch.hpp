@@ -426,6 +426,17 @@ template <class L>
 inline void store(double* p, const L& v) {
   ep::pstoreu(p, v);
 }
+/// Whether any lane of the comparison mask \p m is set.
+#if defined(EIGEN_VECTORIZE_AVX512)
+inline bool any_lane(const __m512d& m) { return _mm512_test_epi64_mask(_mm512_castpd_si512(m), _mm512_castpd_si512(m)) != 0; }
+#elif defined(EIGEN_VECTORIZE_AVX)
+inline bool any_lane(const __m256d& m) { return _mm256_movemask_pd(m) != 0; }
+#elif defined(EIGEN_VECTORIZE_SSE2)
+inline bool any_lane(const __m128d& m) { return _mm_movemask_pd(m) != 0; }
+#else
+template <class L>
+inline bool any_lane(const L& m) { return ep::predux_any(m); }
+#endif
 /// Sum of the lanes.
 inline double lanes_sum(const DoublePacket& v) { return ep::predux(v); }
 /// A double's own value (the tail's "sum").
@@ -510,19 +521,25 @@ inline double barrier_term_scalars(const BarrierParams& P, const BarrierEnergy& 
 
 /// The forcing barrier over a batch: ψ′ (0 beyond the cutoff) into \p d; returns Σ ψ (each ψ shifted
 /// by \p psi_cutoff so it is 0 at the cutoff, tangent-line continued below the floor). Whole packets,
-/// as barrier_term_scalars.
+/// as barrier_term_scalars; a packet with every distance at or beyond the cutoff stores ψ′ = 0 and
+/// skips the exponential and the logarithm (it adds nothing: most pairs of an obstacle batch are
+/// approaching pairs beyond the forcing range).
 inline double barrier_potential_scalars(const BarrierParams& P, double psi_cutoff, int n, const double* x, double* d) {
   using L = DoublePacket;
   L psi = ep::pset1<L>(0.0);
   for_packets(n, [&](int i, const L& valid) {
     const L zero = ep::pset1<L>(0.0);
     const L xi = load<L>(x + i);
+    const L in = ep::pcmp_lt(xi, ep::pset1<L>(P.cutoff));
+    if (!any_lane(in)) {  // every lane beyond the cutoff: ψ′ = 0 and ψ − ψ(cutoff) = 0 (most of an obstacle batch)
+      store(d + i, zero);
+      return;
+    }
     const BarrierLanes<L> b(P, xi);
     const L fl = ep::pset1<L>(P.floor);
     const L ramp = ep::pmul(ep::pset1<L>(P.relu_gain / P.sharpness), ep::padd(ep::pmax(b.z, zero), log1p_unit(b.e)));
     const L below = ep::pand(ep::pcmp_lt(xi, fl), ep::pmul(b.d, ep::psub(xi, fl)));  // tangent line below the floor
     const L p = ep::padd(ep::padd(ep::pmul(ep::pset1<L>(P.barrier_gain), b.inv), ramp), below);
-    const L in = ep::pcmp_lt(xi, ep::pset1<L>(P.cutoff));
     store(d + i, ep::pand(in, b.d));
     psi = ep::padd(psi, ep::pand(ep::pand(valid, in), ep::psub(p, ep::pset1<L>(psi_cutoff))));
   });
