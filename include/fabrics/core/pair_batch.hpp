@@ -116,20 +116,26 @@ class PairBatch : public SoaBatchTag {
     double *__restrict po = offset_.data() + begin, *__restrict pl = slope_.data() + begin, *__restrict pb = bend_.data() + begin,
                        *__restrict pk = keep_.data() + begin;
     int last = -1;  // the last approaching pair
-    const PairRelief none{};
-    const PairRelief* rel = relief ? relief : &none;  // without reliefs every pair reads `none`
-    const int step = relief ? 1 : 0;
     for (int k = 0; k < m; ++k) {  // one pass (the calls are short: a link pair's or a box's pairs)
       const int i = idx[k];
       px[k] = x[i];
       pxd[k] = xd[i];
       pc[k] = jdq[i];
       last = xd[i] < 0 ? k : last;
-      const PairRelief& r = rel[i * step];
-      po[k] = r.offset;
-      pl[k] = r.slope;
-      pb[k] = r.bend;
-      pk[k] = r.keep;
+    }
+    if (relief) {
+      for (int k = 0; k < m; ++k) {
+        const PairRelief& r = relief[idx[k]];
+        po[k] = r.offset;
+        pl[k] = r.slope;
+        pb[k] = r.bend;
+        pk[k] = r.keep;
+      }
+    } else {  // none: constant runs (vectorised stores)
+      std::fill(po, po + m, 0.0);
+      std::fill(pl, pl + m, 1.0);
+      std::fill(pb, pb + m, 0.0);
+      std::fill(pk, pk + m, std::numeric_limits<double>::infinity());
     }
     if (last >= 0) approach_end_ = begin + last + 1;
     if constexpr (padded > N) J_.middleRows(begin, m).template rightCols<padded - N>().setZero();
