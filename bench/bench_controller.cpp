@@ -244,11 +244,9 @@ void BM_BarrierKernel(benchmark::State& st) {
 }
 BENCHMARK(BM_BarrierKernel)->Arg(0)->Arg(1)->ArgName("forcing");
 
-// The (Mₑ + αI) limiter alone (control/limits.hpp) on the metric and force of the replayed
-// states (Panda 0 and 10 boxes, UR5e 10 boxes): a Cholesky solve where the fabric's acceleration is
-// inside the bound, the eigen-decomposition and bisection where it is not ("limiting").
+/// The metric and force of the fabric at each replayed state (Panda or UR5e among \p world).
 template <int N>
-void limiter(benchmark::State& st, const RobotModel<N>& model, const World& world) {
+std::vector<std::pair<Mat<N, N>, Vec<N>>> replayed_metrics(const RobotModel<N>& model, const World& world) {
   FabricController<N> fabric(model);
   const std::vector<FabricState<N>> states = rollout(fabric, model, world);
   std::vector<std::pair<Mat<N, N>, Vec<N>>> mf;
@@ -256,16 +254,27 @@ void limiter(benchmark::State& st, const RobotModel<N>& model, const World& worl
     (void)fabric.step(s, 1.0 / 60.0);  // evaluates at s: its workspace is the metric and force there
     mf.emplace_back(fabric.workspace().M, fabric.workspace().f);
   }
+  return mf;
+}
+
+// The (Mₑ + αI) limiter alone (control/limits.hpp) on the metric and force of the replayed
+// states (Panda and UR5e, 0 and 10 boxes): one LDLᵀ solve where the fabric's acceleration is inside
+// the bound, the search for α where it is not ("limiting"; "trials": factorisations a limiting tick).
+template <int N>
+void limiter(benchmark::State& st, const RobotModel<N>& model, const World& world) {
+  const std::vector<std::pair<Mat<N, N>, Vec<N>>> mf = replayed_metrics(model, world);
   const Vec<N> bound = acceleration_bound(model, 1.0 / 60.0);
   size_t i = 0;
-  double limited = 0;
+  double limited = 0, trials = 0;
   for (auto _ : st) {
     const LimitedAcceleration<N> r = limit_acceleration(mf[i].first, mf[i].second, bound);
     benchmark::DoNotOptimize(r.qdd.data());
     limited += r.alpha > 0;
+    trials += r.alpha > 0 ? r.trials : 0;
     if (++i == mf.size()) i = 0;
   }
   st.counters["limiting"] = benchmark::Counter(limited, benchmark::Counter::kAvgIterations);
+  st.counters["trials"] = limited > 0 ? trials / limited : 0.0;
 }
 void BM_PandaLimiter(benchmark::State& st) {
   static const RobotModel<7> panda = robots::panda();
@@ -277,6 +286,31 @@ void BM_UR5eLimiter(benchmark::State& st) {
   limiter<6>(st, ur5e, boxes(static_cast<int>(st.range(0)), 12));
 }
 BENCHMARK(BM_UR5eLimiter)->Arg(0)->Arg(10)->ArgName("obstacles");
+
+// One factorisation and solve of the Panda's 7×7 metric (10 boxes, the replayed states, shifted by
+// a different α each time): Eigen's LLT (range 0) and the limiter's internal::SmallLDLT (range 1).
+void BM_PandaFactor(benchmark::State& st) {
+  static const RobotModel<7> panda = robots::panda();
+  static const std::vector<std::pair<Mat<7, 7>, Vec<7>>> mf = replayed_metrics(panda, boxes(10, 11));
+  size_t i = 0;
+  double alpha = 0.0;
+  for (auto _ : st) {
+    const Mat<7, 7>& M = mf[i].first;
+    const Vec<7>& f = mf[i].second;
+    Vec<7> x;
+    if (st.range(0) == 0) {
+      x = Eigen::LLT<Mat<7, 7>>(M + alpha * Mat<7, 7>::Identity()).solve(f);
+    } else {
+      internal::SmallLDLT<7> ldlt;
+      benchmark::DoNotOptimize(ldlt.compute(M, alpha));
+      x = ldlt.solve(f);
+    }
+    benchmark::DoNotOptimize(x.data());
+    alpha = alpha < 10.0 ? alpha + 0.01 : 0.0;
+    if (++i == mf.size()) i = 0;
+  }
+}
+BENCHMARK(BM_PandaFactor)->Arg(0)->Arg(1)->ArgName("small_ldlt");
 
 // Simulator step of the Panda at 1 kHz: computed-torque tracking (RNEA) + ABA + integration, without
 // the collision monitor.

@@ -18,7 +18,7 @@ using namespace fabrics::test;
 
 TEST_CASE("limit_acceleration: inside the bound, alpha bracketed as documented", "[components][limits]") {
   Rng rng(1801);
-  int limited = 0;
+  int limited = 0, trials = 0;
   for (int t = 0; t < 500; ++t) {
     const Mat<7, 7> M = random_spd<7>(rng, 1e-3) * uniform(rng, 0.01, 10.0);
     const Vec<7> f = random_mat<7, 1>(rng, -50, 50);
@@ -32,12 +32,15 @@ TEST_CASE("limit_acceleration: inside the bound, alpha bracketed as documented",
       continue;
     }
     ++limited;
+    trials += r.trials;
     CHECK((free.cwiseAbs() - bound).maxCoeff() > 0);  // it limited only because it had to
     // just below the returned α the acceleration is outside the bound
     const Vec<7> below = -(M + r.alpha * (1 - 1e-8) * Mat<7, 7>::Identity()).llt().solve(f);
     CHECK((below.cwiseAbs() - bound).maxCoeff() > -1e-9);
   }
   CHECK(limited > 100);
+  // the secant search: a bisection to the same 1e-9 bracket from [0, ‖f‖/min bound] takes 30-odd trials
+  CHECK(static_cast<double>(trials) / limited < 15.0);
 }
 
 TEST_CASE("SmallLDLT: solves shifted SPD systems like Eigen's LLT, refuses indefinite ones", "[components][limits]") {

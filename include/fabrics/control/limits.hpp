@@ -26,6 +26,7 @@ template <int N>
 struct LimitedAcceleration {
   Vec<N> qdd;          ///< −(Mₑ + αI)⁻¹ f
   double alpha = 0.0;  ///< α (0 when the unlimited acceleration was inside the bound)
+  int trials = 0;      ///< factorisations of Mₑ + αI it took (1 when α = 0)
 };
 
 namespace internal {
@@ -108,8 +109,9 @@ struct SmallLDLT {
 /// which is nearly linear in α (r falls as 1/α once α ≫ ‖Mₑ‖): the secant through the last two
 /// trials where it falls inside the bracket, else false position (Illinois), a bisection where the
 /// bracket has not halved in four trials, and every trial at least 0.4e-9 α from the bracket's
-/// ends, so the one next to a converged end closes it. About 6 to 8 trials (BM_PandaLimiter, UR5e),
-/// against the 30-odd of the eigen-decomposition and bisection this replaced.
+/// ends, so the one next to a converged end closes it. About 6 to 9 trials a limiting tick
+/// (LimitedAcceleration::trials; BM_PandaLimiter and BM_UR5eLimiter report them), against the
+/// 30-odd of the eigen-decomposition and bisection this replaced.
 ///
 /// What it promises: the returned q̈ is inside the bound (for a positive bound and finite inputs),
 /// and either α = 0, or α is the upper end of a bracket [α_lo, α] with α_lo's acceleration outside
@@ -122,6 +124,7 @@ template <int N>
   internal::SmallLDLT<N> llt;
   // q̈(α) and its largest |q̈ⱼ|/boundⱼ (+∞ where Mₑ + αI does not factor or q̈ is not finite)
   auto trial = [&](double alpha, Vec<N>& a) {
+    ++out.trials;
     if (!llt.compute(M, alpha)) return std::numeric_limits<double>::infinity();
     a = -llt.solve(f);
     const double r = (a.cwiseAbs().array() / bound.array()).maxCoeff();
@@ -205,9 +208,10 @@ void joint_box(const RobotModel<N>& model, const Vec<N>& q, const Vec<N>& qd, do
   }
 }
 
-/// limit_acceleration's instantiation for DOF \p N (`EXTERN`: `extern` or empty). Its
-/// eigen-decomposition is the heaviest code a new component list pulls in (about 12 s of g++ -O2
-/// per DOF and translation unit), and it depends on N only, so fabrics::instantiations compiles it once.
+/// limit_acceleration's instantiation for DOF \p N (`EXTERN`: `extern` or empty). It depends on N
+/// only, so fabrics::instantiations compiles it once (it was the heaviest code a new component list
+/// pulled in while it held an eigen-decomposition, about 12 s of g++ -O2 per DOF and translation
+/// unit; its unrolled LDLᵀ trials are lighter).
 #define FABRICS_LIMITS_TEMPLATES(EXTERN, N) \
   EXTERN template LimitedAcceleration<N> limit_acceleration<N>(const Mat<N, N>&, const Vec<N>&, const Vec<N>&);
 
