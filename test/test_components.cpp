@@ -39,6 +39,16 @@ TEST_CASE("limit_acceleration: inside the bound, alpha bracketed as documented",
     CHECK((below.cwiseAbs() - bound).maxCoeff() > -1e-9);
   }
   CHECK(limited > 100);
+  // an indefinite Mₑ (no factor at α = 0): an α past −λ_min, and the acceleration inside the bound
+  Mat<7, 7> Mi = Mat<7, 7>::Identity();
+  Mi(2, 2) = -0.3;
+  const Vec<7> ones = Vec<7>::Ones();
+  for (const Vec<7>& f : {Vec<7>(Vec<7>::Zero()), Vec<7>(Vec<7>::Constant(0.5))}) {
+    const LimitedAcceleration<7> r = limit_acceleration(Mi, f, ones);
+    REQUIRE(r.qdd.allFinite());
+    CHECK(r.alpha > 0.3);
+    CHECK((r.qdd.cwiseAbs() - ones).maxCoeff() <= 1e-12);
+  }
   // the secant search: a bisection to the same 1e-9 bracket from [0, ‖f‖/min bound] takes 30-odd trials
   CHECK(static_cast<double>(trials) / limited < 15.0);
 }

@@ -7,7 +7,6 @@
 
 #include <fabrics/robot/model.hpp>
 
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -134,8 +133,9 @@ template <int N>
   double r_lo = trial(0.0, out.qdd);
   if (r_lo < std::numeric_limits<double>::infinity() && inside(out.qdd)) return out;
   // the bracket [lo, hi]: lo outside, hi inside; g = 1/r − 1 (< 0 outside, ≥ 0 inside up to rounding)
-  Vec<N> a_hi;
-  double lo = 0.0, hi = std::max(f.norm() / bound.minCoeff(), 1e-300);
+  Vec<N> a_hi = Vec<N>::Zero();
+  // (the floor: where f = 0 and Mₑ is indefinite, the growth below must still reach past −λ_min)
+  double lo = 0.0, hi = std::max(f.norm() / bound.minCoeff(), 1e-9 * (1.0 + M.diagonal().cwiseAbs().maxCoeff()));
   double r_hi = trial(hi, a_hi);
   for (int grow = 0; grow < 200 && !(r_hi < std::numeric_limits<double>::infinity() && inside(a_hi)); ++grow) {
     lo = hi, r_lo = r_hi;
