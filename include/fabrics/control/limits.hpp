@@ -129,15 +129,18 @@ template <int N>
     const double r = (a.cwiseAbs().array() / bound.array()).maxCoeff();
     return std::isfinite(r) ? r : std::numeric_limits<double>::infinity();
   };
-  auto inside = [&](const Vec<N>& a) { return (a.cwiseAbs() - bound).maxCoeff() <= 0; };
+  // a trial that factored with its q̈ inside the bound (the exact test; r only steers the search)
+  auto feasible = [&](double r, const Vec<N>& a) {
+    return r < std::numeric_limits<double>::infinity() && (a.cwiseAbs() - bound).maxCoeff() <= 0;
+  };
   double r_lo = trial(0.0, out.qdd);
-  if (r_lo < std::numeric_limits<double>::infinity() && inside(out.qdd)) return out;
+  if (feasible(r_lo, out.qdd)) return out;
   // the bracket [lo, hi]: lo outside, hi inside; g = 1/r − 1 (< 0 outside, ≥ 0 inside up to rounding)
   Vec<N> a_hi = Vec<N>::Zero();
   // (the floor: where f = 0 and Mₑ is indefinite, the growth below must still reach past −λ_min)
   double lo = 0.0, hi = std::max(f.norm() / bound.minCoeff(), 1e-9 * (1.0 + M.diagonal().cwiseAbs().maxCoeff()));
   double r_hi = trial(hi, a_hi);
-  for (int grow = 0; grow < 200 && !(r_hi < std::numeric_limits<double>::infinity() && inside(a_hi)); ++grow) {
+  for (int grow = 0; grow < 200 && !feasible(r_hi, a_hi); ++grow) {
     lo = hi, r_lo = r_hi;
     hi *= 4.0;
     r_hi = trial(hi, a_hi);
@@ -161,12 +164,12 @@ template <int N>
     if (hi - lo > 2 * tol) mid = std::clamp(mid, lo + tol, hi - tol);
     const double r = trial(mid, a);
     x0 = x1, g0 = g1, x1 = mid, g1 = g(r);
-    if (r < std::numeric_limits<double>::infinity() && inside(a)) {
-      hi = mid, g_hi = g(r), a_hi = a;
+    if (feasible(r, a)) {
+      hi = mid, g_hi = g1, a_hi = a;
       if (side == 1) g_lo *= 0.5;
       side = 1;
     } else {
-      lo = mid, g_lo = g(r);
+      lo = mid, g_lo = g1;
       if (side == -1) g_hi *= 0.5;
       side = -1;
     }
