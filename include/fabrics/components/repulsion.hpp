@@ -678,14 +678,22 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       for (auto it = first; it != last; ++it)
         if (x[*it] < act) relief_[static_cast<size_t>(*it)] = relieve(*it, goal_x_[*it], x[*it], xd[*it], jdq[*it]);
     }
-    // rows nᵀ J_s (J_s is 0 beyond its link's joints)
+    // rows nᵀ J_s (J_s is 0 beyond its link's joints), through local pointers (a row's store would
+    // otherwise reload every member pointer)
+    const double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *J = tick.sphere_jacobian_by_sphere(0);
+    const PairRelief* relief = relief_.data();
     this->add_all(
         end - begin, x + begin, xd + begin, jdq + begin,
         [&](const int* idx, int count, auto&& rows) {
+          constexpr int P = PairBatch<N>::padded;
+          using Row = typename PairBatch<N>::PaddedRow;
+          double* out = rows.data();
           for (int k = 0; k < count; ++k) {
             const int s = begin + idx[k];
-            const double slope = relieved ? relief_[static_cast<size_t>(s)].slope : 1.0;
-            rows.row(k) = slope * tick.project_padded(nx_[s], ny_[s], nz_[s], s);
+            const double* Js = J + 3 * P * s;
+            const double slope = relieved ? relief[s].slope : 1.0;
+            Eigen::Map<Row>(out + k * P) =
+                slope * (nx[s] * Eigen::Map<const Row>(Js) + ny[s] * Eigen::Map<const Row>(Js + P) + nz[s] * Eigen::Map<const Row>(Js + 2 * P));
           }
         },
         relieved ? relief_.data() + begin : nullptr);
@@ -847,9 +855,16 @@ class SelfRepulsion : public BarrierPairs<N> {
       const int* far = far_.data() + g.lane0;
       const typename PairBatch<N>::PaddedRow& mask = from_joint_[static_cast<size_t>(g.link_a + 1)];
       this->add_all(g.na * g.nb, x, xd, jdq, [&](const int* idx, int count, auto&& rows) {
+        constexpr int P = PairBatch<N>::padded;
+        using Row = typename PairBatch<N>::PaddedRow;
+        const double* J = tick.sphere_jacobian_by_sphere(0);
+        const Row m = mask;
+        double* out = rows.data();
         for (int k = 0; k < count; ++k) {  // J_b is 0 beyond its link's joints; the mask clears the shared ones
           const int c = idx[k];
-          rows.row(k) = tick.project_padded(-nx[c], -ny[c], -nz[c], far[c]).cwiseProduct(mask);
+          const double* Jb = J + 3 * P * far[c];
+          Eigen::Map<Row>(out + k * P) =
+              (nx[c] * Eigen::Map<const Row>(Jb) + ny[c] * Eigen::Map<const Row>(Jb + P) + nz[c] * Eigen::Map<const Row>(Jb + 2 * P)).cwiseProduct(-m);
         }
       });
     }
