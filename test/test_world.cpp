@@ -86,6 +86,14 @@ std::vector<Obstacle> test_obstacles(Rng& rng) {
           Obstacle::cylinder(0.15, 0.4, X), Obstacle::capsule(0.1, 0.3, X)};
 }
 
+/// Places \p m's spheres in \p kin at a configuration drawn uniformly within the joint limits.
+void place_randomly(const RobotModel<7>& m, KinematicsData<7>& kin, Rng& rng) {
+  Vec<7> q;
+  for (int i = 0; i < 7; ++i) q[i] = uniform(rng, m.q_min[i], m.q_max[i]);
+  forward_kinematics(m, kin, q);
+  sphere_kinematics(m, kin);
+}
+
 }  // namespace
 
 TEST_CASE("signed distances agree with brute-force surface sampling", "[world][distance]") {
@@ -177,10 +185,7 @@ TEST_CASE("FCL collision checks agree with the analytic distances", "[world][col
   Rng rng(403);
   int hits = 0, misses = 0;
   for (int t = 0; t < 200; ++t) {
-    Vec<7> q;
-    for (int i = 0; i < 7; ++i) q[i] = uniform(rng, panda.q_min[i], panda.q_max[i]);
-    forward_kinematics(panda, kin, q);
-    sphere_kinematics(panda, kin);
+    place_randomly(panda, kin, rng);
     World w;
     for (const Obstacle& o : test_obstacles(rng)) {
       Obstacle moved = o;
@@ -196,6 +201,74 @@ TEST_CASE("FCL collision checks agree with the analytic distances", "[world][col
   }
   CHECK(hits > 10);
   CHECK(misses > 10);
+}
+
+TEST_CASE("the collision checker's broad phases drop no contact", "[world][collision]") {
+  // CollisionChecker screens links by bounding spheres, then spheres by the obstacles' boxes, before
+  // FCL: its counts must be those of every pair tested on its own (the analytic distances, up to a
+  // band of 1e-7 m where FCL and the analytic value may differ), and its first contact the first
+  // such pair, with the base counted or not and a link allowed to touch an obstacle.
+  const RobotModel<7> panda = robots::panda();
+  Rng rng(404);
+  int world_hits = 0, self_hits = 0;
+  for (int t = 0; t < 300; ++t) {
+    const CollisionOptions options{t % 2 == 1};
+    const CollisionChecker<7> checker(panda, options);
+    KinematicsData<7> kin(panda);
+    place_randomly(panda, kin, rng);
+    World w;
+    for (const Obstacle& o : test_obstacles(rng)) {
+      Obstacle moved = o;
+      moved.X_WO.translation() += random_mat<3, 1>(rng, -0.2, 0.6);
+      if (t % 3 == 0) moved.allow_contact(static_cast<int>(uniform(rng, -1, 7)));
+      w.add(moved);
+    }
+    const double band = 1e-7;
+    int sure = 0, possible = 0, first_o = -1, first_s = -1;  // pairs that surely / may touch; the first that may
+    for (int o = 0; o < w.size(); ++o)
+      for (int s = 0; s < static_cast<int>(panda.spheres.size()); ++s) {
+        if (!options.counts(w.obstacles()[o], panda.spheres[s].link)) continue;
+        const double x = w.obstacles()[o].signed_distance(kin.sphere_centers.row(s).transpose()) - panda.spheres[s].radius;
+        sure += x < -band;
+        if (x <= band) {
+          if (first_o < 0) {
+            first_o = o;
+            first_s = s;
+          }
+          ++possible;
+        }
+      }
+    const CollisionReport world = checker.check_world(kin, w);
+    CHECK(world.world_contacts >= sure);
+    CHECK(world.world_contacts <= possible);
+    if (sure > 0 && world.world_contacts == possible) {  // no pair in the band: the first contact is the first pair
+      CHECK(world.first_obstacle == first_o);
+      CHECK(world.first_sphere == first_s);
+    }
+    world_hits += world.world_contacts;
+    int self_sure = 0, self_possible = 0, first_a = -1, first_b = -1;
+    for (const auto& [a, b] : panda.self_pairs) {
+      const double x = (kin.sphere_centers.row(a) - kin.sphere_centers.row(b)).norm() - panda.spheres[a].radius - panda.spheres[b].radius;
+      self_sure += x < -band;
+      if (x <= band) {
+        if (first_a < 0) {
+          first_a = a;
+          first_b = b;
+        }
+        ++self_possible;
+      }
+    }
+    const CollisionReport self = checker.check_self(kin);
+    CHECK(self.self_contacts >= self_sure);
+    CHECK(self.self_contacts <= self_possible);
+    if (self_sure > 0 && self.self_contacts == self_possible) {
+      CHECK(self.first_self_a == first_a);
+      CHECK(self.first_self_b == first_b);
+    }
+    self_hits += self.self_contacts;
+  }
+  CHECK(world_hits > 1000);  // the scenes put many spheres in contact (2,458 when written)
+  CHECK(self_hits > 50);  // and random configurations fold the arm onto itself (107)
 }
 
 TEST_CASE("obstacle, self and limit distance maps agree with finite differences", "[world][components]") {

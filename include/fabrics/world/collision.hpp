@@ -8,6 +8,7 @@
 #include <fabrics/world/clearance.hpp>
 #include <fabrics/world/world.hpp>
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -62,10 +63,25 @@ class CollisionChecker {
     return T;
   }
   static std::shared_ptr<fcl::CollisionGeometry<double>> make_geometry(const Obstacle& o);
+  /// A run of consecutive self pairs (model order) between links link_a − 1 and link_b − 1.
+  struct PairRun {
+    int begin, end, link_a, link_b;
+  };
+  /// The links' bounding-sphere centres at \p kin (base frame; the base's at 0).
+  [[nodiscard]] std::array<Eigen::Vector3d, N + 1> link_centers(const KinematicsData<N>& kin) const;
 
   const RobotModel<N>* model_;
   CollisionOptions options_;
   std::vector<std::shared_ptr<fcl::Sphere<double>>> spheres_;
+  std::vector<double> radius2_;       // squared sphere radii (the world broad phase)
+  std::vector<int> pair_a_, pair_b_;  // the model's self pairs
+  std::vector<double> pair_rr2_;      // their squared radius sums (the self broad phase)
+  std::vector<PairRun> runs_;         // the self pairs by link pair
+  // per link k − 1 (k = 0: the base): one past its last sphere, and its bounding sphere in the
+  // link frame (radius −1: no spheres)
+  std::array<int, N + 1> link_end_{};
+  std::array<Eigen::Vector3d, N + 1> link_center_;
+  std::array<double, N + 1> link_radius_{};
 };
 
 }  // namespace fabrics

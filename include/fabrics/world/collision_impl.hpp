@@ -11,46 +11,104 @@
 #include <fcl/geometry/shape/cylinder.h>
 #include <fcl/geometry/shape/sphere.h>
 
+#include <algorithm>
+
 namespace fabrics {
 
 // CollisionChecker's members, out of the class so that `extern template` (fabrics/instantiate.hpp) covers them.
 
 template <int N>
 CollisionChecker<N>::CollisionChecker(const RobotModel<N>& model, const CollisionOptions& options) : model_(&model), options_(options) {
-  for (const CollisionSphere& s : model.spheres) spheres_.push_back(std::make_shared<fcl::Sphered>(s.radius));
+  const int S = static_cast<int>(model.spheres.size());
+  for (const CollisionSphere& s : model.spheres) {
+    spheres_.push_back(std::make_shared<fcl::Sphered>(s.radius));
+    radius2_.push_back(s.radius * s.radius);
+  }
+  // each link's bounding sphere (link frame): the mean of its centres, enclosing every sphere
+  for (int s = 0; s < S; ++s) {
+    const CollisionSphere& sp = model.spheres[s];
+    if (sp.link < -1 || sp.link >= N) throw Error("CollisionChecker: sphere " + std::to_string(s) + " names no link");
+    if (s > 0 && sp.link < model.spheres[s - 1].link)
+      throw Error("CollisionChecker: sphere " + std::to_string(s) + " is not sorted by link (RobotModel::validate)");
+    link_end_[static_cast<size_t>(sp.link + 1)] = s + 1;  // spheres are sorted by link (RobotModel::validate)
+  }
+  for (int k = 0, begin = 0; k <= N; ++k) {
+    const int end = std::max(begin, link_end_[static_cast<size_t>(k)]);
+    link_end_[static_cast<size_t>(k)] = end;
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (int s = begin; s < end; ++s) c += model.spheres[s].center;
+    if (end > begin) c /= end - begin;
+    double r = -1.0;  // no spheres: never near
+    for (int s = begin; s < end; ++s) r = std::max(r, (model.spheres[s].center - c).norm() + model.spheres[s].radius);
+    link_center_[static_cast<size_t>(k)] = c;
+    link_radius_[static_cast<size_t>(k)] = r < 0 ? r : r * (1 + 1e-12) + 1e-9;  // rounding of the screen stays conservative
+    begin = end;
+  }
+  // the self pairs, in model order, as runs of one link pair each
+  for (const auto& [a, b] : model.self_pairs) {
+    if (a < 0 || b < 0 || a >= S || b >= S) throw Error("CollisionChecker: self pair (" + std::to_string(a) + ", " + std::to_string(b) + ") names no sphere");
+    const double rr = model.spheres[a].radius + model.spheres[b].radius;
+    const int la = model.spheres[a].link + 1, lb = model.spheres[b].link + 1;
+    if (runs_.empty() || runs_.back().link_a != la || runs_.back().link_b != lb)
+      runs_.push_back({static_cast<int>(pair_a_.size()), static_cast<int>(pair_a_.size()), la, lb});
+    ++runs_.back().end;
+    pair_a_.push_back(a);
+    pair_b_.push_back(b);
+    pair_rr2_.push_back(rr * rr);
+  }
+}
+
+template <int N>
+std::array<Eigen::Vector3d, N + 1> CollisionChecker<N>::link_centers(const KinematicsData<N>& kin) const {
+  std::array<Eigen::Vector3d, N + 1> c;
+  c[0] = link_center_[0];
+  for (int k = 0; k < N; ++k) c[static_cast<size_t>(k + 1)] = kin.X_BL[static_cast<size_t>(k)] * link_center_[static_cast<size_t>(k + 1)];
+  return c;
 }
 
 template <int N>
 CollisionReport CollisionChecker<N>::check_world(const KinematicsData<N>& kin, const World& world) const {
   CollisionReport rep;
-  const int S = static_cast<int>(spheres_.size());
+  const double *cx = kin.sphere_centers.col(0).data(), *cy = kin.sphere_centers.col(1).data(), *cz = kin.sphere_centers.col(2).data();
+  const double* r2 = radius2_.data();
+  const std::array<Eigen::Vector3d, N + 1> centers = link_centers(kin);
   for (int o = 0; o < world.size(); ++o) {
     const Obstacle& ob = world.obstacles()[o];
     const Aabb box = ob.aabb();
-    std::shared_ptr<fcl::CollisionGeometryd> geom;  // made only when a sphere passes the broad phase
+    std::shared_ptr<fcl::CollisionGeometryd> geom;  // made (with its pose) only when a sphere passes the broad phase
+    fcl::Transform3d tf_o;
     bool made = false;
-    const fcl::Transform3d tf_o = to_fcl(ob.X_WO);
-    for (int s = 0; s < S; ++s) {
-      const Eigen::Vector3d c = kin.sphere_centers.row(s).transpose();
-      const double r = model_->spheres[s].radius;
-      if (!options_.counts(ob, model_->spheres[s].link)) continue;
-      if (box.squared_distance(c) > r * r) continue;  // broad phase
-      if (!made) {
-        geom = make_geometry(ob);
-        made = true;
-      }
-      bool hit;
-      if (geom) {
-        fcl::CollisionRequestd req;
-        fcl::CollisionResultd res;
-        fcl::Transform3d tf_s = fcl::Transform3d::Identity();
-        tf_s.translation() = c;
-        hit = fcl::collide(spheres_[s].get(), tf_s, geom.get(), tf_o, req, res) > 0;
-      } else {
-        hit = ob.signed_distance(c) <= r;
-      }
-      if (hit) {
-        if (rep.world_contacts++ == 0) {
+    const double lx = box.lo.x(), ly = box.lo.y(), lz = box.lo.z(), hx = box.hi.x(), hy = box.hi.y(), hz = box.hi.z();
+    for (int k = 0; k <= N; ++k) {
+      // broad phase: the link's bounding sphere, then its spheres against the obstacle's bounding box
+      const double R = link_radius_[static_cast<size_t>(k)];
+      if (R < 0 || !options_.counts(ob, k - 1) || box.squared_distance(centers[static_cast<size_t>(k)]) > R * R) continue;
+      const int end = link_end_[static_cast<size_t>(k)];
+      for (int s = k == 0 ? 0 : link_end_[static_cast<size_t>(k - 1)];; ++s) {
+        for (; s < end; ++s) {  // a tight scan over the centres' columns to the next sphere within reach
+          const double ex = cx[s] - std::min(std::max(cx[s], lx), hx);
+          const double ey = cy[s] - std::min(std::max(cy[s], ly), hy);
+          const double ez = cz[s] - std::min(std::max(cz[s], lz), hz);
+          if (!(ex * ex + ey * ey + ez * ez > r2[s])) break;
+        }
+        if (s == end) break;
+        const Eigen::Vector3d c(cx[s], cy[s], cz[s]);
+        if (!made) {
+          geom = make_geometry(ob);
+          tf_o = to_fcl(ob.X_WO);
+          made = true;
+        }
+        bool hit;
+        if (geom) {
+          fcl::CollisionRequestd req;
+          fcl::CollisionResultd res;
+          fcl::Transform3d tf_s = fcl::Transform3d::Identity();
+          tf_s.translation() = c;
+          hit = fcl::collide(spheres_[s].get(), tf_s, geom.get(), tf_o, req, res) > 0;
+        } else {
+          hit = ob.signed_distance(c) <= model_->spheres[s].radius;
+        }
+        if (hit && rep.world_contacts++ == 0) {
           rep.first_sphere = s;
           rep.first_obstacle = o;
         }
@@ -63,17 +121,28 @@ CollisionReport CollisionChecker<N>::check_world(const KinematicsData<N>& kin, c
 template <int N>
 CollisionReport CollisionChecker<N>::check_self(const KinematicsData<N>& kin) const {
   CollisionReport rep;
-  for (const auto& [a, b] : model_->self_pairs) {
-    const Eigen::Vector3d ca = kin.sphere_centers.row(a).transpose(), cb = kin.sphere_centers.row(b).transpose();
-    const double rr = model_->spheres[a].radius + model_->spheres[b].radius;
-    if ((ca - cb).squaredNorm() > rr * rr) continue;  // broad phase (bounding spheres are exact here)
-    fcl::CollisionRequestd req;
-    fcl::CollisionResultd res;
-    fcl::Transform3d ta = fcl::Transform3d::Identity(), tb = fcl::Transform3d::Identity();
-    ta.translation() = ca;
-    tb.translation() = cb;
-    if (fcl::collide(spheres_[a].get(), ta, spheres_[b].get(), tb, req, res) > 0) {
-      if (rep.self_contacts++ == 0) {
+  const double *cx = kin.sphere_centers.col(0).data(), *cy = kin.sphere_centers.col(1).data(), *cz = kin.sphere_centers.col(2).data();
+  const int *pa = pair_a_.data(), *pb = pair_b_.data();
+  const double* rr2 = pair_rr2_.data();
+  const std::array<Eigen::Vector3d, N + 1> centers = link_centers(kin);
+  for (const PairRun& run : runs_) {
+    // broad phase: the two links' bounding spheres, then the pairs' own (exact here)
+    const double R = link_radius_[static_cast<size_t>(run.link_a)] + link_radius_[static_cast<size_t>(run.link_b)];
+    if ((centers[static_cast<size_t>(run.link_a)] - centers[static_cast<size_t>(run.link_b)]).squaredNorm() > R * R) continue;
+    for (int i = run.begin;; ++i) {
+      for (; i < run.end; ++i) {  // a tight scan over the centres' columns to the next pair within reach
+        const int a = pa[i], b = pb[i];
+        const double dx = cx[a] - cx[b], dy = cy[a] - cy[b], dz = cz[a] - cz[b];
+        if (!(dx * dx + dy * dy + dz * dz > rr2[i])) break;
+      }
+      if (i == run.end) break;
+      const int a = pa[i], b = pb[i];
+      fcl::CollisionRequestd req;
+      fcl::CollisionResultd res;
+      fcl::Transform3d ta = fcl::Transform3d::Identity(), tb = fcl::Transform3d::Identity();
+      ta.translation() = Eigen::Vector3d(cx[a], cy[a], cz[a]);
+      tb.translation() = Eigen::Vector3d(cx[b], cy[b], cz[b]);
+      if (fcl::collide(spheres_[a].get(), ta, spheres_[b].get(), tb, req, res) > 0 && rep.self_contacts++ == 0) {
         rep.first_self_a = a;
         rep.first_self_b = b;
       }
