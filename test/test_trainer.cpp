@@ -424,6 +424,8 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   fails("{\"env\": {\"joint_action\": false}, \"demonstrations\": {\"problems\": 3}}", "joint_action");
   fails("{\"demonstrations\": {\"epochs\": 0}}", "epochs");
   fails("{\"demonstrations\": {\"planning_time\": -1}}", "planning_time");
+  fails("{\"demonstrations\": {\"plans\": 0}}", "demonstrations.plans");
+  CHECK(trainer::config_from_json("{\"demonstrations\": {\"plans\": 3}}", "cfg.json").demos.plans == 3);
   EnvConfig e;
   e.joint_posture_gain = 20;
   e.translation_scale = 0.2;

@@ -164,12 +164,13 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
     get(j, "switch_bias", c.switch_bias, "");
     if (j.contains("demonstrations")) {
       const auto& d = j["demonstrations"];
-      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "seed", "file", "epochs",
+      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "seed", "file", "epochs",
                                        "minibatch_size", "lr", "log_std", "validation_fraction", "critic_warmup_updates", "dagger_rounds"});
       get(d, "problems", c.demos.problems, "demonstrations");
       get(d, "planning_time", c.demos.planning_time, "demonstrations");
       get(d, "lookahead", c.demos.lookahead, "demonstrations");
       get(d, "plan_direct", c.demos.plan_direct, "demonstrations");
+      get(d, "plans", c.demos.plans, "demonstrations");
       get(d, "seed", c.demos.seed, "demonstrations");
       get(d, "file", c.demo_file, "demonstrations");
       get(d, "epochs", c.clone.epochs, "demonstrations");
@@ -195,6 +196,7 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   if (c.demos.problems < 0) fail("field 'demonstrations.problems' must be >= 0");
   if (!(c.demos.planning_time > 0)) fail("field 'demonstrations.planning_time' must be positive");
   if (!(c.demos.lookahead > 0)) fail("field 'demonstrations.lookahead' must be positive");
+  if (c.demos.plans < 1) fail("field 'demonstrations.plans' must be at least 1");
   if (c.demos.problems > 0 && !c.env.joint_action) fail("field 'demonstrations' needs env.joint_action true (the expert sets the joint target)");
   try {
     c.clone.validate();

@@ -112,7 +112,11 @@ Episode demonstrate_one(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, 
   popt.time = config.planning_time;
   popt.seed = config.seed;
   const fabrics::Vec<N> start = Eigen::Map<const fabrics::Vec<N>>(problem.start.data());
-  const fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, start, problem.goal.configuration, problem.goal.X_BG, frame, popt);
+  fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, start, problem.goal.configuration, problem.goal.X_BG, frame, popt);
+  for (int k = 1; k < config.plans; ++k) {  // DemoConfig::plans: the shortest of several
+    fabrics::PlanResult<N> other = fabrics::plan_joint_path<N>(model, world, start, problem.goal.configuration, problem.goal.X_BG, frame, popt);
+    if (other.success && (!plan.success || other.length < plan.length)) plan = std::move(other);
+  }
   if (!plan.success) {
     ep.plan_failed = !ep.direct;
     return ep;
@@ -166,6 +170,7 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
 #else
   if (!env_config.joint_action) throw Error("demonstrations: need env.joint_action true (the expert sets the joint target)");
   if (!(config.planning_time > 0) || !(config.lookahead > 0)) throw Error("demonstrations: planning_time and lookahead must be positive");
+  if (config.plans < 1) throw Error("demonstrations: plans must be at least 1");
   const auto t0 = std::chrono::steady_clock::now();
   const int n = std::min<int>(config.problems, static_cast<int>(pool.size()));
   std::vector<Episode> eps(static_cast<std::size_t>(n));
@@ -289,7 +294,9 @@ std::string demo_settings(const DemoConfig& c) {
   char b[160];
   std::snprintf(b, sizeof b, "problems=%d;planning_time=%g;lookahead=%g;plan_direct=%d", c.problems, c.planning_time, c.lookahead,
                 c.plan_direct ? 1 : 0);
-  return b;
+  std::string s = b;
+  if (c.plans != 1) s += ";plans=" + std::to_string(c.plans);  // one plan: the settings of files made before the field
+  return s;
 }
 
 void save_demonstrations(const std::string& path, const Demonstrations& d) {

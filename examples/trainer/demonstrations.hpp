@@ -38,6 +38,10 @@ struct DemoConfig {
   /// actions (the switch weighs 0 in them), beside their one "switch now" sample, so the detours
   /// are learned from every problem while the switch is learned from where pure fabrics fails.
   bool plan_direct = false;
+  /// RRT-Connect plans per planned problem; the shortest (joint-space length) is followed. Its routes
+  /// are random, so one scene's plans go round an obstacle either way; the shortest of several is a
+  /// more consistent choice for a policy to imitate. 1: the first plan.
+  int plans = 1;
   std::uint64_t seed = 1;      ///< OMPL's seed (plans stay time-limited, so repeatable only up to timing).
   /// DAgger rounds after the first cloning (Ross et al. 2011): the cloned policy drives the arm on
   /// the demonstrated problems, the expert labels the states it visits (its plan's carrot from
