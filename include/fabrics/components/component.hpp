@@ -129,8 +129,13 @@ class TickKinematics {
   [[nodiscard]] const double* sphere_jacobian_by_sphere(int s) const { return sphere_jp_.data() + 3 * kPadded * static_cast<Eigen::Index>(s); }
   /// nᵀ J_s of sphere \p s along (\p nx, \p ny, \p nz), padded (PairBatch<N>::PaddedRow; lanes N… are 0).
   [[nodiscard]] typename PairBatch<N>::PaddedRow project_padded(double nx, double ny, double nz, int s) const {
+    return project_by_sphere(sphere_jacobian_by_sphere(s), nx, ny, nz);
+  }
+  /// nᵀ J along (\p nx, \p ny, \p nz) of a Jacobian \p J by sphere (sphere_jacobian_by_sphere's
+  /// layout), padded. A loop over many rows calls this with a pointer it holds, so that no row's
+  /// store makes it reload the tick's members.
+  [[nodiscard]] static typename PairBatch<N>::PaddedRow project_by_sphere(const double* J, double nx, double ny, double nz) {
     using Row = typename PairBatch<N>::PaddedRow;
-    const double* J = sphere_jacobian_by_sphere(s);
     return nx * Eigen::Map<const Row>(J) + ny * Eigen::Map<const Row>(J + kPadded) + nz * Eigen::Map<const Row>(J + 2 * kPadded);
   }
   /// nᵀ J_s: the Jacobian of sphere \p s's centre along the unit vector \p n, written into \p row.

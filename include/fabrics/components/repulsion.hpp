@@ -690,10 +690,8 @@ class ObstacleRepulsion : public BarrierPairs<N> {
           double* out = rows.data();
           for (int k = 0; k < count; ++k) {
             const int s = begin + idx[k];
-            const double* Js = J + 3 * P * s;
             const double slope = relieved ? relief[s].slope : 1.0;
-            Eigen::Map<Row>(out + k * P) =
-                slope * (nx[s] * Eigen::Map<const Row>(Js) + ny[s] * Eigen::Map<const Row>(Js + P) + nz[s] * Eigen::Map<const Row>(Js + 2 * P));
+            Eigen::Map<Row>(out + k * P) = slope * TickKinematics<N>::project_by_sphere(J + 3 * P * s, nx[s], ny[s], nz[s]);
           }
         },
         relieved ? relief_.data() + begin : nullptr);
@@ -862,9 +860,7 @@ class SelfRepulsion : public BarrierPairs<N> {
         double* out = rows.data();
         for (int k = 0; k < count; ++k) {  // J_b is 0 beyond its link's joints; the mask clears the shared ones
           const int c = idx[k];
-          const double* Jb = J + 3 * P * far[c];
-          Eigen::Map<Row>(out + k * P) =
-              (nx[c] * Eigen::Map<const Row>(Jb) + ny[c] * Eigen::Map<const Row>(Jb + P) + nz[c] * Eigen::Map<const Row>(Jb + 2 * P)).cwiseProduct(-m);
+          Eigen::Map<Row>(out + k * P) = TickKinematics<N>::project_by_sphere(J + 3 * P * far[c], nx[c], ny[c], nz[c]).cwiseProduct(-m);
         }
       });
     }
