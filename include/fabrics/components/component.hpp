@@ -71,25 +71,10 @@ template <int N>
 class TickKinematics {
  public:
   /// Buffers for \p model (referenced; must outlive this object).
-  explicit TickKinematics(const RobotModel<N>& model) : kin(model), model_(&model) {
+  explicit TickKinematics(const RobotModel<N>& model) : kin(model), model_(&model), bounds_(model) {
     sphere_vel_.setZero(static_cast<Eigen::Index>(model.spheres.size()), 3);
     sphere_jp_.setZero(kPadded, 3 * static_cast<Eigen::Index>(model.spheres.size()));
-    for (int k = -1; k < N; ++k) {  // link bounding spheres in link frames: centroid + farthest surface
-      Eigen::Vector3d c = Eigen::Vector3d::Zero();
-      int n = 0;
-      for (const CollisionSphere& s : model.spheres)
-        if (s.link == k) {
-          c += s.center;
-          ++n;
-        }
-      if (n > 0) c /= n;
-      double r = 0;
-      for (const CollisionSphere& s : model.spheres)
-        if (s.link == k) r = std::max(r, (s.center - c).norm() + s.radius);
-      link_center_[k + 1] = c;
-      link_center_world_[k + 1] = c;
-      link_radius_[k + 1] = n > 0 ? r : -1.0;
-    }
+    bounds_.world_centers(kin, link_center_world_);  // until the first update: the link frames' centres
   }
 
   /// The kinematics pass of the tick: link poses, sphere centres, Jacobians, J̇q̇ and velocities.
@@ -101,8 +86,7 @@ class TickKinematics {
     const int S = static_cast<int>(sphere_vel_.rows());
     double* out = sphere_jp_.data();  // by sphere: sphere s's ∂c/∂q along x, y, z are columns 3s, 3s + 1, 3s + 2
     for (int c = 0; c < 3; ++c) internal::by_sphere<N, kPadded>(kin.sphere_J[c].data(), S, c, out);
-    link_center_world_[0] = link_center_[0];
-    for (int k = 0; k < N; ++k) link_center_world_[k + 1] = kin.X_BL[k] * link_center_[k + 1];
+    bounds_.world_centers(kin, link_center_world_);
   }
   /// Sets the world the repulsion components read (referenced; nullptr for none).
   void set_world(const World* world) { world_ = world; }
@@ -151,16 +135,15 @@ class TickKinematics {
   /// Centre of link \p k's bounding sphere at the tick (base frame; k = −1 is the base).
   [[nodiscard]] const Eigen::Vector3d& link_center(int k) const { return link_center_world_[k + 1]; }
   /// Radius of link \p k's bounding sphere (m); negative for a link without spheres.
-  [[nodiscard]] double link_radius(int k) const { return link_radius_[k + 1]; }
+  [[nodiscard]] double link_radius(int k) const { return bounds_.radius[static_cast<size_t>(k + 1)]; }
 
   KinematicsData<N> kin;  ///< the pass itself (frames, sphere centres, sphere Jacobians)
 
  private:
   const RobotModel<N>* model_;
   const World* world_ = nullptr;
-  std::array<Eigen::Vector3d, N + 1> link_center_;        // in link frames
-  std::array<Eigen::Vector3d, N + 1> link_center_world_;  // this tick, base frame
-  std::array<double, N + 1> link_radius_;
+  LinkBounds<N> bounds_;                                  // link bounding spheres (link frames)
+  std::array<Eigen::Vector3d, N + 1> link_center_world_;  // their centres this tick, base frame
   static constexpr int kPadded = PairBatch<N>::padded;
   Eigen::Matrix<double, Eigen::Dynamic, 3> sphere_vel_;
   Eigen::Matrix<double, kPadded, Eigen::Dynamic> sphere_jp_;  // sphere_jacobian_by_sphere

@@ -9,6 +9,8 @@
 #include <fabrics/core/random.hpp>
 #include <fabrics/robot/model.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace fabrics {
@@ -61,6 +63,39 @@ struct KinematicsData {
     Mat<3, N> J;
     for (int a = 0; a < 3; ++a) J.row(a) = sphere_J[a].row(s);
     return J;
+  }
+};
+
+/// Each link's bounding sphere, from its collision spheres: index k + 1 for link k (index 0 the
+/// base, link −1). The centre is the centroid of the link's sphere centres (link frame), the radius
+/// reaches the farthest sphere's surface (−1: a link without spheres). The repulsion components'
+/// screens (TickKinematics) and CollisionChecker's broad phase use it.
+template <int N>
+struct LinkBounds {
+  std::array<Eigen::Vector3d, N + 1> center;  ///< in the link's frame (m)
+  std::array<double, N + 1> radius{};         ///< (m); −1 where the link has no spheres
+
+  explicit LinkBounds(const RobotModel<N>& model) {
+    for (int k = -1; k < N; ++k) {
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      int n = 0;
+      for (const CollisionSphere& s : model.spheres)
+        if (s.link == k) {
+          c += s.center;
+          ++n;
+        }
+      if (n > 0) c /= n;
+      double r = 0;
+      for (const CollisionSphere& s : model.spheres)
+        if (s.link == k) r = std::max(r, (s.center - c).norm() + s.radius);
+      center[static_cast<size_t>(k + 1)] = c;
+      radius[static_cast<size_t>(k + 1)] = n > 0 ? r : -1.0;
+    }
+  }
+  /// The centres in the base frame at the link poses of \p kin (after forward_kinematics), into \p out.
+  void world_centers(const KinematicsData<N>& kin, std::array<Eigen::Vector3d, N + 1>& out) const {
+    out[0] = center[0];
+    for (int k = 0; k < N; ++k) out[static_cast<size_t>(k + 1)] = kin.X_BL[static_cast<size_t>(k)] * center[static_cast<size_t>(k + 1)];
   }
 };
 

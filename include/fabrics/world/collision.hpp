@@ -67,8 +67,6 @@ class CollisionChecker {
   struct PairRun {
     int begin, end, link_a, link_b;
   };
-  /// The links' bounding-sphere centres at \p kin (base frame; the base's at 0).
-  [[nodiscard]] std::array<Eigen::Vector3d, N + 1> link_centers(const KinematicsData<N>& kin) const;
 
   const RobotModel<N>* model_;
   CollisionOptions options_;
@@ -77,11 +75,8 @@ class CollisionChecker {
   std::vector<int> pair_a_, pair_b_;  // the model's self pairs
   std::vector<double> pair_rr2_;      // their squared radius sums (the self broad phase)
   std::vector<PairRun> runs_;         // the self pairs by link pair
-  // per link k − 1 (k = 0: the base): one past its last sphere, and its bounding sphere in the
-  // link frame (radius −1: no spheres)
-  std::array<int, N + 1> link_end_{};
-  std::array<Eigen::Vector3d, N + 1> link_center_;
-  std::array<double, N + 1> link_radius_{};
+  LinkBounds<N> bounds_;                 // the links' bounding spheres (the broad phase's first screen)
+  std::array<double, N + 1> reach_{};    // their radii grown by rounding's margin (−1: no spheres)
 };
 
 }  // namespace fabrics

@@ -18,32 +18,17 @@ namespace fabrics {
 // CollisionChecker's members, out of the class so that `extern template` (fabrics/instantiate.hpp) covers them.
 
 template <int N>
-CollisionChecker<N>::CollisionChecker(const RobotModel<N>& model, const CollisionOptions& options) : model_(&model), options_(options) {
+CollisionChecker<N>::CollisionChecker(const RobotModel<N>& model, const CollisionOptions& options)
+    : model_(&model), options_(options), bounds_(model) {
   const int S = static_cast<int>(model.spheres.size());
   for (const CollisionSphere& s : model.spheres) {
+    if (s.link < -1 || s.link >= N) throw Error("CollisionChecker: sphere " + std::to_string(spheres_.size()) + " names no link");
     spheres_.push_back(std::make_shared<fcl::Sphered>(s.radius));
     radius2_.push_back(s.radius * s.radius);
   }
-  // each link's bounding sphere (link frame): the mean of its centres, enclosing every sphere
-  for (int s = 0; s < S; ++s) {
-    const CollisionSphere& sp = model.spheres[s];
-    if (sp.link < -1 || sp.link >= N) throw Error("CollisionChecker: sphere " + std::to_string(s) + " names no link");
-    if (s > 0 && sp.link < model.spheres[s - 1].link)
-      throw Error("CollisionChecker: sphere " + std::to_string(s) + " is not sorted by link (RobotModel::validate)");
-    link_end_[static_cast<size_t>(sp.link + 1)] = s + 1;  // spheres are sorted by link (RobotModel::validate)
-  }
-  for (int k = 0, begin = 0; k <= N; ++k) {
-    const int end = std::max(begin, link_end_[static_cast<size_t>(k)]);
-    link_end_[static_cast<size_t>(k)] = end;
-    Eigen::Vector3d c = Eigen::Vector3d::Zero();
-    for (int s = begin; s < end; ++s) c += model.spheres[s].center;
-    if (end > begin) c /= end - begin;
-    double r = -1.0;  // no spheres: never near
-    for (int s = begin; s < end; ++s) r = std::max(r, (model.spheres[s].center - c).norm() + model.spheres[s].radius);
-    link_center_[static_cast<size_t>(k)] = c;
-    link_radius_[static_cast<size_t>(k)] = r < 0 ? r : r * (1 + 1e-12) + 1e-9;  // rounding of the screen stays conservative
-    begin = end;
-  }
+  for (double& r : reach_) r = -1.0;
+  for (int k = 0; k <= N; ++k)  // the link screens' radii, grown so that rounding cannot drop a pair
+    if (bounds_.radius[static_cast<size_t>(k)] >= 0) reach_[static_cast<size_t>(k)] = bounds_.radius[static_cast<size_t>(k)] * (1 + 1e-12) + 1e-9;
   // the self pairs, in model order, as runs of one link pair each
   for (const auto& [a, b] : model.self_pairs) {
     if (a < 0 || b < 0 || a >= S || b >= S) throw Error("CollisionChecker: self pair (" + std::to_string(a) + ", " + std::to_string(b) + ") names no sphere");
@@ -59,19 +44,12 @@ CollisionChecker<N>::CollisionChecker(const RobotModel<N>& model, const Collisio
 }
 
 template <int N>
-std::array<Eigen::Vector3d, N + 1> CollisionChecker<N>::link_centers(const KinematicsData<N>& kin) const {
-  std::array<Eigen::Vector3d, N + 1> c;
-  c[0] = link_center_[0];
-  for (int k = 0; k < N; ++k) c[static_cast<size_t>(k + 1)] = kin.X_BL[static_cast<size_t>(k)] * link_center_[static_cast<size_t>(k + 1)];
-  return c;
-}
-
-template <int N>
 CollisionReport CollisionChecker<N>::check_world(const KinematicsData<N>& kin, const World& world) const {
   CollisionReport rep;
   const double *cx = kin.sphere_centers.col(0).data(), *cy = kin.sphere_centers.col(1).data(), *cz = kin.sphere_centers.col(2).data();
   const double* r2 = radius2_.data();
-  const std::array<Eigen::Vector3d, N + 1> centers = link_centers(kin);
+  std::array<Eigen::Vector3d, N + 1> centers;
+  bounds_.world_centers(kin, centers);
   for (int o = 0; o < world.size(); ++o) {
     const Obstacle& ob = world.obstacles()[o];
     const Aabb box = ob.aabb();
@@ -81,10 +59,10 @@ CollisionReport CollisionChecker<N>::check_world(const KinematicsData<N>& kin, c
     const double lx = box.lo.x(), ly = box.lo.y(), lz = box.lo.z(), hx = box.hi.x(), hy = box.hi.y(), hz = box.hi.z();
     for (int k = 0; k <= N; ++k) {
       // broad phase: the link's bounding sphere, then its spheres against the obstacle's bounding box
-      const double R = link_radius_[static_cast<size_t>(k)];
+      const double R = reach_[static_cast<size_t>(k)];
       if (R < 0 || !options_.counts(ob, k - 1) || box.squared_distance(centers[static_cast<size_t>(k)]) > R * R) continue;
-      const int end = link_end_[static_cast<size_t>(k)];
-      for (int s = k == 0 ? 0 : link_end_[static_cast<size_t>(k - 1)];; ++s) {
+      const int end = kin.link_begin[static_cast<size_t>(k + 1)];  // the link's spheres (sorted by link: RobotModel::validate)
+      for (int s = kin.link_begin[static_cast<size_t>(k)];; ++s) {
         for (; s < end; ++s) {  // a tight scan over the centres' columns to the next sphere within reach
           const double ex = cx[s] - std::min(std::max(cx[s], lx), hx);
           const double ey = cy[s] - std::min(std::max(cy[s], ly), hy);
@@ -124,10 +102,11 @@ CollisionReport CollisionChecker<N>::check_self(const KinematicsData<N>& kin) co
   const double *cx = kin.sphere_centers.col(0).data(), *cy = kin.sphere_centers.col(1).data(), *cz = kin.sphere_centers.col(2).data();
   const int *pa = pair_a_.data(), *pb = pair_b_.data();
   const double* rr2 = pair_rr2_.data();
-  const std::array<Eigen::Vector3d, N + 1> centers = link_centers(kin);
+  std::array<Eigen::Vector3d, N + 1> centers;
+  bounds_.world_centers(kin, centers);
   for (const PairRun& run : runs_) {
     // broad phase: the two links' bounding spheres, then the pairs' own (exact here)
-    const double R = link_radius_[static_cast<size_t>(run.link_a)] + link_radius_[static_cast<size_t>(run.link_b)];
+    const double R = reach_[static_cast<size_t>(run.link_a)] + reach_[static_cast<size_t>(run.link_b)];
     if ((centers[static_cast<size_t>(run.link_a)] - centers[static_cast<size_t>(run.link_b)]).squaredNorm() > R * R) continue;
     for (int i = run.begin;; ++i) {
       for (; i < run.end; ++i) {  // a tight scan over the centres' columns to the next pair within reach
