@@ -289,6 +289,9 @@ TEST_CASE("trainer env: switch on from the first step is pure fabrics (evaluate_
   SECTION("switch_to_pure_fabrics: the default fabric, joint attractor and approach configuration included") {
     c.switch_to_pure_fabrics = true;
   }
+  SECTION("takeover: pure fabrics drives from the start and the switch keeps it") {
+    c.switch_to_pure_fabrics = c.takeover = true;
+  }
   FabricEnv<7> env(panda(), c);
   env.set_stage(2);
   env.reset_to(p);
@@ -308,6 +311,44 @@ TEST_CASE("trainer env: switch on from the first step is pure fabrics (evaluate_
   CHECK(got.collision_world == ref.collision_world);
   CHECK(got.final_keypoint_error == Approx(ref.final_keypoint_error).margin(1e-9));
   CHECK(got.path_length == Approx(ref.path_length).margin(1e-9));
+}
+
+TEST_CASE("trainer env: takeover hands the arm to the policy and back; the thesis's switch stays on", "[trainer]") {
+  const fabrics::Vec<7> q0 = panda()->q_neutral, q1 = q0 + fabrics::Vec<7>::Constant(0.3);
+  const fabrics::Problem p = free_problem(q0, q1);  // free space: pure fabrics reaches it
+  EnvConfig c = small_config();
+  c.bps.resolution = 4, c.explore.resolution = 4;
+  c.switch_to_pure_fabrics = c.takeover = true;
+  FabricEnv<7> env(panda(), c);
+  const Eigen::Index A = env.act_dim(), D = env.obs_dim();
+  Eigen::VectorXf on = Eigen::VectorXf::Zero(A), hold = Eigen::VectorXf::Zero(A);
+  on[A - 1] = 1.0f, hold[A - 1] = -1.0f;  // hold: the hand's target where it is, the joint target mid-range
+  env.set_stage(1);  // stage 1 forces the switch off, takeover or not
+  CHECK(env.reset_to(p)[D - 2] == 0.0f);
+  CHECK_FALSE(env.switch_on());
+  env.set_stage(2);
+  CHECK(env.reset_to(p)[D - 2] == 1.0f);  // stage 2: pure fabrics drives first, and the observation says so
+  CHECK(env.switch_on());
+  CHECK(env.step(on).observation[D - 2] == 1.0f);
+  const double moved = (env.fabric_state().q - q0).norm();
+  CHECK(moved > 0.01);  // the fabric drove toward the goal
+  for (int k = 0; k < 6; ++k) CHECK(env.step(hold).observation[D - 2] == 0.0f);  // the policy has the arm
+  CHECK_FALSE(env.switch_on());
+  CHECK_FALSE(env.result().success_keypoint);  // holding the hand, the arm did not reach the goal
+  for (int k = 0; k < 30 && !env.result().success_strict; ++k) env.step(on);  // handed back: pure fabrics finishes
+  CHECK(env.switch_on());
+  CHECK(env.result().success_strict);
+  // The thesis's switch (takeover off): once on it stays on, whatever the action.
+  c.takeover = false;
+  FabricEnv<7> once(panda(), c);
+  once.set_stage(2);
+  once.reset_to(p);
+  CHECK_FALSE(once.switch_on());  // the policy drives first
+  once.step(on);
+  once.step(hold);
+  CHECK(once.switch_on());
+  c.switch_to_pure_fabrics = false, c.takeover = true;
+  CHECK_THROWS_WITH(FabricEnv<7>(panda(), c), Catch::Contains("takeover") && Catch::Contains("switch_to_pure_fabrics"));
 }
 
 TEST_CASE("trainer: reset_switch_output makes the switch a constant above the threshold, the policy is pure fabrics", "[trainer]") {
@@ -426,11 +467,22 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   fails("{\"demonstrations\": {\"planning_time\": -1}}", "planning_time");
   fails("{\"demonstrations\": {\"plans\": 0}}", "demonstrations.plans");
   CHECK(trainer::config_from_json("{\"demonstrations\": {\"plans\": 3}}", "cfg.json").demos.plans == 3);
+  const auto tk = trainer::config_from_json(
+      "{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true}, \"demonstrations\": {\"stuck_speed\": 0.2, \"stuck_time\": 4}}", "cfg.json");
+  CHECK(tk.env.takeover);
+  CHECK(tk.demos.stuck_speed == 0.2);
+  CHECK(tk.demos.stuck_time == 4);
+  fails("{\"env\": {\"takeover\": true}}", "switch_to_pure_fabrics");
+  fails("{\"demonstrations\": {\"stuck_time\": 0}}", "demonstrations.stuck_time");
+  fails("{\"demonstrations\": {\"stuck_speed\": -1}}", "demonstrations.stuck_speed");
+  fails("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true}, \"demonstrations\": {\"problems\": 5, \"dagger_rounds\": 1}}",
+        "env.takeover");
   EnvConfig e;
   e.joint_posture_gain = 20;
   e.translation_scale = 0.2;
   e.bps.resolution = 7;
   e.exploration_map = false;
+  e.switch_to_pure_fabrics = e.takeover = true;
   EnvConfig back;
   trainer::env_from_json(trainer::env_to_json(e), back);
   CHECK(trainer::env_to_json(back) == trainer::env_to_json(e));
@@ -585,5 +637,44 @@ TEST_CASE("trainer: planner demonstrations reach goals pure fabrics misses, and 
   REQUIRE_THROWS_WITH(trainer::load_demonstrations("no_such_demos.safetensors"), Catch::Contains("no_such_demos"));
   c.joint_action = false;
   REQUIRE_THROWS_WITH(trainer::demonstrate<7>(panda(), c, problems, dc, 1), Catch::Contains("joint_action"));
+}
+
+TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from where it stalls", "[trainer][demonstrations]") {
+  std::vector<fabrics::Problem> problems;
+  for (int i = 0; i < 4; ++i) problems.push_back(fabrics::family_problem(*panda(), "wall", "panda_hand", 11, i, "w" + std::to_string(i)));
+  problems.push_back(free_problem(panda()->q_neutral, panda()->q_neutral + fabrics::Vec<7>::Constant(0.2)));  // free space: direct
+  EnvConfig c = small_config();
+  c.bps.resolution = 4, c.explore.resolution = 4;
+  c.joint_action = true, c.joint_posture_gain = 50, c.translation_scale = 0.3, c.rotation_scale = 0.5;
+  c.switch_to_pure_fabrics = c.takeover = true;
+  c.episode_time = 14.0;
+  trainer::DemoConfig dc;
+  dc.problems = static_cast<int>(problems.size());
+  dc.planning_time = 0.5;
+  dc.stuck_time = 3.0;  // the walls hold pure fabrics well before that
+  const trainer::Demonstrations d = trainer::demonstrate<7>(panda(), c, problems, dc, 2);
+  INFO("direct " << d.direct << ", planned " << d.planned << ", plans not found " << d.plan_failures << ", kept " << d.kept);
+  CHECK(d.direct >= 1);  // the free-space problem at least
+  CHECK(d.planned >= 2);
+  CHECK(d.kept >= 1);    // measured: every planned wall
+  CHECK(d.settings.find("takeover=1") != std::string::npos);
+  const Eigen::Index A = d.actions.rows();
+  int waits = 0, stalled = 0, takeovers = 0;
+  for (Eigen::Index k = 0; k < d.weights.cols(); ++k) {
+    const bool full = d.weights.col(k).head(A - 1).sum() > 0;
+    if (!full) {  // the switch alone: "keep the fabric" (or hand back), or "take over" in a state pure fabrics stalled in
+      CHECK(std::abs(d.actions(A - 1, k)) == 1.0f);
+      ++(d.actions(A - 1, k) > 0 ? waits : stalled);
+      continue;
+    }
+    CHECK(d.actions(A - 1, k) == -1.0f);  // the expert drives
+    if (k > 0 && d.weights.col(k - 1).head(A - 1).sum() > 0) continue;
+    ++takeovers;  // the first step of a takeover: pure fabrics drove the step before
+    REQUIRE(k > 0);
+    CHECK(d.actions(A - 1, k - 1) == 1.0f);
+  }
+  CHECK(takeovers == d.kept);  // one takeover per kept planned rollout, each after the fabric drove
+  CHECK(waits >= d.direct + 2 * d.kept);  // a direct problem's states, and a kept one's wait and hand-back
+  CHECK(stalled >= d.kept);  // pure fabrics' states from the stall on (the wall holds it to the episode's end)
 }
 #endif

@@ -55,7 +55,7 @@ nlohmann::json grid_to_json(const Grid& g) {
 /// Reads an EnvConfig from \p j over the defaults of \p cfg. \throws Error naming an unknown or mistyped field.
 void env_from_json(const nlohmann::json& j, EnvConfig& c) {
     check_keys(j, "env", {"policy_rate", "control_rate", "episode_time", "dynamics", "translation_scale", "rotation_scale",
-                                "joint_action", "joint_posture_gain", "switch_threshold", "switch_deadline", "switch_to_pure_fabrics", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
+                                "joint_action", "joint_posture_gain", "switch_threshold", "switch_deadline", "switch_to_pure_fabrics", "takeover", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
                                 "success_reward", "dense_reward", "dense_weight", "intrinsic_reward", "intrinsic_weight",
                                 "intrinsic_offset", "intrinsic_decay", "collision_penalty"});
   get(j, "policy_rate", c.policy_rate, "env");
@@ -69,6 +69,7 @@ void env_from_json(const nlohmann::json& j, EnvConfig& c) {
   get(j, "switch_threshold", c.switch_threshold, "env");
   get(j, "switch_deadline", c.switch_deadline, "env");
   get(j, "switch_to_pure_fabrics", c.switch_to_pure_fabrics, "env");
+  get(j, "takeover", c.takeover, "env");
   if (j.contains("bps")) grid_from_json(j["bps"], c.bps, "env.bps");
   get(j, "bps_cap", c.bps_cap, "env");
   get(j, "exploration_map", c.exploration_map, "env");
@@ -92,6 +93,7 @@ nlohmann::json env_to_json(const EnvConfig& c) {
           {"joint_action", c.joint_action},     {"joint_posture_gain", c.joint_posture_gain},
           {"switch_threshold", c.switch_threshold},
           {"switch_deadline", c.switch_deadline},       {"switch_to_pure_fabrics", c.switch_to_pure_fabrics},
+          {"takeover", c.takeover},
           {"bps", grid_to_json(c.bps)},
           {"bps_cap", c.bps_cap},               {"exploration_map", c.exploration_map},
           {"explore", grid_to_json(c.explore)}, {"success_threshold", c.success_threshold},
@@ -164,13 +166,15 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
     get(j, "switch_bias", c.switch_bias, "");
     if (j.contains("demonstrations")) {
       const auto& d = j["demonstrations"];
-      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "seed", "file", "epochs",
+      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "stuck_speed", "stuck_time", "seed", "file", "epochs",
                                        "minibatch_size", "lr", "log_std", "validation_fraction", "critic_warmup_updates", "dagger_rounds"});
       get(d, "problems", c.demos.problems, "demonstrations");
       get(d, "planning_time", c.demos.planning_time, "demonstrations");
       get(d, "lookahead", c.demos.lookahead, "demonstrations");
       get(d, "plan_direct", c.demos.plan_direct, "demonstrations");
       get(d, "plans", c.demos.plans, "demonstrations");
+      get(d, "stuck_speed", c.demos.stuck_speed, "demonstrations");
+      get(d, "stuck_time", c.demos.stuck_time, "demonstrations");
       get(d, "seed", c.demos.seed, "demonstrations");
       get(d, "file", c.demo_file, "demonstrations");
       get(d, "epochs", c.clone.epochs, "demonstrations");
@@ -197,6 +201,11 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   if (!(c.demos.planning_time > 0)) fail("field 'demonstrations.planning_time' must be positive");
   if (!(c.demos.lookahead > 0)) fail("field 'demonstrations.lookahead' must be positive");
   if (c.demos.plans < 1) fail("field 'demonstrations.plans' must be at least 1");
+  if (!(c.demos.stuck_speed >= 0 && std::isfinite(c.demos.stuck_speed))) fail("field 'demonstrations.stuck_speed' must be >= 0");
+  if (!(c.demos.stuck_time > 0)) fail("field 'demonstrations.stuck_time' must be positive");
+  if (c.env.takeover && !c.env.switch_to_pure_fabrics) fail("field 'env.takeover' needs env.switch_to_pure_fabrics true");
+  if (c.env.takeover && c.demos.problems > 0 && (c.demos.plan_direct || c.demos.dagger_rounds > 0))
+    fail("field 'env.takeover': its expert has no demonstrations.plan_direct or dagger_rounds");
   if (c.demos.problems > 0 && !c.env.joint_action) fail("field 'demonstrations' needs env.joint_action true (the expert sets the joint target)");
   try {
     c.clone.validate();

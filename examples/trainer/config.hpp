@@ -77,8 +77,9 @@ struct TrainerConfig {
   /// from planner demonstrations of the training pool (demonstrations.hpp; ppo::PPO::clone with
   /// `clone`), written as policy_clone.safetensors and evaluated; PPO then fine-tunes it in
   /// curriculum stage 2 (the demonstrations replace stage 1's exploration). JSON keys: problems,
-  /// planning_time, lookahead, plan_direct, dagger_rounds, seed (DemoConfig), file (demo_file),
-  /// epochs, minibatch_size, lr, log_std, validation_fraction (`clone`) and critic_warmup_updates.
+  /// planning_time, lookahead, plan_direct, plans, stuck_speed, stuck_time, dagger_rounds, seed
+  /// (DemoConfig), file (demo_file), epochs, minibatch_size, lr, log_std, validation_fraction
+  /// (`clone`) and critic_warmup_updates.
   DemoConfig demos{};
   ppo::CloneConfig clone{};  ///< Behaviour cloning's options.
   /// PPO updates after cloning that train the critic alone (ppo::PPO::set_actor_frozen), so the

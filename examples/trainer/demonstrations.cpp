@@ -85,8 +85,132 @@ Eigen::VectorXf carrot_action(const fabrics::RobotModel<N>& model, const EnvConf
   return a;
 }
 
+// The best of config.plans RRT-Connect plans (the shortest in joint space) from \p from to the
+// problem's goal, in the evaluator's collision model of \p problem's world.
+template <int N>
+fabrics::PlanResult<N> best_plan(const fabrics::RobotModel<N>& model, const fabrics::Problem& problem, const fabrics::Vec<N>& from, int frame,
+                                 const DemoConfig& config) {
+  fabrics::EvalOptions eo;
+  const fabrics::World world = fabrics::rollout_world(model, problem, eo);
+  fabrics::PlannerOptions popt;
+  popt.planner = fabrics::PlannerKind::kRrtConnect;
+  popt.time = config.planning_time;
+  popt.seed = config.seed;
+  fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, from, problem.goal.configuration, problem.goal.X_BG, frame, popt);
+  for (int k = 1; k < config.plans; ++k) {  // DemoConfig::plans: the shortest of several
+    fabrics::PlanResult<N> other = fabrics::plan_joint_path<N>(model, world, from, problem.goal.configuration, problem.goal.X_BG, frame, popt);
+    if (other.success && (!plan.success || other.length < plan.length)) plan = std::move(other);
+  }
+  return plan;
+}
+
+// Follows \p plan from the env's current state (observation \p obs) with the carrot action until the
+// path's end, then lets the fabric finish; the samples go to \p trail: every action weighed (the
+// switch −1, then +1 once at the end), or with \p hand_only the hand and joint actions alone until
+// the end (a problem pure fabrics solves: its switch is pure fabrics'). Returns whether the goal
+// was reached without a contact.
+template <int N>
+bool follow_plan(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, const fabrics::PlanResult<N>& plan, int frame, const DemoConfig& config,
+                 Eigen::VectorXf obs, bool hand_only, Episode& trail) {
+  const Eigen::Index A = env.act_dim();
+  Eigen::VectorXf on = Eigen::VectorXf::Zero(A), only_switch = Eigen::VectorXf::Zero(A);
+  on[A - 1] = 1.0f, only_switch[A - 1] = 1.0f;
+  const Eigen::VectorXf all = Eigen::VectorXf::Ones(A);
+  Eigen::VectorXf hand = all;
+  hand[A - 1] = 0.0f;
+  fabrics::PathFollower<N> follower(plan.path, config.lookahead);
+  fabrics::KinematicsData<N> kin(model);
+  for (;;) {
+    const fabrics::Vec<N> carrot = follower.update(env.fabric_state().q);
+    const bool end = follower.at_end();
+    fabrics::forward_kinematics(model, kin, carrot);
+    const Eigen::Isometry3d X_c = fabrics::frame_pose(model, kin, frame);
+    fabrics::forward_kinematics(model, kin, env.fabric_state().q);
+    const Eigen::Isometry3d X = fabrics::frame_pose(model, kin, frame);
+    const Eigen::VectorXf a = carrot_action(model, env.config(), X, X_c, carrot, end, A);
+    if (!hand_only) trail.obs.push_back(obs), trail.act.push_back(a), trail.w.push_back(end ? only_switch : all);
+    else if (!end) trail.obs.push_back(obs), trail.act.push_back(a), trail.w.push_back(hand);
+    const ppo::StepResult r = env.step(a);
+    if (end || r.terminated || r.truncated) {
+      if (end && !r.terminated && !r.truncated)  // the fabric finishes: roll the rest out to score it
+        for (;;) {
+          const ppo::StepResult s = env.step(on);
+          if (s.terminated || s.truncated || env.result().success_strict) break;
+        }
+      break;
+    }
+    obs = r.observation;
+  }
+  return env.result().success_keypoint && !env.result().collision_world && !env.result().collision_self;
+}
+
+// Moves \p trail's samples to the end of \p ep's.
+void take_samples(Episode& ep, Episode& trail) {
+  ep.obs.insert(ep.obs.end(), trail.obs.begin(), trail.obs.end());
+  ep.act.insert(ep.act.end(), trail.act.begin(), trail.act.end());
+  ep.w.insert(ep.w.end(), trail.w.begin(), trail.w.end());
+}
+
+template <int N>
+void keep_path(Episode& ep, const fabrics::PlanResult<N>& plan) {
+  for (const fabrics::Vec<N>& q : plan.path) ep.path.insert(ep.path.end(), q.data(), q.data() + N);
+}
+
+// EnvConfig::takeover's expert (demonstrations.hpp): pure fabrics until it stalls, then the plan.
+template <int N>
+Episode demonstrate_takeover(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, const fabrics::Problem& problem, const DemoConfig& config) {
+  Episode ep;
+  const Eigen::Index A = env.act_dim();
+  Eigen::VectorXf on = Eigen::VectorXf::Zero(A), only_switch = Eigen::VectorXf::Zero(A);
+  on[A - 1] = 1.0f, only_switch[A - 1] = 1.0f;
+  const double policy_dt = 1.0 / env.config().policy_rate;
+  std::vector<Eigen::VectorXf> seen;  // pure fabrics' observations, one per policy step
+  int stall = -1;                     // the first policy step at which it stalls
+  Eigen::VectorXf obs = env.reset_to(problem);
+  for (int k = 0;; ++k) {
+    // the hand's error as of the last fabric step (the start's is not measured: k = 0 never stalls)
+    const bool near = env.result().final_keypoint_error < env.config().success_threshold;
+    if (stall < 0 && k > 0 && !near && (env.fabric_state().qd.norm() < config.stuck_speed || k * policy_dt >= config.stuck_time)) stall = k;
+    seen.push_back(obs);
+    const ppo::StepResult r = env.step(on);
+    if (r.terminated || r.truncated || env.result().success_strict) break;
+    obs = r.observation;
+  }
+  if (env.result().success_keypoint && !env.result().collision_world && !env.result().collision_self) {
+    ep.direct = ep.kept = true;  // the fabric's own route: keep it at every state
+    for (const Eigen::VectorXf& o : seen) ep.obs.push_back(o), ep.act.push_back(on), ep.w.push_back(only_switch);
+    return ep;
+  }
+  ep.planned = true;
+  if (stall < 0) return ep;  // it failed (a contact) before it stalled: nothing to take over
+  Episode trail;
+  obs = env.reset_to(problem);  // replay to the stall (deterministic): the fabric keeps driving until then
+  // Pure fabrics' own states from the stall on are "take over" labels (the switch alone): where the
+  // fabric fails, every state it stalls in says so, as every state of a route it finishes says
+  // "keep" (above), so a state both kinds pass through is labelled by how often each happens.
+  Eigen::VectorXf off = Eigen::VectorXf::Zero(A);
+  off[A - 1] = -1.0f;
+  for (std::size_t k = static_cast<std::size_t>(stall) + 1; k < seen.size(); ++k) trail.obs.push_back(seen[k]), trail.act.push_back(off), trail.w.push_back(only_switch);
+  for (int k = 0; k < stall; ++k) {
+    trail.obs.push_back(obs), trail.act.push_back(on), trail.w.push_back(only_switch);
+    obs = env.step(on).observation;
+  }
+  const int frame = model.frame_index(problem.goal.frame);
+  const fabrics::PlanResult<N> plan = best_plan(model, problem, env.fabric_state().q, frame, config);
+  if (!plan.success) {
+    ep.plan_failed = true;
+    return ep;
+  }
+  if (!follow_plan(model, env, plan, frame, config, obs, false, trail)) return ep;
+  ep.kept = true;
+  take_samples(ep, trail);
+  keep_path(ep, plan);
+  return ep;
+}
+
 template <int N>
 Episode demonstrate_one(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, const fabrics::Problem& problem, const DemoConfig& config) {
+  if (env.config().takeover) return demonstrate_takeover(model, env, problem, config);
   Episode ep;
   const Eigen::Index A = env.act_dim();
   Eigen::VectorXf on = Eigen::VectorXf::Zero(A), only_switch = Eigen::VectorXf::Zero(A);
@@ -104,58 +228,19 @@ Episode demonstrate_one(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, 
     }
   }
   ep.planned = !ep.direct;
-  fabrics::EvalOptions eo;
-  const fabrics::World world = fabrics::rollout_world(model, problem, eo);
   const int frame = model.frame_index(problem.goal.frame);
-  fabrics::PlannerOptions popt;
-  popt.planner = fabrics::PlannerKind::kRrtConnect;
-  popt.time = config.planning_time;
-  popt.seed = config.seed;
   const fabrics::Vec<N> start = Eigen::Map<const fabrics::Vec<N>>(problem.start.data());
-  fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, start, problem.goal.configuration, problem.goal.X_BG, frame, popt);
-  for (int k = 1; k < config.plans; ++k) {  // DemoConfig::plans: the shortest of several
-    fabrics::PlanResult<N> other = fabrics::plan_joint_path<N>(model, world, start, problem.goal.configuration, problem.goal.X_BG, frame, popt);
-    if (other.success && (!plan.success || other.length < plan.length)) plan = std::move(other);
-  }
+  const fabrics::PlanResult<N> plan = best_plan(model, problem, start, frame, config);
   if (!plan.success) {
     ep.plan_failed = !ep.direct;
     return ep;
   }
-  fabrics::PathFollower<N> follower(plan.path, config.lookahead);
-  fabrics::KinematicsData<N> kin(model);
-  Eigen::VectorXf obs = env.reset_to(problem);
-  const Eigen::VectorXf all = Eigen::VectorXf::Ones(A);
-  Eigen::VectorXf hand_only = all;
-  hand_only[A - 1] = 0.0f;
   Episode trail;  // this rollout's samples
-  for (;;) {
-    const fabrics::Vec<N> carrot = follower.update(env.fabric_state().q);
-    const bool end = follower.at_end();
-    fabrics::forward_kinematics(model, kin, carrot);
-    const Eigen::Isometry3d X_c = fabrics::frame_pose(model, kin, frame);
-    fabrics::forward_kinematics(model, kin, env.fabric_state().q);
-    const Eigen::Isometry3d X = fabrics::frame_pose(model, kin, frame);
-    const Eigen::VectorXf a = carrot_action(model, env.config(), X, X_c, carrot, end, A);
-    if (!ep.direct) trail.obs.push_back(obs), trail.act.push_back(a), trail.w.push_back(end ? only_switch : all);
-    else if (!end) trail.obs.push_back(obs), trail.act.push_back(a), trail.w.push_back(hand_only);  // the switch is pure fabrics' there
-    const ppo::StepResult r = env.step(a);
-    if (end || r.terminated || r.truncated) {
-      if (end && !r.terminated && !r.truncated)  // the fabric finishes: roll the rest out to score it
-        for (;;) {
-          const ppo::StepResult s = env.step(on);
-          if (s.terminated || s.truncated || env.result().success_strict) break;
-        }
-      break;
-    }
-    obs = r.observation;
-  }
-  const bool reached = env.result().success_keypoint && !env.result().collision_world && !env.result().collision_self;
-  if (!reached) return ep;  // a direct problem keeps its "switch now" sample
+  const Eigen::VectorXf obs = env.reset_to(problem);
+  if (!follow_plan(model, env, plan, frame, config, obs, ep.direct, trail)) return ep;  // a direct problem keeps its "switch now" sample
   ep.kept = true;
-  ep.obs.insert(ep.obs.end(), trail.obs.begin(), trail.obs.end());
-  ep.act.insert(ep.act.end(), trail.act.begin(), trail.act.end());
-  ep.w.insert(ep.w.end(), trail.w.begin(), trail.w.end());
-  for (const fabrics::Vec<N>& q : plan.path) ep.path.insert(ep.path.end(), q.data(), q.data() + N);
+  take_samples(ep, trail);
+  keep_path(ep, plan);
   return ep;
 }
 
@@ -171,6 +256,10 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
   if (!env_config.joint_action) throw Error("demonstrations: need env.joint_action true (the expert sets the joint target)");
   if (!(config.planning_time > 0) || !(config.lookahead > 0)) throw Error("demonstrations: planning_time and lookahead must be positive");
   if (config.plans < 1) throw Error("demonstrations: plans must be at least 1");
+  if (env_config.takeover && !(config.stuck_speed >= 0 && config.stuck_time > 0))
+    throw Error("demonstrations: stuck_speed must be >= 0 and stuck_time positive");
+  if (env_config.takeover && (config.plan_direct || config.dagger_rounds > 0))
+    throw Error("demonstrations: env.takeover's expert has no plan_direct or DAgger rounds");
   const auto t0 = std::chrono::steady_clock::now();
   const int n = std::min<int>(config.problems, static_cast<int>(pool.size()));
   std::vector<Episode> eps(static_cast<std::size_t>(n));
@@ -197,7 +286,7 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
     d.paths.push_back(e.path);
   }
   d.problems = n;
-  d.settings = demo_settings(config);
+  d.settings = demo_settings(config, env_config);
   d.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return d;
 #endif
@@ -290,12 +379,16 @@ void Demonstrations::append_samples(const Demonstrations& o) {
   cat(obs, o.obs), cat(actions, o.actions), cat(weights, o.weights);
 }
 
-std::string demo_settings(const DemoConfig& c) {
+std::string demo_settings(const DemoConfig& c, const EnvConfig& env) {
   char b[160];
   std::snprintf(b, sizeof b, "problems=%d;planning_time=%g;lookahead=%g;plan_direct=%d", c.problems, c.planning_time, c.lookahead,
                 c.plan_direct ? 1 : 0);
   std::string s = b;
   if (c.plans != 1) s += ";plans=" + std::to_string(c.plans);  // one plan: the settings of files made before the field
+  if (env.takeover) {  // the takeover expert (files made without it keep their settings)
+    std::snprintf(b, sizeof b, ";takeover=1;stuck_speed=%g;stuck_time=%g", c.stuck_speed, c.stuck_time);
+    s += b;
+  }
   return s;
 }
 

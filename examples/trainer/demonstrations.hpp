@@ -11,6 +11,14 @@
 ///   action's ±1), the switch stays −1 until the carrot reaches the path's end, then +1 (the fabric
 ///   finishes with its goal approach). Only rollouts that reach the goal without a contact are kept.
 ///
+/// With EnvConfig::takeover (pure fabrics drives first) the expert is "fabric first, plan where it
+/// stalls": pure fabrics is rolled out; where it reaches the goal every policy step's state is a
+/// "keep the fabric" sample (the switch +1, the other actions weigh 0); where it does not, the states
+/// before it stalls (DemoConfig::stuck_speed, stuck_time) are such samples, and from the stalled
+/// state RRT-Connect plans and the carrot rollout above follows (switch −1), handing back at the
+/// path's end. The switch's labels then depend on what the arm's state shows (its speed, the hand's
+/// error, the time), not on whether a scene's direct route is free.
+///
 /// The result is what ppo::PPO::clone fits: raw observations, actions in [−1, 1] and per-action
 /// weights. Needs the planner (fabrics_planner, built where OMPL is found).
 #pragma once
@@ -42,6 +50,13 @@ struct DemoConfig {
   /// are random, so one scene's plans go round an obstacle either way; the shortest of several is a
   /// more consistent choice for a policy to imitate. 1: the first plan.
   int plans = 1;
+  /// With EnvConfig::takeover, the expert lets pure fabrics drive and takes over where it stalls:
+  /// at the first policy step after the start at which the hand is not yet within the keypoint
+  /// threshold and the fabric's joint speed ‖q̇‖ is below this (rad/s), or the episode has run
+  /// stuck_time; it plans from there and follows the plan (the carrot, as above), then hands back.
+  double stuck_speed = 0.1;
+  /// The latest takeover (s into the episode; see stuck_speed): a fabric still crawling then is taken over.
+  double stuck_time = 6.0;
   std::uint64_t seed = 1;      ///< OMPL's seed (plans stay time-limited, so repeatable only up to timing).
   /// DAgger rounds after the first cloning (Ross et al. 2011): the cloned policy drives the arm on
   /// the demonstrated problems, the expert labels the states it visits (its plan's carrot from
@@ -93,8 +108,9 @@ Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, cons
                        int threads);
 
 /// The settings a demonstrations file was made with, as its metadata records them ("problems=…;
-/// planning_time=…;lookahead=…;plan_direct=…"): a cached file is used only for the same ones.
-std::string demo_settings(const DemoConfig& c);
+/// planning_time=…;lookahead=…;plan_direct=…", then ";plans=…" and the takeover expert's
+/// ";takeover=1;stuck_speed=…;stuck_time=…" where they apply): a cached file is used only for the same ones.
+std::string demo_settings(const DemoConfig& c, const EnvConfig& env);
 
 /// Writes \p d as safetensors (tensors obs, actions, weights; counts in the metadata), atomically.
 void save_demonstrations(const std::string& path, const Demonstrations& d);

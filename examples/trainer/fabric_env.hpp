@@ -148,6 +148,13 @@ struct EnvConfig {
   /// policy that switches at its first step then *is* pure fabrics. false (the thesis): the goal
   /// alone, the joint attractor off.
   bool switch_to_pure_fabrics = false;
+  /// Takeover (stage 2; needs switch_to_pure_fabrics): the episode starts with the switch on (pure
+  /// fabrics drives) and the switch action decides at every policy step, both ways: above the
+  /// threshold pure fabrics drives (set up afresh when it takes back over), at or below it the
+  /// policy's hand and joint actions do. The policy then learns where the fabric stalls rather than
+  /// whether a scene's direct route is free; a policy whose switch stays above the threshold is pure
+  /// fabrics. false (the thesis): the policy drives first and the switch, once on, stays on.
+  bool takeover = false;
   // --- observations (Table 3.2) ---
   Grid bps{};                       ///< Static BPS grid (16³, thesis).
   double bps_cap = 1.0;             ///< Longest BPS vector / dynamic-BPS distance passed in (m).

@@ -24,6 +24,7 @@ FabricEnv<N>::FabricEnv(std::shared_ptr<const fabrics::RobotModel<N>> model, Env
   if (cfg_.bps.resolution < 1 || cfg_.explore.resolution < 1) throw Error("EnvConfig: grid resolutions must be positive");
   if (!((cfg_.bps.hi - cfg_.bps.lo).minCoeff() > 0) || !((cfg_.explore.hi - cfg_.explore.lo).minCoeff() > 0))
     throw Error("EnvConfig: grid boxes must have hi > lo on every axis");
+  if (cfg_.takeover && !cfg_.switch_to_pure_fabrics) throw Error("EnvConfig: takeover needs switch_to_pure_fabrics true");
   metrics_.keypoints = cfg_.keypoints;
   metrics_.keypoint_threshold = cfg_.success_threshold;
   ticks_per_action_ = static_cast<int>(std::lround(cfg_.control_rate / cfg_.policy_rate));
@@ -68,7 +69,7 @@ typename FabricEnv<N>::Obs FabricEnv<N>::reset_to(const fabrics::Problem& proble
   }
   map_.reset();
   actions_ = 0;
-  switch_on_ = false;
+  switch_on_ = cfg_.takeover && stage_ == 2;  // takeover: pure fabrics drives first (set up above)
   ever_success_ = false;
   in_episode_ = true;
   result_ = {};
@@ -147,7 +148,10 @@ void FabricEnv<N>::set_pure_fabrics() {
 template <int N>
 void FabricEnv<N>::apply_action(const Eigen::VectorXd& a) {
   const bool want = a[act_dim() - 1] > cfg_.switch_threshold || actions_ >= cfg_.switch_deadline * max_actions_;
-  if (stage_ == 2 && want && !switch_on_) {
+  if (stage_ == 2 && cfg_.takeover) {  // both ways: pure fabrics set up afresh whenever it takes back over
+    if (want && !switch_on_) set_pure_fabrics();
+    switch_on_ = want;
+  } else if (stage_ == 2 && want && !switch_on_) {
     switch_on_ = true;
     if (cfg_.switch_to_pure_fabrics) {
       set_pure_fabrics();

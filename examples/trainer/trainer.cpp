@@ -293,9 +293,9 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
     Demonstrations d;
     if (!cfg.demo_file.empty() && exists(cfg.demo_file)) {
       d = load_demonstrations(cfg.demo_file);
-      if (d.settings != demo_settings(cfg.demos))
+      if (d.settings != demo_settings(cfg.demos, cfg.env))
         throw Error("'" + cfg.demo_file + "': demonstrations made with '" + d.settings + "', the config asks for '" +
-                    demo_settings(cfg.demos) + "' (remove the file or name another in demonstrations.file)");
+                    demo_settings(cfg.demos, cfg.env) + "' (remove the file or name another in demonstrations.file)");
       if (d.obs.rows() != D || d.actions.rows() != A)
         throw Error("'" + cfg.demo_file + "': demonstrations of obs/act dims " + std::to_string(d.obs.rows()) + "/" +
                     std::to_string(d.actions.rows()) + ", this environment has " + std::to_string(D) + "/" + std::to_string(A));
