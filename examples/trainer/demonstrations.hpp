@@ -72,7 +72,7 @@ struct Demonstrations {
   Eigen::MatrixXf actions;  ///< Expert actions (act_dim × n), in [−1, 1].
   Eigen::MatrixXf weights;  ///< Per-action weights (act_dim × n): 1, or 0 where the action is ignored.
   int problems = 0;         ///< Problems tried.
-  int direct = 0;           ///< Of them, solved by pure fabrics (one "switch now" sample each).
+  int direct = 0;           ///< Of them, solved by pure fabrics (one "switch now" sample each; with takeover, a "keep" sample per policy step).
   int planned = 0;          ///< Planned (pure fabrics failed, or plan_direct).
   int plan_failures = 0;    ///< Plans not found in time.
   int kept = 0;             ///< Planned rollouts that reached the goal without contact (their samples kept).
