@@ -313,7 +313,7 @@ TEST_CASE("trainer env: switch on from the first step is pure fabrics (evaluate_
   CHECK(got.path_length == Approx(ref.path_length).margin(1e-9));
 }
 
-TEST_CASE("trainer env: takeover hands the arm to the policy and back; the thesis's switch stays on", "[trainer]") {
+TEST_CASE("trainer env: takeover hands the arm to the policy and back (the thesis's switch stays on)", "[trainer]") {
   const fabrics::Vec<7> q0 = panda()->q_neutral, q1 = q0 + fabrics::Vec<7>::Constant(0.3);
   const fabrics::Problem p = free_problem(q0, q1);  // free space: pure fabrics reaches it
   EnvConfig c = small_config();
