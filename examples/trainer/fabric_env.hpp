@@ -180,7 +180,7 @@ struct EpisodeStats {
   std::int64_t episodes = 0;    ///< Episodes finished.
   std::int64_t successes = 0;   ///< Of them, reached the keypoint threshold at some policy step.
   std::int64_t collisions = 0;  ///< Ended by a collision.
-  std::int64_t switched = 0;    ///< Turned the fabrics switch on.
+  std::int64_t switched = 0;    ///< Turned the fabrics switch on (with EnvConfig::takeover: ended with pure fabrics driving).
   double unique_cells = 0;      ///< Sum of unique exploration cells visited per episode.
   /// Adds \p o.
   void merge(const EpisodeStats& o) {
