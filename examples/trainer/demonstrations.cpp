@@ -85,6 +85,30 @@ Eigen::VectorXf carrot_action(const fabrics::RobotModel<N>& model, const EnvConf
   return a;
 }
 
+// A vector of \p A zeros with its last entry (the switch) \p v: the switch action ±1 with the other
+// actions 0, or the weights of a sample that teaches the switch alone.
+Eigen::VectorXf switch_only(Eigen::Index A, float v) {
+  Eigen::VectorXf a = Eigen::VectorXf::Zero(A);
+  a[A - 1] = v;
+  return a;
+}
+
+// Whether the env's episode reached the goal (keypoint threshold) without a contact.
+template <int N>
+bool reached_goal(const FabricEnv<N>& env) {
+  return env.result().success_keypoint && !env.result().collision_world && !env.result().collision_self;
+}
+
+// Pure fabrics drives (the switch on) until strict success, a contact or the episode's end.
+template <int N>
+void finish_with_fabric(FabricEnv<N>& env) {
+  const Eigen::VectorXf on = switch_only(env.act_dim(), 1.0f);
+  for (;;) {
+    const ppo::StepResult r = env.step(on);
+    if (r.terminated || r.truncated || env.result().success_strict) break;
+  }
+}
+
 // The best of config.plans RRT-Connect plans (the shortest in joint space) from \p from to the
 // problem's goal, in the evaluator's collision model of \p problem's world.
 template <int N>
@@ -113,9 +137,7 @@ template <int N>
 bool follow_plan(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, const fabrics::PlanResult<N>& plan, int frame, const DemoConfig& config,
                  Eigen::VectorXf obs, bool hand_only, Episode& trail) {
   const Eigen::Index A = env.act_dim();
-  Eigen::VectorXf on = Eigen::VectorXf::Zero(A), only_switch = Eigen::VectorXf::Zero(A);
-  on[A - 1] = 1.0f, only_switch[A - 1] = 1.0f;
-  const Eigen::VectorXf all = Eigen::VectorXf::Ones(A);
+  const Eigen::VectorXf only_switch = switch_only(A, 1.0f), all = Eigen::VectorXf::Ones(A);
   Eigen::VectorXf hand = all;
   hand[A - 1] = 0.0f;
   fabrics::PathFollower<N> follower(plan.path, config.lookahead);
@@ -132,16 +154,12 @@ bool follow_plan(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, const f
     else if (!end) trail.obs.push_back(obs), trail.act.push_back(a), trail.w.push_back(hand);
     const ppo::StepResult r = env.step(a);
     if (end || r.terminated || r.truncated) {
-      if (end && !r.terminated && !r.truncated)  // the fabric finishes: roll the rest out to score it
-        for (;;) {
-          const ppo::StepResult s = env.step(on);
-          if (s.terminated || s.truncated || env.result().success_strict) break;
-        }
+      if (end && !r.terminated && !r.truncated) finish_with_fabric(env);  // the fabric finishes: roll the rest out to score it
       break;
     }
     obs = r.observation;
   }
-  return env.result().success_keypoint && !env.result().collision_world && !env.result().collision_self;
+  return reached_goal(env);
 }
 
 // Moves \p trail's samples to the end of \p ep's.
@@ -161,8 +179,7 @@ template <int N>
 Episode demonstrate_takeover(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, const fabrics::Problem& problem, const DemoConfig& config) {
   Episode ep;
   const Eigen::Index A = env.act_dim();
-  Eigen::VectorXf on = Eigen::VectorXf::Zero(A), only_switch = Eigen::VectorXf::Zero(A);
-  on[A - 1] = 1.0f, only_switch[A - 1] = 1.0f;
+  const Eigen::VectorXf on = switch_only(A, 1.0f), off = switch_only(A, -1.0f), only_switch = on;
   const double policy_dt = 1.0 / env.config().policy_rate;
   std::vector<Eigen::VectorXf> seen;  // pure fabrics' observations, one per policy step
   int stall = -1;                     // the first policy step at which it stalls
@@ -176,7 +193,7 @@ Episode demonstrate_takeover(const fabrics::RobotModel<N>& model, FabricEnv<N>& 
     if (r.terminated || r.truncated || env.result().success_strict) break;
     obs = r.observation;
   }
-  if (env.result().success_keypoint && !env.result().collision_world && !env.result().collision_self) {
+  if (reached_goal(env)) {
     ep.direct = ep.kept = true;  // the fabric's own route: keep it at every state
     for (const Eigen::VectorXf& o : seen) ep.obs.push_back(o), ep.act.push_back(on), ep.w.push_back(only_switch);
     return ep;
@@ -184,15 +201,14 @@ Episode demonstrate_takeover(const fabrics::RobotModel<N>& model, FabricEnv<N>& 
   ep.planned = true;
   if (stall < 0) return ep;  // it failed (a contact) before it stalled: nothing to take over
   Episode trail;
-  obs = env.reset_to(problem);  // replay to the stall (deterministic): the fabric keeps driving until then
   // Pure fabrics' own states from the stall on are "take over" labels (the switch alone): where the
   // fabric fails, every state it stalls in says so, as every state of a route it finishes says
   // "keep" (above), so a state both kinds pass through is labelled by how often each happens.
-  Eigen::VectorXf off = Eigen::VectorXf::Zero(A);
-  off[A - 1] = -1.0f;
   for (std::size_t k = static_cast<std::size_t>(stall) + 1; k < seen.size(); ++k) trail.obs.push_back(seen[k]), trail.act.push_back(off), trail.w.push_back(only_switch);
+  // The states before the stall are "keep" labels; the replay (deterministic) brings the env back to the stall.
+  obs = env.reset_to(problem);
   for (int k = 0; k < stall; ++k) {
-    trail.obs.push_back(obs), trail.act.push_back(on), trail.w.push_back(only_switch);
+    trail.obs.push_back(seen[static_cast<std::size_t>(k)]), trail.act.push_back(on), trail.w.push_back(only_switch);
     obs = env.step(on).observation;
   }
   const int frame = model.frame_index(problem.goal.frame);
@@ -212,16 +228,11 @@ template <int N>
 Episode demonstrate_one(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, const fabrics::Problem& problem, const DemoConfig& config) {
   if (env.config().takeover) return demonstrate_takeover(model, env, problem, config);
   Episode ep;
-  const Eigen::Index A = env.act_dim();
-  Eigen::VectorXf on = Eigen::VectorXf::Zero(A), only_switch = Eigen::VectorXf::Zero(A);
-  on[A - 1] = 1.0f, only_switch[A - 1] = 1.0f;
+  const Eigen::VectorXf on = switch_only(env.act_dim(), 1.0f), only_switch = on;
   {  // pure fabrics: the switch at the first step
     const Eigen::VectorXf obs0 = env.reset_to(problem);
-    for (;;) {
-      const ppo::StepResult r = env.step(on);
-      if (r.terminated || r.truncated || env.result().success_strict) break;
-    }
-    if (env.result().success_keypoint && !env.result().collision_world && !env.result().collision_self) {
+    finish_with_fabric(env);
+    if (reached_goal(env)) {
       ep.direct = ep.kept = true;
       ep.obs.push_back(obs0), ep.act.push_back(on), ep.w.push_back(only_switch);
       if (!config.plan_direct) return ep;
@@ -326,8 +337,8 @@ Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, cons
       const fabrics::Problem& problem = pool[static_cast<std::size_t>(i)];
       Episode& ep = eps[static_cast<std::size_t>(i)];
       const Eigen::Index A = env.act_dim();
-      Eigen::VectorXf only_switch = Eigen::VectorXf::Zero(A), on = Eigen::VectorXf::Zero(A), a(A);
-      only_switch[A - 1] = 1.0f, on[A - 1] = 1.0f;
+      const Eigen::VectorXf on = switch_only(A, 1.0f), only_switch = on;
+      Eigen::VectorXf a(A);
       const Eigen::VectorXf all = Eigen::VectorXf::Ones(A);
       std::vector<fabrics::Vec<N>> path;
       const std::vector<double>& flat = first.paths[static_cast<std::size_t>(i)];
