@@ -365,6 +365,32 @@ TEST_CASE("Checkpoints: a corrupt one beside a good one, and a full disk while s
   std::remove(bad_path.c_str());
 }
 
+TEST_CASE("Safetensors: a tensor added as a view writes the bytes of a copied one, and reads back", "[ppo][checkpoint]") {
+  const std::vector<float> big{1.5f, -2.0f, 3.25f, 0.0f, 7.0f, -1e-3f};
+  const std::vector<std::int64_t> idx{4, 5, 6};
+  ppo::SafetensorsWriter copied, viewed;
+  for (auto* w : {&copied, &viewed}) w->metadata("format", "test");
+  copied.add("big", {2, 3}, big.data(), big.size());
+  viewed.add_view("big", {2, 3}, big.data(), big.size());
+  copied.add("idx", {3}, idx.data(), idx.size());
+  viewed.add("idx", {3}, idx.data(), idx.size());
+  REQUIRE(viewed.bytes() == copied.bytes());
+  const std::string path = temp_path("view.safetensors");
+  viewed.write(path);  // streamed from the caller's memory
+  CHECK(read_all(path) == copied.bytes());
+  const ppo::SafetensorsFile f = ppo::SafetensorsFile::load(path);
+  std::vector<float> back(6);
+  f.read("big", {2, 3}, back.data(), back.size());
+  CHECK(back == big);
+  std::vector<std::int64_t> ib(3);
+  f.read("idx", {3}, ib.data(), ib.size());
+  CHECK(ib == idx);
+  CHECK(f.metadata("format") == "test");
+  REQUIRE_THROWS_WITH(viewed.add_view("big", {6}, big.data(), big.size()), Catch::Contains("duplicate tensor 'big'"));
+  REQUIRE_THROWS_WITH(viewed.add_view("odd", {4}, big.data(), big.size()), Catch::Contains("'odd' has 6 elements"));
+  std::remove(path.c_str());
+}
+
 TEST_CASE("Policy export: ppo::Policy reproduces the trainer's deterministic action without allocating", "[ppo][policy]") {
   auto a = small_trainer(1, 3);
   a.update();
@@ -438,6 +464,22 @@ TEST_CASE("Behaviour cloning fits the policy mean to an expert, ignores zero-wei
   REQUIRE(sv.train_samples == n - 600);
   REQUIRE(sv.validation_loss.size() == 60);
   REQUIRE(sv.validation_loss.back() < 0.1 * sv.validation_loss.front() + 0.01);
+  // Decoupled weight decay shrinks the actor's parameters (not the critic's, not log σ) and still fits.
+  {
+    CloneConfig cw = cc;
+    cw.weight_decay = 3.0;  // lr·λ ≈ 1 %: a strong pull toward 0 over the 1,200 steps
+    auto p0 = small_trainer(1, 5), pw = small_trainer(1, 5);
+    const Eigen::VectorXf init = pw.model().params();
+    p0.clone(obs, act, w, cc), pw.clone(obs, act, w, cw);
+    const Eigen::Index co = pw.model().critic_offset(), lo = pw.model().log_std_offset();
+    INFO("actor ‖θ‖: without decay " << p0.model().params().head(co).norm() << ", with " << pw.model().params().head(co).norm());
+    CHECK(pw.model().params().head(co).norm() < 0.8 * p0.model().params().head(co).norm());
+    CHECK(pw.model().params().segment(co, lo - co) == init.segment(co, lo - co));
+    CHECK(error(pw) < 0.1);
+    CloneConfig bad_decay = cc;
+    bad_decay.weight_decay = -1;
+    REQUIRE_THROWS_WITH(pw.clone(obs, act, w, bad_decay), Catch::Contains("weight_decay"));
+  }
   // Bit-identical for a seed, with 1 or 2 threads.
   auto b = small_trainer(1, 5), c = small_trainer(2, 5);
   b.clone(obs, act, w, cc), c.clone(obs, act, w, cc);

@@ -449,7 +449,7 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   // The warm start's fields.
   const trainer::TrainerConfig dm = trainer::config_from_json(
       "{\"env\": {\"joint_action\": true, \"joint_posture_gain\": 50}, \"demonstrations\": {\"problems\": 40, \"planning_time\": 0.25, "
-      "\"lookahead\": 0.5, \"file\": \"d.safetensors\", \"epochs\": 7, \"lr\": 0.002, \"log_std\": -2, \"validation_fraction\": 0.1}}",
+      "\"lookahead\": 0.5, \"file\": \"d.safetensors\", \"epochs\": 7, \"lr\": 0.002, \"log_std\": -2, \"validation_fraction\": 0.1, \"weight_decay\": 0.05}}",
       "cfg.json");
   CHECK(dm.demos.problems == 40);
   CHECK(dm.demos.planning_time == 0.25);
@@ -459,6 +459,8 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   CHECK(dm.clone.lr == 0.002);
   CHECK(dm.clone.log_std == -2);
   CHECK(dm.clone.validation_fraction == 0.1);
+  CHECK(dm.clone.weight_decay == 0.05);
+  fails("{\"demonstrations\": {\"weight_decay\": -0.1}}", "weight_decay");
   CHECK(dm.env.joint_posture_gain == 50);
   CHECK(d.demos.problems == 0);  // no warm start by default
   fails("{\"demonstrations\": {\"problemz\": 3}}", "demonstrations.problemz");
@@ -475,8 +477,10 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   fails("{\"env\": {\"takeover\": true}}", "switch_to_pure_fabrics");
   fails("{\"demonstrations\": {\"stuck_time\": 0}}", "demonstrations.stuck_time");
   fails("{\"demonstrations\": {\"stuck_speed\": -1}}", "demonstrations.stuck_speed");
-  fails("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true}, \"demonstrations\": {\"problems\": 5, \"dagger_rounds\": 1}}",
+  fails("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true}, \"demonstrations\": {\"problems\": 5, \"plan_direct\": true}}",
         "env.takeover");
+  CHECK(trainer::config_from_json("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true}, \"demonstrations\": {\"problems\": 5, \"dagger_rounds\": 1}}",
+                                  "cfg.json").demos.dagger_rounds == 1);  // the takeover expert relabels too
   EnvConfig e;
   e.joint_posture_gain = 20;
   e.translation_scale = 0.2;
@@ -676,5 +680,70 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   CHECK(takeovers == d.kept);  // one takeover per kept planned rollout, each after the fabric drove
   CHECK(waits >= d.direct + 2 * d.kept);  // a direct problem's states, and a kept one's wait and hand-back
   CHECK(stalled >= d.kept);  // pure fabrics' states from the stall on (the wall holds it to the episode's end)
+
+  // DAgger for this expert (relabel): a policy that keeps the fabric never leaves its route, whose
+  // states are labelled already, so there is nothing to relabel; one that takes over at once is
+  // told, on the free-space problem, to hand back, and on a planned one, the plan's carrot.
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "fabrics_takeover_relabel";
+  std::filesystem::create_directories(dir);
+  auto export_constant_switch = [&](double bias) {
+    std::vector<FabricEnv<7>> envs;
+    envs.emplace_back(panda(), c, std::make_shared<const std::vector<fabrics::Problem>>(problems));
+    const Eigen::Index D = envs[0].obs_dim();
+    ppo::PPOConfig pc;
+    pc.horizon = 4, pc.minibatch_size = 4, pc.threads = 1;
+    ppo::PPO<FabricEnv<7>> algo(std::move(envs), ppo::ActorCritic<float>(trainer::make_actor(trainer::NetworkKind::kMlp, {16}, c, D, A),
+                                                                        trainer::make_critic(trainer::NetworkKind::kMlp, {16}, c, D)), pc);
+    trainer::reset_switch_output(algo.model(), bias);
+    const std::string path = (dir / ("switch" + std::to_string(bias) + ".safetensors")).string();
+    algo.export_policy(path);
+    return path;
+  };
+  auto actor = [&](Eigen::Index D, Eigen::Index act) { return trainer::make_actor(trainer::NetworkKind::kMlp, {16}, c, D, act); };
+  dc.dagger_rounds = 1;
+  const trainer::Demonstrations kept_on = trainer::relabel<7>(panda(), c, problems, d, dc, export_constant_switch(1.5), actor, 2);
+  CHECK(kept_on.obs.cols() == 0);
+  const trainer::Demonstrations taken = trainer::relabel<7>(panda(), c, problems, d, dc, export_constant_switch(-1.5), actor, 2);
+  int hand_back = 0, carrot = 0;
+  for (Eigen::Index k = 0; k < taken.weights.cols(); ++k) {
+    if (taken.weights.col(k).head(A - 1).sum() == 0) {
+      CHECK(taken.actions(A - 1, k) == 1.0f);
+      ++hand_back;
+    } else {
+      CHECK(taken.actions(A - 1, k) == -1.0f);
+      CHECK(taken.actions.col(k).cwiseAbs().maxCoeff() <= 1.0f);
+      ++carrot;
+    }
+  }
+  INFO("relabelled: " << hand_back << " hand back, " << carrot << " carrot");
+  CHECK(hand_back >= 5);              // the free-space problem's states after the first step, at least
+  CHECK(carrot >= 5 * (d.kept > 0));  // the planned problems' states while their plan lasts
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("trainer: demonstrations extended by later problems equal those made at once", "[trainer][demonstrations]") {
+  std::vector<fabrics::Problem> problems;  // free space: pure fabrics reaches every goal, so no plan's timing enters
+  for (int i = 0; i < 3; ++i) problems.push_back(free_problem(panda()->q_neutral, panda()->q_neutral + fabrics::Vec<7>::Constant(0.1 + 0.05 * i)));
+  EnvConfig c = small_config();
+  c.bps.resolution = 4, c.explore.resolution = 4;
+  c.joint_action = true, c.joint_posture_gain = 50;
+  c.switch_to_pure_fabrics = c.takeover = true;
+  trainer::DemoConfig dc;
+  dc.problems = 3;
+  const trainer::Demonstrations whole = trainer::demonstrate<7>(panda(), c, problems, dc, 2);
+  dc.problems = 1;
+  trainer::Demonstrations part = trainer::demonstrate<7>(panda(), c, {problems[0]}, dc, 1);
+  dc.problems = 2;
+  part.extend(trainer::demonstrate<7>(panda(), c, {problems[1], problems[2]}, dc, 2));
+  CHECK(whole.direct == 3);
+  CHECK(part.problems == 3);
+  CHECK(part.direct == whole.direct);
+  CHECK(part.kinds == whole.kinds);
+  CHECK(part.paths.size() == 3);
+  REQUIRE(part.obs.cols() == whole.obs.cols());
+  CHECK(whole.obs.cols() > 3);  // a "keep" sample per policy step of each roll-out
+  CHECK(part.obs == whole.obs);
+  CHECK(part.actions == whole.actions);
+  CHECK(part.weights == whole.weights);
 }
 #endif

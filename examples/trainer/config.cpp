@@ -166,8 +166,8 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
     get(j, "switch_bias", c.switch_bias, "");
     if (j.contains("demonstrations")) {
       const auto& d = j["demonstrations"];
-      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "stuck_speed", "stuck_time", "seed", "file", "epochs",
-                                       "minibatch_size", "lr", "log_std", "validation_fraction", "critic_warmup_updates", "dagger_rounds"});
+      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "stuck_speed", "stuck_time", "seed", "file", "extends", "epochs",
+                                       "minibatch_size", "lr", "log_std", "validation_fraction", "weight_decay", "critic_warmup_updates", "dagger_rounds"});
       get(d, "problems", c.demos.problems, "demonstrations");
       get(d, "planning_time", c.demos.planning_time, "demonstrations");
       get(d, "lookahead", c.demos.lookahead, "demonstrations");
@@ -177,11 +177,13 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
       get(d, "stuck_time", c.demos.stuck_time, "demonstrations");
       get(d, "seed", c.demos.seed, "demonstrations");
       get(d, "file", c.demo_file, "demonstrations");
+      get(d, "extends", c.demo_extends, "demonstrations");
       get(d, "epochs", c.clone.epochs, "demonstrations");
       get(d, "minibatch_size", c.clone.minibatch_size, "demonstrations");
       get(d, "lr", c.clone.lr, "demonstrations");
       get(d, "log_std", c.clone.log_std, "demonstrations");
       get(d, "validation_fraction", c.clone.validation_fraction, "demonstrations");
+      get(d, "weight_decay", c.clone.weight_decay, "demonstrations");
       get(d, "critic_warmup_updates", c.critic_warmup_updates, "demonstrations");
       get(d, "dagger_rounds", c.demos.dagger_rounds, "demonstrations");
     }
@@ -204,8 +206,7 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   if (!(c.demos.stuck_speed >= 0 && std::isfinite(c.demos.stuck_speed))) fail("field 'demonstrations.stuck_speed' must be >= 0");
   if (!(c.demos.stuck_time > 0)) fail("field 'demonstrations.stuck_time' must be positive");
   if (c.env.takeover && !c.env.switch_to_pure_fabrics) fail("field 'env.takeover' needs env.switch_to_pure_fabrics true");
-  if (c.env.takeover && c.demos.problems > 0 && (c.demos.plan_direct || c.demos.dagger_rounds > 0))
-    fail("field 'env.takeover': its expert has no demonstrations.plan_direct or dagger_rounds");
+  if (c.env.takeover && c.demos.problems > 0 && c.demos.plan_direct) fail("field 'env.takeover': its expert has no demonstrations.plan_direct");
   if (c.demos.problems > 0 && !c.env.joint_action) fail("field 'demonstrations' needs env.joint_action true (the expert sets the joint target)");
   try {
     c.clone.validate();

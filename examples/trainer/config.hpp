@@ -78,8 +78,8 @@ struct TrainerConfig {
   /// `clone`), written as policy_clone.safetensors and evaluated; PPO then fine-tunes it in
   /// curriculum stage 2 (the demonstrations replace stage 1's exploration). JSON keys: problems,
   /// planning_time, lookahead, plan_direct, plans, stuck_speed, stuck_time, dagger_rounds, seed
-  /// (DemoConfig), file (demo_file), epochs, minibatch_size, lr, log_std, validation_fraction
-  /// (`clone`) and critic_warmup_updates.
+  /// (DemoConfig), file (demo_file), extends (demo_extends), epochs, minibatch_size, lr, log_std, validation_fraction,
+  /// weight_decay (`clone`) and critic_warmup_updates.
   DemoConfig demos{};
   ppo::CloneConfig clone{};  ///< Behaviour cloning's options.
   /// PPO updates after cloning that train the critic alone (ppo::PPO::set_actor_frozen), so the
@@ -89,6 +89,12 @@ struct TrainerConfig {
   /// Demonstrations file: read when it exists (its sizes must match), else written after the
   /// demonstrations are made (empty: not kept). A data-parallel run needs one made beforehand.
   std::string demo_file;
+  /// A smaller demonstrations file to extend (JSON "demonstrations.extends"): when demo_file does
+  /// not exist and this one does, it must hold the first K < demos.problems problems of the same
+  /// pool under the same other settings; its samples are kept and only problems K… are
+  /// demonstrated (a 24,000-problem set from a 12,000-problem one in half the time). Empty or
+  /// missing: every problem is demonstrated.
+  std::string demo_extends;
 };
 
 /// Makes \p ac's switch output (the last action's mean) the constant \p bias: its row of the

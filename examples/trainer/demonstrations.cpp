@@ -269,8 +269,7 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
   if (config.plans < 1) throw Error("demonstrations: plans must be at least 1");
   if (env_config.takeover && !(config.stuck_speed >= 0 && config.stuck_time > 0))
     throw Error("demonstrations: stuck_speed must be >= 0 and stuck_time positive");
-  if (env_config.takeover && (config.plan_direct || config.dagger_rounds > 0))
-    throw Error("demonstrations: env.takeover's expert has no plan_direct or DAgger rounds");
+  if (env_config.takeover && config.plan_direct) throw Error("demonstrations: env.takeover's expert has no plan_direct");
   const auto t0 = std::chrono::steady_clock::now();
   const int n = std::min<int>(config.problems, static_cast<int>(pool.size()));
   std::vector<Episode> eps(static_cast<std::size_t>(n));
@@ -347,17 +346,43 @@ Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, cons
       if (!path.empty()) follower.emplace(path, config.lookahead);
       fabrics::KinematicsData<N> kin(*model);
       const int frame = model->frame_index(problem.goal.frame);
+      // The carrot action toward the stored plan from the arm's configuration (the switch −1, or +1
+      // at the path's end with \p finish).
+      auto carrot_from_here = [&](bool finish, bool& end) {
+        const fabrics::Vec<N> carrot = follower->update(env.fabric_state().q);
+        end = follower->at_end();
+        fabrics::forward_kinematics(*model, kin, carrot);
+        const Eigen::Isometry3d X_c = fabrics::frame_pose(*model, kin, frame);
+        fabrics::forward_kinematics(*model, kin, env.fabric_state().q);
+        const Eigen::Isometry3d X = fabrics::frame_pose(*model, kin, frame);
+        return carrot_action(*model, cfg, X, X_c, carrot, end || finish, A);
+      };
       Eigen::VectorXf obs = env.reset_to(problem);
+      if (cfg.takeover) {
+        // Until the policy first takes over, the arm is on pure fabrics' own route, whose states the
+        // expert labelled already; from then on every state is labelled: on a problem pure fabrics
+        // solves, "hand back" (the switch +1 alone); on a planned one, the stored plan's carrot from
+        // where the arm is (every action, the switch −1) until the path's end, then "hand back".
+        bool deviated = false;
+        for (;;) {
+          if (deviated) {
+            bool end = true;
+            const Eigen::VectorXf c = kind == 2 && follower ? carrot_from_here(false, end) : on;
+            ep.obs.push_back(obs), ep.act.push_back(end ? on : c), ep.w.push_back(end ? only_switch : all);
+          }
+          policy.act(obs, a);
+          const ppo::StepResult r = env.step(a);
+          if (r.terminated || r.truncated || env.result().success_strict) break;
+          deviated = deviated || !env.switch_on();  // the policy drove this step
+          obs = r.observation;
+        }
+        return;
+      }
       for (;;) {
         if (follower) {  // the plan's carrot from where the policy brought the arm
-          const fabrics::Vec<N> carrot = follower->update(env.fabric_state().q);
-          const bool end = follower->at_end();
-          fabrics::forward_kinematics(*model, kin, carrot);
-          const Eigen::Isometry3d X_c = fabrics::frame_pose(*model, kin, frame);
-          fabrics::forward_kinematics(*model, kin, env.fabric_state().q);
-          const Eigen::Isometry3d X = fabrics::frame_pose(*model, kin, frame);
+          bool end = false;
           // On a direct problem the expert switches now, and its hand and joint actions are the plan's.
-          ep.obs.push_back(obs), ep.act.push_back(carrot_action(*model, cfg, X, X_c, carrot, end || kind == 1, A));
+          ep.obs.push_back(obs), ep.act.push_back(carrot_from_here(kind == 1, end));
           ep.w.push_back(end && kind == 2 ? only_switch : all);
         } else {  // pure fabrics solves it from the start
           ep.obs.push_back(obs), ep.act.push_back(on), ep.w.push_back(only_switch);
@@ -390,6 +415,14 @@ void Demonstrations::append_samples(const Demonstrations& o) {
   cat(obs, o.obs), cat(actions, o.actions), cat(weights, o.weights);
 }
 
+void Demonstrations::extend(const Demonstrations& o) {
+  append_samples(o);
+  problems += o.problems, direct += o.direct, planned += o.planned, plan_failures += o.plan_failures, kept += o.kept;
+  seconds += o.seconds;
+  kinds.insert(kinds.end(), o.kinds.begin(), o.kinds.end());
+  paths.insert(paths.end(), o.paths.begin(), o.paths.end());
+}
+
 std::string demo_settings(const DemoConfig& c, const EnvConfig& env) {
   char b[160];
   std::snprintf(b, sizeof b, "problems=%d;planning_time=%g;lookahead=%g;plan_direct=%d", c.problems, c.planning_time, c.lookahead,
@@ -416,10 +449,11 @@ void save_demonstrations(const std::string& path, const Demonstrations& d) {
   w.metadata("kept", std::to_string(d.kept));
   w.metadata("recorded_problems", std::to_string(d.kinds.size()));
   w.metadata("settings", d.settings);
-  // Column-major (dim × n) is row-major (n × dim): one sample per row.
-  w.add("obs", {d.obs.cols(), d.obs.rows()}, d.obs.data(), static_cast<std::size_t>(d.obs.size()));
-  w.add("actions", {d.actions.cols(), d.actions.rows()}, d.actions.data(), static_cast<std::size_t>(d.actions.size()));
-  w.add("weights", {d.weights.cols(), d.weights.rows()}, d.weights.data(), static_cast<std::size_t>(d.weights.size()));
+  // Column-major (dim × n) is row-major (n × dim): one sample per row. Not copied (gigabytes):
+  // write() streams them from d.
+  w.add_view("obs", {d.obs.cols(), d.obs.rows()}, d.obs.data(), static_cast<std::size_t>(d.obs.size()));
+  w.add_view("actions", {d.actions.cols(), d.actions.rows()}, d.actions.data(), static_cast<std::size_t>(d.actions.size()));
+  w.add_view("weights", {d.weights.cols(), d.weights.rows()}, d.weights.data(), static_cast<std::size_t>(d.weights.size()));
   std::vector<double> flat;
   std::vector<std::int64_t> offsets{0};
   for (const auto& p : d.paths) flat.insert(flat.end(), p.begin(), p.end()), offsets.push_back(static_cast<std::int64_t>(flat.size()));

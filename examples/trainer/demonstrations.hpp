@@ -62,7 +62,8 @@ struct DemoConfig {
   /// the demonstrated problems, the expert labels the states it visits (its plan's carrot from
   /// where the arm is, or "switch now" on a problem pure fabrics solves), the samples join the
   /// demonstrations and the policy is cloned again. Corrects the drift of a policy that only saw
-  /// the expert's own states.
+  /// the expert's own states. With EnvConfig::takeover the states from the policy's first
+  /// takeover on are labelled (see relabel).
   int dagger_rounds = 0;
 };
 
@@ -86,6 +87,9 @@ struct Demonstrations {
 
   /// Appends \p o's samples (the counts and per-problem records stay this one's).
   void append_samples(const Demonstrations& o);
+  /// Appends \p o, the demonstrations of the problems after this one's: its samples, counts,
+  /// per-problem records and time (the settings stay this one's; the caller sets them).
+  void extend(const Demonstrations& o);
 };
 
 /// Demonstrates the first \p config.problems problems of \p pool in environments of \p env_config
@@ -100,6 +104,10 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
 /// (networks \p network, \p hidden) out on the problems \p first demonstrated and returns the
 /// expert's labels of the states it visits, up to the policy's switch: a kept plan's carrot
 /// action from the arm's configuration (PathFollower), or "switch now" on a direct problem.
+/// With EnvConfig::takeover the roll-out runs to the episode's end and the states from the
+/// policy's first takeover on are labelled (those before are pure fabrics' own, labelled
+/// already): "hand back" (the switch +1 alone) on a problem pure fabrics solves; on a planned
+/// one the stored plan's carrot (the switch −1) until the path's end, then "hand back".
 /// Deterministic (the policy's mean, the stored plans) and independent of \p threads.
 template <int N>
 Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, const EnvConfig& env_config,

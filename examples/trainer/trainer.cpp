@@ -290,19 +290,46 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
   if (cfg.demos.problems > 0 && !a.resume) {
     if (comm->size() > 1 && cfg.demos.dagger_rounds > 0)
       throw Error("demonstrations: DAgger rounds run in one process (clone there, then fine-tune on K ranks with --resume)");
+    auto check_dims = [&](const Demonstrations& x, const std::string& file) {
+      if (x.obs.rows() != D || x.actions.rows() != A)
+        throw Error("'" + file + "': demonstrations of obs/act dims " + std::to_string(x.obs.rows()) + "/" +
+                    std::to_string(x.actions.rows()) + ", this environment has " + std::to_string(D) + "/" + std::to_string(A));
+    };
     Demonstrations d;
     if (!cfg.demo_file.empty() && exists(cfg.demo_file)) {
       d = load_demonstrations(cfg.demo_file);
       if (d.settings != demo_settings(cfg.demos, cfg.env))
         throw Error("'" + cfg.demo_file + "': demonstrations made with '" + d.settings + "', the config asks for '" +
                     demo_settings(cfg.demos, cfg.env) + "' (remove the file or name another in demonstrations.file)");
-      if (d.obs.rows() != D || d.actions.rows() != A)
-        throw Error("'" + cfg.demo_file + "': demonstrations of obs/act dims " + std::to_string(d.obs.rows()) + "/" +
-                    std::to_string(d.actions.rows()) + ", this environment has " + std::to_string(D) + "/" + std::to_string(A));
+      check_dims(d, cfg.demo_file);
     } else {
       if (comm->size() > 1)
         throw Error("demonstrations: a data-parallel run needs 'demonstrations.file' made beforehand by one process (the plans depend on timing)");
-      d = demonstrate<N>(model, cfg.env, *pool, cfg.demos, cfg.threads);
+      int first = 0;  // problems already demonstrated in demonstrations.extends
+      if (!cfg.demo_extends.empty() && exists(cfg.demo_extends)) {
+        d = load_demonstrations(cfg.demo_extends);
+        DemoConfig same = cfg.demos;
+        same.problems = d.problems;
+        if (d.problems >= cfg.demos.problems || d.settings != demo_settings(same, cfg.env) || d.kinds.size() != static_cast<std::size_t>(d.problems))
+          throw Error("'" + cfg.demo_extends + "' (demonstrations.extends): demonstrations made with '" + d.settings +
+                      "'; extending needs those of fewer than " + std::to_string(cfg.demos.problems) + " problems with the settings '" +
+                      demo_settings(same, cfg.env) + "'");
+        check_dims(d, cfg.demo_extends);
+        first = d.problems;
+        if (!a.quiet) std::fprintf(stderr, "trainer: extending the demonstrations of %d problems in '%s'\n", first, cfg.demo_extends.c_str());
+      }
+      const std::size_t end = std::min(pool->size(), static_cast<std::size_t>(cfg.demos.problems));
+      const std::vector<fabrics::Problem> rest(pool->begin() + std::min<std::size_t>(first, end), pool->begin() + end);
+      DemoConfig rc = cfg.demos;
+      rc.problems = static_cast<int>(rest.size());
+      Demonstrations more = demonstrate<N>(model, cfg.env, rest, rc, cfg.threads);
+      if (first == 0) {
+        d = std::move(more);
+      } else {
+        d.extend(more);
+        more = Demonstrations();
+      }
+      d.settings = demo_settings(cfg.demos, cfg.env);
       if (!cfg.demo_file.empty()) save_demonstrations(cfg.demo_file, d);
     }
     if (!a.quiet)

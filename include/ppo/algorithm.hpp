@@ -124,6 +124,10 @@ struct CloneConfig {
   /// Fraction of the demonstrations (the last columns) kept out of training to measure the fit on
   /// data the network did not see (CloneStats::validation_loss); 0: none.
   double validation_fraction = 0.0;
+  /// Decoupled weight decay λ (AdamW, Loshchilov & Hutter 2019): after every Adam step the actor's
+  /// parameters (weights and biases; not log σ, not the critic) are scaled by 1 − lr·λ. Regularises
+  /// a clone that fits its demonstrations far better than held-back ones; 0: off.
+  double weight_decay = 0.0;
 
   /// \throws Error naming the field out of range.
   void validate() const {
@@ -131,6 +135,8 @@ struct CloneConfig {
     if (minibatch_size < 1) throw Error("CloneConfig::minibatch_size must be >= 1");
     if (!(lr > 0 && std::isfinite(lr))) throw Error("CloneConfig::lr must be positive");
     if (!(validation_fraction >= 0 && validation_fraction < 1)) throw Error("CloneConfig::validation_fraction must be in [0, 1)");
+    if (!(weight_decay >= 0 && std::isfinite(weight_decay) && lr * weight_decay < 1))
+      throw Error("CloneConfig::weight_decay must be >= 0 with lr * weight_decay < 1");
   }
 };
 
@@ -386,8 +392,6 @@ class PPO {
     const Index n_train = n - n_val;
     if (n_train < 1) throw Error("PPO::clone: validation_fraction leaves no training samples");
     if (cfg_.normalize_obs) obs_norm_.update(obs.leftCols(n_train));
-    Mat x(D, n);
-    normalize_obs(obs, x);
     normalize_obs(raw_, cur_);  // the environments' current observations under the new statistics
 
     const Index cap = cfg_.shard_size, M = std::min(config.minibatch_size, n_train);
@@ -396,9 +400,23 @@ class PPO {
     std::vector<double> sq(static_cast<std::size_t>(max_shards), 0.0);
     Adam<float> adam(model_.params().size());
     Mat xb(D, M), ab(A, M), wb(A, M);
+    // Minibatches are normalised as they are gathered: no normalised copy of the demonstrations
+    // (they can be gigabytes).
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(D), inv_std = Eigen::VectorXd::Ones(D);
+    if (cfg_.normalize_obs) mean = obs_norm_.mean(), inv_std = (obs_norm_.var().array() + 1e-8).rsqrt().matrix();
+    const double clip = cfg_.normalize_obs ? cfg_.obs_clip : 0.0;
+    auto gather = [&](Index k, Index j) {
+      for (Index i = 0; i < D; ++i) {
+        double v = (static_cast<double>(obs(i, k)) - mean(i)) * inv_std(i);
+        if (clip > 0) v = std::min(std::max(v, -clip), clip);
+        xb(i, j) = static_cast<float>(v);
+      }
+      ab.col(j) = actions.col(k), wb.col(j) = weights.col(k);
+    };
     std::vector<Index> perm(static_cast<std::size_t>(n_train));
     std::iota(perm.begin(), perm.end(), Index(0));
     Vec grad(model_.params().size());
+    const float decay = static_cast<float>(1.0 - config.lr * config.weight_decay);
     // Weighted squared error of columns [b, b + m) of (X, Act, W), gradient into grads when \p g.
     auto pass = [&](const Mat& X, const Mat& Act, const Mat& W, Index m, double wsum, bool g) {
       const Index shards = (m + cap - 1) / cap;
@@ -423,7 +441,7 @@ class PPO {
       double total = 0, wsum = 0;
       for (Index b = b0; b < b0 + len; b += M) {
         const Index m = std::min(M, b0 + len - b);
-        xb.leftCols(m) = x.middleCols(b, m), ab.leftCols(m) = actions.middleCols(b, m), wb.leftCols(m) = weights.middleCols(b, m);
+        for (Index j = 0; j < m; ++j) gather(b + j, j);
         total += pass(xb, ab, wb, m, 1.0, false);
         wsum += weights.middleCols(b, m).template cast<double>().sum();
       }
@@ -436,8 +454,7 @@ class PPO {
       for (Index b0 = 0; b0 < n_train; b0 += M) {
         const Index m = std::min(M, n_train - b0);
         for (Index j = 0; j < m; ++j) {
-          const Index k = perm[static_cast<std::size_t>(b0 + j)];
-          xb.col(j) = x.col(k), ab.col(j) = actions.col(k), wb.col(j) = weights.col(k);
+          gather(perm[static_cast<std::size_t>(b0 + j)], j);
         }
         const double wsum = wb.leftCols(m).template cast<double>().sum();
         if (!(wsum > 0)) continue;
@@ -447,6 +464,7 @@ class PPO {
         grad.tail(A).setZero();  // log σ is not fitted
         clip_grad_norm(grad, config.max_grad_norm);
         adam.step(model_.params(), grad, config.lr);
+        if (config.weight_decay > 0) model_.params().head(model_.critic_offset()) *= decay;
       }
       stats.train_loss.push_back(evaluate(0, n_train));
       if (n_val > 0) stats.validation_loss.push_back(evaluate(n_train, n_val));

@@ -207,13 +207,14 @@ inline std::string json_quote(const std::string& s) {
   return out + "\"";
 }
 
-/// Writes \p bytes to \p path atomically: a temporary file beside it, flushed and synced, then renamed.
-inline void write_file_atomic(const std::string& path, const std::string& bytes) {
+/// Writes a file to \p path atomically: \p fill(FILE*) writes a temporary file beside it (returning
+/// false on a failed write), which is flushed and synced, then renamed over \p path.
+template <class Fill>
+void write_file_atomic_with(const std::string& path, Fill&& fill) {
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) throw Error("cannot write '" + path + "': cannot create '" + tmp + "': " + std::strerror(errno));
-  const bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() && std::fflush(f) == 0 &&
-                  ::fsync(::fileno(f)) == 0;
+  const bool ok = fill(f) && std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
   const int err = ok ? 0 : errno;
   const bool closed = std::fclose(f) == 0;
   if (!ok || !closed) {
@@ -226,6 +227,10 @@ inline void write_file_atomic(const std::string& path, const std::string& bytes)
     std::remove(tmp.c_str());
     throw Error("cannot write '" + path + "': rename failed: " + why);
   }
+}
+/// Writes \p bytes to \p path atomically (write_file_atomic_with).
+inline void write_file_atomic(const std::string& path, const std::string& bytes) {
+  write_file_atomic_with(path, [&](std::FILE* f) { return std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size(); });
 }
 }  // namespace internal
 
@@ -259,19 +264,39 @@ class SafetensorsWriter {
   /// Adds tensor \p name of \p shape from \p n elements at \p data (copied now).
   template <class T>
   void add(const std::string& name, std::vector<std::int64_t> shape, const T* data, std::size_t n) {
-    std::int64_t count = 1;
-    for (auto d : shape) count *= d;
-    if (count != static_cast<std::int64_t>(n))
-      throw Error("safetensors: tensor '" + name + "' has " + std::to_string(n) + " elements for its shape");
-    for (const auto& t : tensors_)
-      if (t.name == name) throw Error("safetensors: duplicate tensor '" + name + "'");
-    Entry e{name, DTypeOf<T>::value, std::move(shape), std::string(reinterpret_cast<const char*>(data), n * sizeof(T))};
-    tensors_.push_back(std::move(e));
+    check(name, shape, n);
+    tensors_.push_back(Entry{name, DTypeOf<T>::value, std::move(shape), std::string(reinterpret_cast<const char*>(data), n * sizeof(T)), nullptr, 0});
+  }
+  /// Adds tensor \p name like add(), without copying it: \p data must stay valid and unchanged
+  /// until the last bytes() or write(). For tensors of gigabytes (a demonstrations file), which
+  /// write() streams to the file with no copy in memory.
+  template <class T>
+  void add_view(const std::string& name, std::vector<std::int64_t> shape, const T* data, std::size_t n) {
+    check(name, shape, n);
+    tensors_.push_back(Entry{name, DTypeOf<T>::value, std::move(shape), std::string(), reinterpret_cast<const char*>(data), n * sizeof(T)});
   }
   /// Adds a metadata string.
   void metadata(const std::string& key, const std::string& value) { meta_[key] = value; }
   /// The file's bytes.
   std::string bytes() const {
+    std::string out = head();
+    for (const auto& t : tensors_) out.append(t.bytes(), t.size());
+    return out;
+  }
+  /// Writes the file to \p path atomically, streaming the tensors (no copy of the file in memory).
+  void write(const std::string& path) const {
+    const std::string h = head();
+    internal::write_file_atomic_with(path, [&](std::FILE* f) {
+      if (std::fwrite(h.data(), 1, h.size(), f) != h.size()) return false;
+      for (const auto& t : tensors_)
+        if (t.size() && std::fwrite(t.bytes(), 1, t.size(), f) != t.size()) return false;
+      return true;
+    });
+  }
+
+ private:
+  // The length field and the JSON header, padded to 8 bytes.
+  std::string head() const {
     if (!internal::little_endian()) throw Error("safetensors: big-endian hosts are not supported");
     std::string header = "{";
     bool first = true;
@@ -286,8 +311,8 @@ class SafetensorsWriter {
     for (const auto& t : tensors_) {
       header += (first ? "" : ",") + internal::json_quote(t.name) + ":{\"dtype\":\"" + dtype_name(t.dtype) + "\",\"shape\":[";
       for (std::size_t i = 0; i < t.shape.size(); ++i) header += (i ? "," : "") + std::to_string(t.shape[i]);
-      header += "],\"data_offsets\":[" + std::to_string(offset) + "," + std::to_string(offset + t.data.size()) + "]}";
-      offset += t.data.size();
+      header += "],\"data_offsets\":[" + std::to_string(offset) + "," + std::to_string(offset + t.size()) + "]}";
+      offset += t.size();
       first = false;
     }
     header += "}";
@@ -296,19 +321,26 @@ class SafetensorsWriter {
     const std::uint64_t n = header.size();
     std::memcpy(&out[0], &n, 8);
     out += header;
-    for (const auto& t : tensors_) out += t.data;
     return out;
   }
-  /// Writes the file to \p path atomically.
-  void write(const std::string& path) const { internal::write_file_atomic(path, bytes()); }
-
- private:
   struct Entry {
     std::string name;
     DType dtype;
     std::vector<std::int64_t> shape;
-    std::string data;
+    std::string data;              // the copy of add()
+    const char* view = nullptr;    // or the caller's bytes (add_view)
+    std::size_t view_size = 0;
+    const char* bytes() const { return view ? view : data.data(); }
+    std::size_t size() const { return view ? view_size : data.size(); }
   };
+  void check(const std::string& name, const std::vector<std::int64_t>& shape, std::size_t n) const {
+    std::int64_t count = 1;
+    for (auto d : shape) count *= d;
+    if (count != static_cast<std::int64_t>(n))
+      throw Error("safetensors: tensor '" + name + "' has " + std::to_string(n) + " elements for its shape");
+    for (const auto& t : tensors_)
+      if (t.name == name) throw Error("safetensors: duplicate tensor '" + name + "'");
+  }
   std::vector<Entry> tensors_;
   std::map<std::string, std::string> meta_;
 };
@@ -325,11 +357,14 @@ class SafetensorsFile {
 
   /// Reads and validates \p path; throws ppo::Error naming the file and the fault.
   static SafetensorsFile load(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
+    std::ifstream in(path, std::ios::binary | std::ios::ate);
     if (!in) throw Error("cannot open '" + path + "'");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return parse(ss.str(), path);
+    const std::streamoff size = in.tellg();
+    if (size < 0) throw Error("cannot read '" + path + "'");
+    std::string bytes(static_cast<std::size_t>(size), '\0');  // one copy of the file in memory
+    in.seekg(0);
+    if (!in.read(bytes.data(), size)) throw Error("cannot read '" + path + "': read error");
+    return parse(std::move(bytes), path);
   }
 
   /// Validates \p bytes as a safetensors file; \p what names it in errors.
@@ -398,7 +433,8 @@ class SafetensorsFile {
       at = r.second;
     }
     if (at != data_size) throw Error("'" + what + "': " + std::to_string(data_size - at) + " bytes after the last tensor");
-    f.data_ = bytes.substr(8 + n);
+    f.offset_ = 8 + n;
+    f.data_ = std::move(bytes);  // the tensors start at offset_
     return f;
   }
 
@@ -423,7 +459,7 @@ class SafetensorsFile {
     if (t.shape != shape) throw Error("'" + what_ + "': tensor '" + name + "' has shape " + shape_string(t.shape) +
                                       ", expected " + shape_string(shape));
     if ((t.end - t.begin) != n * sizeof(T)) throw Error("'" + what_ + "': tensor '" + name + "' size mismatch");
-    std::memcpy(out, data_.data() + t.begin, n * sizeof(T));
+    std::memcpy(out, data_.data() + offset_ + t.begin, n * sizeof(T));
   }
   /// The file name used in errors.
   const std::string& what() const { return what_; }
@@ -446,7 +482,8 @@ class SafetensorsFile {
   std::string what_;
   std::map<std::string, Tensor> tensors_;
   std::map<std::string, std::string> meta_;
-  std::string data_;
+  std::string data_;        // the whole file
+  std::size_t offset_ = 0;  // where its tensor data starts
 };
 
 }  // namespace ppo
