@@ -469,6 +469,8 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   fails("{\"demonstrations\": {\"planning_time\": -1}}", "planning_time");
   fails("{\"demonstrations\": {\"plans\": 0}}", "demonstrations.plans");
   CHECK(trainer::config_from_json("{\"demonstrations\": {\"plans\": 3}}", "cfg.json").demos.plans == 3);
+  CHECK(trainer::config_from_json("{\"demonstrations\": {\"plan_to_pose\": true}}", "cfg.json").demos.plan_to_pose);
+  fails("{\"demonstrations\": {\"plan_to_pose\": 2}}", "plan_to_pose");
   const auto tk = trainer::config_from_json(
       "{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true}, \"demonstrations\": {\"stuck_speed\": 0.2, \"stuck_time\": 4}}", "cfg.json");
   CHECK(tk.env.takeover);
@@ -719,6 +721,24 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   CHECK(hand_back >= 5);              // the free-space problem's states after the first step, at least
   CHECK(carrot >= 5 * (d.kept > 0));  // the planned problems' states while their plan lasts
   std::filesystem::remove_all(dir);
+
+  // plan_to_pose: the plans end at an IK solution of the goal pose, not necessarily at its configuration.
+  dc.plan_to_pose = true;
+  const trainer::Demonstrations dp = trainer::demonstrate<7>(panda(), c, problems, dc, 2);
+  CHECK(dp.settings == trainer::demo_settings(dc, c));
+  CHECK(dp.settings.find(";plan_to_pose=1") != std::string::npos);
+  CHECK(dp.kept >= 1);
+  fabrics::KinematicsData<7> kin(*panda());
+  for (std::size_t i = 0; i < dp.kinds.size(); ++i) {
+    if (dp.kinds[i] != 2) continue;
+    const std::vector<double>& flat = dp.paths[i];
+    REQUIRE(flat.size() >= 14);
+    const fabrics::Vec<7> last = Eigen::Map<const fabrics::Vec<7>>(flat.data() + flat.size() - 7);
+    fabrics::forward_kinematics(*panda(), kin, last);
+    const Eigen::Isometry3d X = fabrics::frame_pose(*panda(), kin, panda()->frame_index(problems[i].goal.frame));
+    CHECK((X.translation() - problems[i].goal.X_BG.translation()).norm() < 2e-3);
+    CHECK(Eigen::AngleAxisd(X.linear().transpose() * problems[i].goal.X_BG.linear()).angle() < 1e-2);
+  }
 }
 
 TEST_CASE("trainer: demonstrations extended by later problems equal those made at once", "[trainer][demonstrations]") {

@@ -166,13 +166,14 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
     get(j, "switch_bias", c.switch_bias, "");
     if (j.contains("demonstrations")) {
       const auto& d = j["demonstrations"];
-      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "stuck_speed", "stuck_time", "seed", "file", "extends", "epochs",
+      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "plan_to_pose", "stuck_speed", "stuck_time", "seed", "file", "extends", "epochs",
                                        "minibatch_size", "lr", "log_std", "validation_fraction", "weight_decay", "critic_warmup_updates", "dagger_rounds"});
       get(d, "problems", c.demos.problems, "demonstrations");
       get(d, "planning_time", c.demos.planning_time, "demonstrations");
       get(d, "lookahead", c.demos.lookahead, "demonstrations");
       get(d, "plan_direct", c.demos.plan_direct, "demonstrations");
       get(d, "plans", c.demos.plans, "demonstrations");
+      get(d, "plan_to_pose", c.demos.plan_to_pose, "demonstrations");
       get(d, "stuck_speed", c.demos.stuck_speed, "demonstrations");
       get(d, "stuck_time", c.demos.stuck_time, "demonstrations");
       get(d, "seed", c.demos.seed, "demonstrations");

@@ -120,9 +120,11 @@ fabrics::PlanResult<N> best_plan(const fabrics::RobotModel<N>& model, const fabr
   popt.planner = fabrics::PlannerKind::kRrtConnect;
   popt.time = config.planning_time;
   popt.seed = config.seed;
-  fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, from, problem.goal.configuration, problem.goal.X_BG, frame, popt);
+  // DemoConfig::plan_to_pose: any collision-free IK solution of the goal pose (the planner samples them)
+  const std::vector<double> q_goal = config.plan_to_pose ? std::vector<double>{} : problem.goal.configuration;
+  fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, from, q_goal, problem.goal.X_BG, frame, popt);
   for (int k = 1; k < config.plans; ++k) {  // DemoConfig::plans: the shortest of several
-    fabrics::PlanResult<N> other = fabrics::plan_joint_path<N>(model, world, from, problem.goal.configuration, problem.goal.X_BG, frame, popt);
+    fabrics::PlanResult<N> other = fabrics::plan_joint_path<N>(model, world, from, q_goal, problem.goal.X_BG, frame, popt);
     if (other.success && (!plan.success || other.length < plan.length)) plan = std::move(other);
   }
   return plan;
@@ -429,6 +431,7 @@ std::string demo_settings(const DemoConfig& c, const EnvConfig& env) {
                 c.plan_direct ? 1 : 0);
   std::string s = b;
   if (c.plans != 1) s += ";plans=" + std::to_string(c.plans);  // one plan: the settings of files made before the field
+  if (c.plan_to_pose) s += ";plan_to_pose=1";                    // likewise
   if (env.takeover) {  // the takeover expert (files made without it keep their settings)
     std::snprintf(b, sizeof b, ";takeover=1;stuck_speed=%g;stuck_time=%g", c.stuck_speed, c.stuck_time);
     s += b;

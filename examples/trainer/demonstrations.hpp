@@ -50,6 +50,12 @@ struct DemoConfig {
   /// are random, so one scene's plans go round an obstacle either way; the shortest of several is a
   /// more consistent choice for a policy to imitate. 1: the first plan.
   int plans = 1;
+  /// Plan to the goal pose rather than to the problem's goal configuration: the plan ends at any
+  /// collision-free IK solution of the hand's goal pose (fabrics::plan_joint_path's goal region,
+  /// PlannerOptions::goal_samples of them), which the fabric's goal approach then finishes. The
+  /// success criterion is the hand's pose, so another IK branch serves as well; on the UR5e (eight
+  /// branches) RRT-Connect reaches far more goals this way (README, "Fabric first").
+  bool plan_to_pose = false;
   /// With EnvConfig::takeover, the expert lets pure fabrics drive and takes over where it stalls:
   /// at the first policy step after the start at which the hand is not yet within the keypoint
   /// threshold and the fabric's joint speed ‖q̇‖ is below this (rad/s), or the episode has run
@@ -116,7 +122,7 @@ Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, cons
                        int threads);
 
 /// The settings a demonstrations file was made with, as its metadata records them ("problems=…;
-/// planning_time=…;lookahead=…;plan_direct=…", then ";plans=…" and the takeover expert's
+/// planning_time=…;lookahead=…;plan_direct=…", then ";plans=…", ";plan_to_pose=1" and the takeover expert's
 /// ";takeover=1;stuck_speed=…;stuck_time=…" where they apply): a cached file is used only for the same ones.
 std::string demo_settings(const DemoConfig& c, const EnvConfig& env);
 
