@@ -125,8 +125,9 @@ struct CloneConfig {
   /// data the network did not see (CloneStats::validation_loss); 0: none.
   double validation_fraction = 0.0;
   /// Decoupled weight decay λ (AdamW, Loshchilov & Hutter 2019): after every Adam step the actor's
-  /// parameters (weights and biases; not log σ, not the critic) are scaled by 1 − lr·λ. Regularises
-  /// a clone that fits its demonstrations far better than held-back ones; 0: off.
+  /// parameters (weights and biases; not log σ, not a separate critic; with a shared trunk, the
+  /// whole network) are scaled by 1 − lr·λ. Regularises a clone that fits its demonstrations far
+  /// better than held-back ones; 0: off.
   double weight_decay = 0.0;
 
   /// \throws Error naming the field out of range.
