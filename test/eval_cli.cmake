@@ -40,3 +40,8 @@ execute_process(COMMAND ${EVAL} --problems ${WORK}/set.json --posture-gain -1 --
 if(rc EQUAL 0 OR NOT err MATCHES "--posture-gain must be")
   message(FATAL_ERROR "--posture-gain -1 was not refused clearly: ${err}")
 endif()
+# --plan-to-pose without a planner is refused by name.
+execute_process(COMMAND ${EVAL} --problems ${WORK}/set.json --plan-to-pose --quiet RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(rc EQUAL 0 OR NOT err MATCHES "--plan-to-pose needs --planner")
+  message(FATAL_ERROR "--plan-to-pose without --planner was not refused clearly: ${err}")
+endif()

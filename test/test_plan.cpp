@@ -133,6 +133,24 @@ TEST_CASE("planner: a path through a window in a wall, every state of it collisi
     std::printf("planner %s through the window: %zu waypoints, %.2f rad, %.3f s, %d states checked\n",
                 kind == PlannerKind::kAitStar ? "AIT*" : "RRT-Connect", r.path.size(), r.length, r.planning_time, checked);
   }
+  // PlannerOptions::plan_to_pose: the given configuration is ignored, the path ends at a
+  // collision-free IK solution of the goal's hand pose.
+  KinematicsData<7> kin(m);
+  forward_kinematics(m, kin, goal);
+  const Eigen::Isometry3d X_goal = frame_pose(m, kin, m.tip_frame);
+  PlannerOptions pose;
+  pose.time = kPlanTime;
+  pose.seed = 7;
+  pose.plan_to_pose = true;
+  const PlanResult<7> r = plan_joint_path<7>(m, w, start, std::vector<double>(goal.data(), goal.data() + 7), X_goal, m.tip_frame, pose);
+  INFO(r.message);
+  REQUIRE(r.success);
+  CHECK((r.path.front() - start).norm() < 1e-9);
+  forward_kinematics(m, kin, r.path.back());
+  const Eigen::Isometry3d X_end = frame_pose(m, kin, m.tip_frame);
+  CHECK((X_end.translation() - X_goal.translation()).norm() < 1e-3);
+  CHECK(Eigen::AngleAxisd(X_end.linear().transpose() * X_goal.linear()).angle() < 1e-2);
+  CHECK_FALSE(in_contact(m, cc, w, r.path.back()));
 }
 
 TEST_CASE("planner: a goal inside an obstacle, or a start in one, is a failure with a message, not a fault", "[plan]") {

@@ -719,7 +719,7 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   }
   INFO("relabelled: " << hand_back << " hand back, " << carrot << " carrot");
   CHECK(hand_back >= 5);              // the free-space problem's states after the first step, at least
-  CHECK(carrot >= 5 * (d.kept > 0));  // the planned problems' states while their plan lasts
+  CHECK(carrot >= 5);  // the planned problems' states while their plan lasts (d.kept >= 1 above)
   std::filesystem::remove_all(dir);
 
   // plan_to_pose: the plans end at an IK solution of the goal pose, not necessarily at its configuration.

@@ -7,7 +7,7 @@
 //                [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles]
 //                [--posture] [--posture-gain G] [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]
 //                [--policy FILE.safetensors] [--record DIR [--three FILE]]
-//                [--planner aitstar|rrtconnect [--planning-time S] [--follow scaling|fabric] [--plan-seed K]]
+//                [--planner aitstar|rrtconnect [--planning-time S] [--follow scaling|fabric] [--plan-seed K] [--plan-to-pose]]
 // With --record DIR, every rollout's motion is recorded and DIR receives viewer.html (the rollout
 // viewer, three.js inlined: opens offline), rollouts.json (its data), summary.svg (success and
 // collision rates) and step_times.svg (histogram of the control steps' wall times).
@@ -46,6 +46,7 @@ struct Args {
   int jobs = 1, limit = -1;
   double time_limit = 20.0, planning_time = 1.0, posture_gain = 0;
   unsigned long plan_seed = 1;
+  bool plan_to_pose = false;
   bool quiet = false, without_obstacles = false, posture = false, approach_configuration = true, base_contacts = false, goal_approach = true, posture_gain_set = false;
 };
 
@@ -57,9 +58,10 @@ struct Args {
                "                    [--json FILE] [--limit N] [--quiet] [--row LABEL] [--without-obstacles] [--posture]\n"
                "                    [--posture-gain G] [--no-goal-approach] [--no-approach-configuration] [--count-base-contacts]\n"
                "                    [--policy FILE.safetensors] [--record DIR [--three FILE]]\n"
-               "                    [--planner aitstar|rrtconnect [--planning-time S] [--follow scaling|fabric] [--plan-seed K]]\n"
+               "                    [--planner aitstar|rrtconnect [--planning-time S] [--follow scaling|fabric] [--plan-seed K] [--plan-to-pose]]\n"
                "  --planner: plan each problem with OMPL's AIT* or RRT-Connect (S s each, default 1), then execute the path\n"
                "             time-scaled within the limits (--follow scaling) or with the fabric following it (--follow fabric)\n"
+               "  --plan-to-pose: the plan may end at any collision-free IK solution of the goal pose, not only at goal.configuration\n"
                "  --posture-gain G: the posture's joint-space pull (N m, PostureParams::forcing_gain; --posture and --follow fabric use it)\n"
                "  --no-goal-approach: every pair keeps the full barrier and the guard's margin near the goal (GoalApproachParams off)\n"
                "  --no-approach-configuration: the goal approach relieves only the goal frame's link (not the set's goal.configuration)\n"
@@ -108,6 +110,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--posture-gain") a.posture_gain = std::atof(value().c_str()), a.posture_gain_set = true;
     else if (k == "--follow") a.follow = value();
     else if (k == "--plan-seed") a.plan_seed = std::strtoul(value().c_str(), nullptr, 10);
+    else if (k == "--plan-to-pose") a.plan_to_pose = true;
     else if (k == "--help" || k == "-h") usage("help");
     else usage("unknown option '" + k + "'");
   }
@@ -125,6 +128,7 @@ Args parse(int argc, char** argv) {
     if (!(a.planning_time > 0)) usage("--planning-time must be positive");
     if (!a.policy.empty()) usage("--planner and --policy exclude each other");
   }
+  if (a.plan_to_pose && a.planner.empty()) usage("--plan-to-pose needs --planner");
   return a;
 }
 
@@ -186,6 +190,7 @@ int run(const fabrics::RobotModel<N>& model, const fabrics::ProblemSet& set, con
           popt.time = a.planning_time;
           popt.contacts = opt.contacts;
           popt.seed = a.plan_seed;
+          popt.plan_to_pose = a.plan_to_pose;
           results[i] = evaluate_planned(model, params, set.problems[i], opt, popt,
                                         a.follow == "fabric" ? PlanExecution::kFabric : PlanExecution::kTimeScaling, 0.3,
                                         recording ? &recs[i] : nullptr).result;

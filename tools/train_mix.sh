@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Train on a scene mix with held-out splits of every source (issue 24), then evaluate the policy
 # against pure fabrics (ideal tracking, both rows) per source; prints the markdown table and writes
-# it to OUT/results.md.
+# it to OUT/results.md, and the per-problem outcomes of both rows to OUT/outcomes.md.
 #
 #   tools/train_mix.sh CONFIG OUT [--resume] [--steps N] [--eval-only] [--policy FILE.safetensors]
 #
@@ -61,9 +61,10 @@ if [[ $eval_only == 0 ]]; then
   $B/examples/trainer --config "$CONFIG" --out "$OUT" "${evals[@]}" "${resume[@]}" "${steps[@]}"
 fi
 for t in "${tests[@]}"; do
-  $B/tools/fabrics-eval --problems "$SETS/$t.test.json" --sim ideal --jobs 2 --quiet --json "$OUT/$t.fabrics.json"
+  $B/tools/fabrics-eval --problems "$SETS/$t.test.json" --sim ideal --jobs 2 --quiet --json "$OUT/$t.fabrics.json" \
+    --records "$OUT/$t.fabrics.jsonl"
   $B/tools/fabrics-eval --problems "$SETS/$t.test.json" --sim ideal --jobs 2 --quiet --json "$OUT/$t.policy.json" \
-    --policy "$policy"
+    --records "$OUT/$t.policy.jsonl" --policy "$policy"
 done
 python3 - "$OUT" "${tests[@]}" <<'EOF' | tee "$OUT/results.md"
 import json, sys
@@ -93,4 +94,24 @@ for name, g in groups:
     print(f"| **{name}** | | {pct(avg(g, 'success_keypoint', 1))} / {pct(avg(g, 'success_strict', 1))} / {pct(avg(g, 'collision', 1))} | "
           f"{pct(avg(g, 'success_keypoint', 2))} / {pct(avg(g, 'success_strict', 2))} / {pct(avg(g, 'collision', 2))} | "
           f"{100 * (avg(g, 'success_keypoint', 2) - avg(g, 'success_keypoint', 1)):+.0f} |")
+EOF
+# Per problem, the two rows' outcomes (OUT/outcomes.md): both succeed, the policy gains or loses a
+# problem, or neither succeeds; of the last, whether the policy changed the motion at all (its path
+# length differs from pure fabrics': it took over) or never took over.
+python3 - "$OUT" "${tests[@]}" <<'EOF' | tee "$OUT/outcomes.md"
+import json, sys
+out, tests = sys.argv[1], sys.argv[2:]
+print("| held-out source | both succeed | policy gains | policy loses | neither: policy took over / never did |")
+print("|---|---|---|---|---|")
+for t in tests:
+    rec = lambda w: [json.loads(l) for l in open(f"{out}/{t}.{w}.jsonl")]
+    f, p = rec("fabrics"), rec("policy")
+    if [r["name"] for r in f] != [r["name"] for r in p]:
+        sys.exit(f"{t}: the two rows' records name different problems")
+    ok = lambda r: r["success_keypoint"]
+    moved = lambda a, b: abs(a["path_length"] - b["path_length"]) > 1e-9
+    neither = [(a, b) for a, b in zip(f, p) if not ok(a) and not ok(b)]
+    took = sum(moved(a, b) for a, b in neither)
+    print(f"| {t} | {sum(ok(a) and ok(b) for a, b in zip(f, p))} | {sum(not ok(a) and ok(b) for a, b in zip(f, p))} | "
+          f"{sum(ok(a) and not ok(b) for a, b in zip(f, p))} | {took} / {len(neither) - took} |")
 EOF

@@ -85,6 +85,21 @@ Eigen::VectorXf carrot_action(const fabrics::RobotModel<N>& model, const EnvConf
   return a;
 }
 
+// The expert's action at the env's arm configuration: \p follower's carrot (advanced from the arm's
+// configuration) as carrot_action, the switch −1, or +1 with \p finish or at the path's end, which
+// \p end reports.
+template <int N>
+Eigen::VectorXf carrot_from_here(const fabrics::RobotModel<N>& model, const FabricEnv<N>& env, fabrics::PathFollower<N>& follower,
+                                 fabrics::KinematicsData<N>& kin, int frame, bool finish, bool& end) {
+  const fabrics::Vec<N> carrot = follower.update(env.fabric_state().q);
+  end = follower.at_end();
+  fabrics::forward_kinematics(model, kin, carrot);
+  const Eigen::Isometry3d X_c = fabrics::frame_pose(model, kin, frame);
+  fabrics::forward_kinematics(model, kin, env.fabric_state().q);
+  const Eigen::Isometry3d X = fabrics::frame_pose(model, kin, frame);
+  return carrot_action(model, env.config(), X, X_c, carrot, end || finish, env.act_dim());
+}
+
 // A vector of \p A zeros with its last entry (the switch) \p v: the switch action ±1 with the other
 // actions 0, or the weights of a sample that teaches the switch alone.
 Eigen::VectorXf switch_only(Eigen::Index A, float v) {
@@ -99,13 +114,20 @@ bool reached_goal(const FabricEnv<N>& env) {
   return env.result().success_keypoint && !env.result().collision_world && !env.result().collision_self;
 }
 
+// Whether a roll-out stops after the step that returned \p r: the episode ended (a contact, the
+// time) or the hand reached the goal strictly (the rest would only hold it there).
+template <int N>
+bool rollout_over(const FabricEnv<N>& env, const ppo::StepResult& r) {
+  return r.terminated || r.truncated || env.result().success_strict;
+}
+
 // Pure fabrics drives (the switch on) until strict success, a contact or the episode's end.
 template <int N>
 void finish_with_fabric(FabricEnv<N>& env) {
   const Eigen::VectorXf on = switch_only(env.act_dim(), 1.0f);
   for (;;) {
     const ppo::StepResult r = env.step(on);
-    if (r.terminated || r.truncated || env.result().success_strict) break;
+    if (rollout_over(env, r)) break;
   }
 }
 
@@ -120,11 +142,10 @@ fabrics::PlanResult<N> best_plan(const fabrics::RobotModel<N>& model, const fabr
   popt.planner = fabrics::PlannerKind::kRrtConnect;
   popt.time = config.planning_time;
   popt.seed = config.seed;
-  // DemoConfig::plan_to_pose: any collision-free IK solution of the goal pose (the planner samples them)
-  const std::vector<double> q_goal = config.plan_to_pose ? std::vector<double>{} : problem.goal.configuration;
-  fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, from, q_goal, problem.goal.X_BG, frame, popt);
+  popt.plan_to_pose = config.plan_to_pose;
+  fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, from, problem.goal.configuration, problem.goal.X_BG, frame, popt);
   for (int k = 1; k < config.plans; ++k) {  // DemoConfig::plans: the shortest of several
-    fabrics::PlanResult<N> other = fabrics::plan_joint_path<N>(model, world, from, q_goal, problem.goal.X_BG, frame, popt);
+    fabrics::PlanResult<N> other = fabrics::plan_joint_path<N>(model, world, from, problem.goal.configuration, problem.goal.X_BG, frame, popt);
     if (other.success && (!plan.success || other.length < plan.length)) plan = std::move(other);
   }
   return plan;
@@ -145,13 +166,8 @@ bool follow_plan(const fabrics::RobotModel<N>& model, FabricEnv<N>& env, const f
   fabrics::PathFollower<N> follower(plan.path, config.lookahead);
   fabrics::KinematicsData<N> kin(model);
   for (;;) {
-    const fabrics::Vec<N> carrot = follower.update(env.fabric_state().q);
-    const bool end = follower.at_end();
-    fabrics::forward_kinematics(model, kin, carrot);
-    const Eigen::Isometry3d X_c = fabrics::frame_pose(model, kin, frame);
-    fabrics::forward_kinematics(model, kin, env.fabric_state().q);
-    const Eigen::Isometry3d X = fabrics::frame_pose(model, kin, frame);
-    const Eigen::VectorXf a = carrot_action(model, env.config(), X, X_c, carrot, end, A);
+    bool end = false;
+    const Eigen::VectorXf a = carrot_from_here(model, env, follower, kin, frame, false, end);
     if (!hand_only) trail.obs.push_back(obs), trail.act.push_back(a), trail.w.push_back(end ? only_switch : all);
     else if (!end) trail.obs.push_back(obs), trail.act.push_back(a), trail.w.push_back(hand);
     const ppo::StepResult r = env.step(a);
@@ -192,7 +208,7 @@ Episode demonstrate_takeover(const fabrics::RobotModel<N>& model, FabricEnv<N>& 
     if (stall < 0 && k > 0 && !near && (env.fabric_state().qd.norm() < config.stuck_speed || k * policy_dt >= config.stuck_time)) stall = k;
     seen.push_back(obs);
     const ppo::StepResult r = env.step(on);
-    if (r.terminated || r.truncated || env.result().success_strict) break;
+    if (rollout_over(env, r)) break;
     obs = r.observation;
   }
   if (reached_goal(env)) {
@@ -348,17 +364,6 @@ Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, cons
       if (!path.empty()) follower.emplace(path, config.lookahead);
       fabrics::KinematicsData<N> kin(*model);
       const int frame = model->frame_index(problem.goal.frame);
-      // The carrot action toward the stored plan from the arm's configuration (the switch −1, or +1
-      // at the path's end with \p finish).
-      auto carrot_from_here = [&](bool finish, bool& end) {
-        const fabrics::Vec<N> carrot = follower->update(env.fabric_state().q);
-        end = follower->at_end();
-        fabrics::forward_kinematics(*model, kin, carrot);
-        const Eigen::Isometry3d X_c = fabrics::frame_pose(*model, kin, frame);
-        fabrics::forward_kinematics(*model, kin, env.fabric_state().q);
-        const Eigen::Isometry3d X = fabrics::frame_pose(*model, kin, frame);
-        return carrot_action(*model, cfg, X, X_c, carrot, end || finish, A);
-      };
       Eigen::VectorXf obs = env.reset_to(problem);
       if (cfg.takeover) {
         // Until the policy first takes over, the arm is on pure fabrics' own route, whose states the
@@ -369,12 +374,12 @@ Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, cons
         for (;;) {
           if (deviated) {
             bool end = true;
-            const Eigen::VectorXf c = kind == 2 && follower ? carrot_from_here(false, end) : on;
+            const Eigen::VectorXf c = kind == 2 && follower ? carrot_from_here(*model, env, *follower, kin, frame, false, end) : on;
             ep.obs.push_back(obs), ep.act.push_back(end ? on : c), ep.w.push_back(end ? only_switch : all);
           }
           policy.act(obs, a);
           const ppo::StepResult r = env.step(a);
-          if (r.terminated || r.truncated || env.result().success_strict) break;
+          if (rollout_over(env, r)) break;
           deviated = deviated || !env.switch_on();  // the policy drove this step
           obs = r.observation;
         }
@@ -384,7 +389,7 @@ Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, cons
         if (follower) {  // the plan's carrot from where the policy brought the arm
           bool end = false;
           // On a direct problem the expert switches now, and its hand and joint actions are the plan's.
-          ep.obs.push_back(obs), ep.act.push_back(carrot_from_here(kind == 1, end));
+          ep.obs.push_back(obs), ep.act.push_back(carrot_from_here(*model, env, *follower, kin, frame, kind == 1, end));
           ep.w.push_back(end && kind == 2 ? only_switch : all);
         } else {  // pure fabrics solves it from the start
           ep.obs.push_back(obs), ep.act.push_back(on), ep.w.push_back(only_switch);

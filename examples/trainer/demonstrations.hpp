@@ -50,11 +50,9 @@ struct DemoConfig {
   /// are random, so one scene's plans go round an obstacle either way; the shortest of several is a
   /// more consistent choice for a policy to imitate. 1: the first plan.
   int plans = 1;
-  /// Plan to the goal pose rather than to the problem's goal configuration: the plan ends at any
-  /// collision-free IK solution of the hand's goal pose (fabrics::plan_joint_path's goal region,
-  /// PlannerOptions::goal_samples of them), which the fabric's goal approach then finishes. The
-  /// success criterion is the hand's pose, so another IK branch serves as well; on the UR5e (eight
-  /// branches) RRT-Connect reaches far more goals this way (README, "Fabric first").
+  /// Plan to the goal pose rather than to the problem's goal configuration
+  /// (fabrics::PlannerOptions::plan_to_pose): the plan ends at any collision-free IK solution of
+  /// the hand's goal pose, which the fabric's goal approach then finishes.
   bool plan_to_pose = false;
   /// With EnvConfig::takeover, the expert lets pure fabrics drive and takes over where it stalls:
   /// at the first policy step after the start at which the hand is not yet within the keypoint

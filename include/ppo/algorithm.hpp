@@ -401,18 +401,12 @@ class PPO {
     std::vector<double> sq(static_cast<std::size_t>(max_shards), 0.0);
     Adam<float> adam(model_.params().size());
     Mat xb(D, M), ab(A, M), wb(A, M);
-    // Minibatches are normalised as they are gathered: no normalised copy of the demonstrations
-    // (they can be gigabytes).
-    Eigen::VectorXd mean = Eigen::VectorXd::Zero(D), inv_std = Eigen::VectorXd::Ones(D);
-    if (cfg_.normalize_obs) mean = obs_norm_.mean(), inv_std = (obs_norm_.var().array() + 1e-8).rsqrt().matrix();
-    const double clip = cfg_.normalize_obs ? cfg_.obs_clip : 0.0;
-    auto gather = [&](Index k, Index j) {
-      for (Index i = 0; i < D; ++i) {
-        double v = (static_cast<double>(obs(i, k)) - mean(i)) * inv_std(i);
-        if (clip > 0) v = std::min(std::max(v, -clip), clip);
-        xb(i, j) = static_cast<float>(v);
-      }
-      ab.col(j) = actions.col(k), wb.col(j) = weights.col(k);
+    // Minibatches are normalised once gathered (normalise_batch): no normalised copy of the
+    // demonstrations, which can be gigabytes.
+    auto gather = [&](Index k, Index j) { xb.col(j) = obs.col(k), ab.col(j) = actions.col(k), wb.col(j) = weights.col(k); };
+    auto normalise_batch = [&](Index m) {
+      auto block = xb.leftCols(m);
+      normalize_obs(block, block);
     };
     std::vector<Index> perm(static_cast<std::size_t>(n_train));
     std::iota(perm.begin(), perm.end(), Index(0));
@@ -443,6 +437,7 @@ class PPO {
       for (Index b = b0; b < b0 + len; b += M) {
         const Index m = std::min(M, b0 + len - b);
         for (Index j = 0; j < m; ++j) gather(b + j, j);
+        normalise_batch(m);
         total += pass(xb, ab, wb, m, 1.0, false);
         wsum += weights.middleCols(b, m).template cast<double>().sum();
       }
@@ -454,11 +449,10 @@ class PPO {
       for (Index i = n_train - 1; i > 0; --i) std::swap(perm[static_cast<std::size_t>(i)], perm[rng_.below(static_cast<std::uint64_t>(i) + 1)]);
       for (Index b0 = 0; b0 < n_train; b0 += M) {
         const Index m = std::min(M, n_train - b0);
-        for (Index j = 0; j < m; ++j) {
-          gather(perm[static_cast<std::size_t>(b0 + j)], j);
-        }
+        for (Index j = 0; j < m; ++j) gather(perm[static_cast<std::size_t>(b0 + j)], j);
         const double wsum = wb.leftCols(m).template cast<double>().sum();
         if (!(wsum > 0)) continue;
+        normalise_batch(m);
         pass(xb, ab, wb, m, wsum, true);
         grad.setZero();
         for (Index s = 0; s < (m + cap - 1) / cap; ++s) grad += grads[static_cast<std::size_t>(s)];

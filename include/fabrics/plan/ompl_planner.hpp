@@ -65,7 +65,7 @@ PlanResult<N> plan_joint_path(const RobotModel<N>& model, const World& world, co
   };
   if (clearance_at(start) < 0) return finish("the start is in collision");
   std::vector<Vec<N>> goals;
-  if (!q_goal.empty()) {
+  if (!q_goal.empty() && !options.plan_to_pose) {
     goals.push_back(Eigen::Map<const Vec<N>>(q_goal.data()));
   } else {  // a goal region: IK solutions from the start and from seeded random configurations
     IkOptions ik;

@@ -52,6 +52,12 @@ struct PlannerOptions {
   double max_sphere_travel = 0.02;
   /// A goal pose (no configuration given) becomes up to this many IK solutions, the goal region.
   int goal_samples = 5;
+  /// Plan to the goal pose even where a goal configuration is given: any collision-free IK
+  /// solution of the pose (goal_samples of them) ends the path. Where success is judged on the
+  /// hand's pose another IK branch serves as well, and one branch may be walled in: from the
+  /// starts of 30 UR5e forest problems RRT-Connect reaches 16 goal configurations and 25 goal
+  /// poses (README, "Fabric first").
+  bool plan_to_pose = false;
   /// Contacts that count (the evaluator's rule).
   CollisionOptions contacts;
   /// OMPL's random seed, set once per process before the first plan (0: OMPL's own). Plans stay
