@@ -62,7 +62,7 @@ endif()
 # fabrics::instantiations they link, are compiled with -march=native (AVX2/FMA or AVX-512 where the
 # machine has them). Such a build runs only on machines like this one: measure with it, do not
 # install or ship it. The INTERFACE targets never add the flag, and the headers give every
-# instruction set the same types and constants (ISA-dependent kernels live in ISA-named inline
+# instruction set the same types and constants (ISA-dependent kernels live in ISA-named
 # namespaces). bench_controller_native, bench_ppo_native and bench_trainer_native are built
 # native in any case, beside their portable twins.
 option(FABRICS_NATIVE "Build the project's benchmarks, examples, trainer, tools and instantiations with -march=native" OFF)

@@ -85,8 +85,16 @@ add_executable(fabrics_controller_tests $<TARGET_OBJECTS:fabrics_catch_main> tes
                                         test_sim.cpp test_reliability.cpp test_approach.cpp)
 target_link_libraries(fabrics_controller_tests PRIVATE ${FABRICS_LIB} Catch2::Catch2)
 target_compile_options(fabrics_controller_tests PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)
+target_include_directories(fabrics_controller_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # lanes_checks.inc
 fabrics_test_target(fabrics_controller_tests)
 catch_discover_tests(fabrics_controller_tests EXTRA_ARGS --warn NoTests)
+# The batch tests again with the kernels capped at SSE2 and at AVX2 + FMA (FABRICS_SIMD, core/simd.hpp),
+# so every kernel set a portable binary dispatches to is checked against the per-pair formulas on a
+# machine that runs a wider one. (Where the CPU lacks a set, the cap runs the widest it has.)
+foreach(set sse2 avx2)
+  add_test(NAME "batch kernels capped at ${set}" COMMAND fabrics_controller_tests "[batch]" --warn NoTests)
+  set_tests_properties("batch kernels capped at ${set}" PROPERTIES ENVIRONMENT FABRICS_SIMD=${set})
+endforeach()
 
 # The planners beside the fabric (fabrics_planner, top-level CMakeLists.txt), where OMPL is found.
 # Without it the rest of the suite is unchanged, and fabrics-eval --planner says it is not built.
@@ -107,6 +115,7 @@ endif()
 # named "native: ...".
 add_executable(fabrics_native_tests $<TARGET_OBJECTS:fabrics_catch_main> test_batch.cpp)
 target_link_libraries(fabrics_native_tests PRIVATE fabrics::fabrics Catch2::Catch2)
+target_include_directories(fabrics_native_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})  # lanes_checks.inc
 # (-Wno-maybe-uninitialized: GCC 12 warns inside its own AVX-512 headers on the undefined source operands
 # of Eigen's rounding intrinsics)
 target_compile_options(fabrics_native_tests PRIVATE -march=native -Wno-maybe-uninitialized -include ${CMAKE_CURRENT_SOURCE_DIR}/eigen_config.hpp)

@@ -92,60 +92,58 @@ TEST_CASE("batched barrier terms equal the per-pair path (obstacle, self and lim
   }
 }
 
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wignored-attributes"  // Eigen packets as template arguments
-TEST_CASE("the vectorised barrier derivative and log1p match std:: over the whole range", "[components][batch]") {
-  using internal::DoublePacket;
-  constexpr int lanes = internal::kDoubleLanes;
-  for (const BarrierParams& p : {ObstacleRepulsionParams().barrier, SelfRepulsionParams().forcing, LimitRepulsionParams().barrier}) {
-    const BarrierPotential pot(p);
-    // below the floor, the ramp's whole range and beyond the cutoff
-    const Eigen::ArrayXd x = Eigen::ArrayXd::LinSpaced(4000, -0.05, 2.0);
-    double worst = 0, worst_log = 0, smallest_e = 1;
-    for (int k = 0; k + lanes <= x.size(); k += lanes) {
-      const internal::BarrierLanes<DoublePacket> b(p, internal::load<DoublePacket>(x.data() + k));
-      double d[lanes], e[lanes], lp[lanes];
-      internal::store(d, b.d);
-      internal::store(e, b.e);
-      internal::store(lp, internal::log1p_unit(b.e));
-      for (int j = 0; j < lanes; ++j) {
-        const double xk = x[k + j];
-        const double want = pot.derivative(xk);
-        const double got = xk < p.cutoff ? d[j] : 0.0;
-        worst = std::max(worst, std::abs(got - want) / std::max(1.0, std::abs(want)));
-        // the double (tail) path gives the same values
-        const internal::BarrierLanes<double> one(p, xk);
-        worst = std::max(worst, std::abs(one.d - d[j]) / std::max(1.0, std::abs(d[j])));
-        worst_log = std::max(worst_log, std::abs(lp[j] - std::log1p(e[j])) / std::max(std::log1p(e[j]), 1e-300));
-        smallest_e = std::min(smallest_e, e[j]);
-      }
-    }
-    CHECK(smallest_e < 1e-8);  // the sweep reaches the ramp's tail, where 1 + e rounds
-    CHECK(worst < 1e-14);
-    CHECK(worst_log < 1e-14);
-  }
-  // the packets' e^x over the whole range of x ≤ 0 they see, against std::exp: −708…0, and below
-  // it a tiny positive value (no underflow to 0)
-  {
-    const Eigen::ArrayXd z = -Eigen::ArrayXd::LinSpaced(20000, 0.0, 708.0);
-    double worst_exp = 0;
-    for (int k = 0; k + lanes <= z.size(); k += lanes) {
-      double e[lanes];
-      internal::store(e, internal::exp_nonpositive(internal::load<DoublePacket>(z.data() + k)));
-      for (int j = 0; j < lanes; ++j) worst_exp = std::max(worst_exp, std::abs(e[j] - std::exp(z[k + j])) / std::exp(z[k + j]));
-    }
-    std::printf("exp_nonpositive on %d lanes: worst relative error %.2e over [-708, 0]\n", lanes, worst_exp);
-    CHECK(worst_exp < 2e-15);
-    double e[lanes];
-    internal::store(e, internal::exp_nonpositive(Eigen::internal::pset1<DoublePacket>(-1e6)));
-    CHECK(e[0] > 0.0);
-    CHECK(e[0] < 3.4e-308);
-  }
-  // log1p of tiny and edge arguments: relative accuracy where 1 + e rounds to 1
-  for (const double e : {1e-300, 1e-17, 3e-16, 1e-9, 0.5, 1.0}) CHECK(std::abs(internal::log1p_unit(e) - std::log1p(e)) <= 1e-15 * std::log1p(e));
-  CHECK(internal::log1p_unit(0.0) == 0.0);
+namespace fabrics::internal {
+/// Worst errors of one instruction set's barrier packets against std:: (test/lanes_checks.inc).
+struct LanesErrors {
+  int lanes = 0;
+  double worst = 0, worst_log = 0, smallest_e = 1, worst_exp = 0, far_exp = 0;
+};
+}  // namespace fabrics::internal
+#define FABRICS_SIMD_KERNELS <lanes_checks.inc>
+#include <fabrics/core/simd_foreach.hpp>
+
+/// Each kernel set this binary compiled and this CPU runs, with its check_lanes.
+std::vector<std::pair<SimdLevel, internal::LanesErrors (*)(const BarrierParams&, const Eigen::ArrayXd&, const Eigen::ArrayXd&)>> lanes_sets() {
+  std::vector<std::pair<SimdLevel, internal::LanesErrors (*)(const BarrierParams&, const Eigen::ArrayXd&, const Eigen::ArrayXd&)>> sets;
+#if FABRICS_SIMD_BASE == 0
+  sets.emplace_back(SimdLevel::kGeneric, &internal::simd_generic::check_lanes);
+#endif
+#if FABRICS_SIMD_HAS_SSE2
+  sets.emplace_back(SimdLevel::kSse2, &internal::simd_sse2::check_lanes);
+#endif
+#if FABRICS_SIMD_HAS_AVX2
+  if (simd_kernels() >= SimdLevel::kAvx2) sets.emplace_back(SimdLevel::kAvx2, &internal::simd_avx2::check_lanes);
+#endif
+#if FABRICS_SIMD_HAS_AVX512
+  if (simd_kernels() >= SimdLevel::kAvx512) sets.emplace_back(SimdLevel::kAvx512, &internal::simd_avx512::check_lanes);
+#endif
+  return sets;
 }
-#pragma GCC diagnostic pop
+
+TEST_CASE("the vectorised barrier derivative and log1p match std:: over the whole range", "[components][batch]") {
+  // every kernel set the binary carries and the CPU runs (core/simd.hpp), each against std::
+  const auto sets = lanes_sets();
+  REQUIRE(!sets.empty());
+  for (const auto& [level, check] : sets)
+    for (const BarrierParams& p : {ObstacleRepulsionParams().barrier, SelfRepulsionParams().forcing, LimitRepulsionParams().barrier}) {
+      // below the floor, the ramp's whole range and beyond the cutoff; e^x over −708…0 and far below
+      const Eigen::ArrayXd x = Eigen::ArrayXd::LinSpaced(4000, -0.05, 2.0);
+      const Eigen::ArrayXd z = -Eigen::ArrayXd::LinSpaced(20000, 0.0, 708.0);
+      const internal::LanesErrors r = check(p, x, z);
+      INFO(simd_name(level) << " (" << r.lanes << " lanes)");
+      std::printf("%s: exp_nonpositive on %d lanes: worst relative error %.2e over [-708, 0]\n", simd_name(level), r.lanes, r.worst_exp);
+      CHECK(r.smallest_e < 1e-8);  // the sweep reaches the ramp's tail, where 1 + e rounds
+      CHECK(r.worst < 1e-14);
+      CHECK(r.worst_log < 1e-14);
+      CHECK(r.worst_exp < 2e-15);
+      CHECK(r.far_exp > 0.0);  // no underflow to 0 below −708
+      CHECK(r.far_exp < 3.4e-308);
+    }
+  // log1p of tiny and edge arguments: relative accuracy where 1 + e rounds to 1
+  for (const double e : {1e-300, 1e-17, 3e-16, 1e-9, 0.5, 1.0})
+    CHECK(std::abs(internal::simd_build::log1p_unit(e) - std::log1p(e)) <= 1e-15 * std::log1p(e));
+  CHECK(internal::simd_build::log1p_unit(0.0) == 0.0);
+}
 
 TEST_CASE("the guard's packet screen never drops a pair its exact test keeps", "[components][batch][guard]") {
   // guard_gather rejects most pairs on packets (internal::guard_screen) before the exact per-pair
@@ -370,7 +368,7 @@ TEST_CASE("the batch rule's selection keeps exactly the pairs of the per-pair ru
       }
       std::vector<int> sel(2 * static_cast<size_t>(n) + 1, -1);
       int n1 = -1, n2 = -1;
-      const int approaching = internal::select_pairs(n, x.data(), xd.data(), act, range, partition, sel.data(), sel.data() + n, n1, n2);
+      const int approaching = FABRICS_SIMD_CALL(select_pairs, n, x.data(), xd.data(), act, range, partition, sel.data(), sel.data() + n, n1, n2);
       CHECK(approaching == want_approaching);
       REQUIRE(n1 == static_cast<int>(want1.size()));
       REQUIRE(n2 == static_cast<int>(want2.size()));

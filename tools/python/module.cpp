@@ -6,6 +6,7 @@
 // mistakes TypeError, both naming the argument.
 #include "bindings.hpp"
 
+#include <fabrics/core/simd.hpp>
 #include <fabrics/version.hpp>
 
 #include <ppo/error.hpp>
@@ -34,6 +35,7 @@ PYBIND11_MODULE(fabrics, m) {
       [] {
         py::dict d;
         d["isa"] = FABRICS_COMPILED_ISA;
+        d["kernels"] = fabrics::simd_name(fabrics::simd_kernels());  // the fabric kernels' set on this CPU
 #ifdef NDEBUG
         d["assertions"] = false;
 #else
@@ -42,7 +44,8 @@ PYBIND11_MODULE(fabrics, m) {
         d["compiler"] = __VERSION__;
         return d;
       },
-      "How the module was built: 'isa' (the widest x86 vector extension it was compiled for), 'assertions', 'compiler'.");
+      "How the module was built: 'isa' (the widest x86 vector extension it was compiled for), 'kernels' (the instruction set "
+      "the fabric's pair kernels run on, on this CPU: a portable module dispatches to the widest it runs), 'assertions', 'compiler'.");
   fabrics::python::bind_robot(m);
   fabrics::python::bind_control(m);
   fabrics::python::bind_eval(m);

@@ -39,31 +39,6 @@
 
 namespace fabrics {
 
-namespace internal {
-FABRICS_SIMD_BEGIN  // ISA-named, as the barrier kernels (core/pair_batch.hpp)
-/// Axis \p c of the \p S spheres' Jacobians (\p in: S × N, column-major) into the by-sphere layout
-/// (\p out: sphere s's row along axis c at (3s + c)·P, P padded lanes, those from N on 0): L
-/// spheres at a time (L the packet's lanes), L × L tiles transposed in registers; the spheres left
-/// one by one.
-template <int N, int P>
-void by_sphere(const double* in, int S, int c, double* out) {
-  constexpr int L = kDoubleLanes;
-  int s = 0;
-  if constexpr (L > 1 && P % L == 0) {
-    using Pk = DoublePacket;
-    for (; s + L <= S; s += L)
-      for (int g = 0; g < P / L; ++g) {
-        ep::PacketBlock<Pk, L> tile;
-        for (int r = 0; r < L; ++r) tile.packet[r] = g * L + r < N ? ep::ploadu<Pk>(in + (g * L + r) * S + s) : ep::pset1<Pk>(0.0);
-        ep::ptranspose(tile);  // tile.packet[r]: joints g·L … g·L + L − 1 of sphere s + r
-        for (int r = 0; r < L; ++r) ep::pstoreu(out + (3 * (s + r) + c) * P + g * L, tile.packet[r]);
-      }
-  }
-  for (; s < S; ++s)
-    for (int j = 0; j < N; ++j) out[(3 * s + c) * P + j] = in[j * S + s];
-}
-FABRICS_SIMD_END
-}  // namespace internal
 
 /// The tick's shared kinematics: one forward-kinematics pass at (q, q̇) with every collision
 /// sphere's centre, Jacobian, J̇q̇ and velocity, the links' bounding spheres and the world.
@@ -85,7 +60,7 @@ class TickKinematics {
     for (int c = 0; c < 3; ++c) sphere_vel_.col(c).noalias() = kin.sphere_J[c] * qd;
     const int S = static_cast<int>(sphere_vel_.rows());
     double* out = sphere_jp_.data();  // by sphere: sphere s's ∂c/∂q along x, y, z are columns 3s, 3s + 1, 3s + 2
-    for (int c = 0; c < 3; ++c) internal::by_sphere<N, kPadded>(kin.sphere_J[c].data(), S, c, out);
+    for (int c = 0; c < 3; ++c) FABRICS_SIMD_CALL(by_sphere<N>, kin.sphere_J[c].data(), S, c, out);
     bounds_.world_centers(kin, link_center_world_);
   }
   /// Sets the world the repulsion components read (referenced; nullptr for none).
@@ -116,8 +91,7 @@ class TickKinematics {
     return project_by_sphere(sphere_jacobian_by_sphere(s), nx, ny, nz);
   }
   /// nᵀ J along (\p nx, \p ny, \p nz) of a Jacobian \p J by sphere (sphere_jacobian_by_sphere's
-  /// layout), padded. A loop over many rows calls this with a pointer it holds, so that no row's
-  /// store makes it reload the tick's members.
+  /// layout), padded: one row (the batches' loops fill many at once with internal::project_rows).
   [[nodiscard]] static typename PairBatch<N>::PaddedRow project_by_sphere(const double* J, double nx, double ny, double nz) {
     using Row = typename PairBatch<N>::PaddedRow;
     return nx * Eigen::Map<const Row>(J) + ny * Eigen::Map<const Row>(J + kPadded) + nz * Eigen::Map<const Row>(J + 2 * kPadded);
