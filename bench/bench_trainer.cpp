@@ -7,6 +7,8 @@
 #include <fabrics/robots/robots.hpp>
 #include <fabrics/sim/scenes.hpp>
 
+#include <fabrics/core/simd.hpp>
+
 #include "isa.hpp"  // after the fabrics headers: its "fabric kernels" line
 
 #include "../examples/trainer/config.hpp"
