@@ -124,8 +124,10 @@ inline SimdLevel simd_level() {
 }
 
 /// The set the batched kernels of this translation unit run on: simd_level(), but at least the
-/// build's own set and at most the widest compiled one.
-inline SimdLevel simd_kernels() {
+/// build's own set and at most the widest compiled one. Internal linkage (static): the answer
+/// depends on the flags of the translation unit that asks, so each has its own copy rather than
+/// one inline function with two meanings.
+static inline SimdLevel simd_kernels() {
 #if FABRICS_SIMD_DISPATCH
   return simd_level() < static_cast<SimdLevel>(FABRICS_SIMD_BASE) ? static_cast<SimdLevel>(FABRICS_SIMD_BASE) : simd_level();
 #else
