@@ -3,7 +3,7 @@
 # Panda reaching behind a box; trajectory in build/release/reach_trajectory.csv) and the benchmarks
 # (medians of 5 repetitions), the ppo example and the ppo benchmarks, the pure-fabrics evaluation
 # baseline (tools/baseline.sh), the data-parallel update on 1 and 2 MPI ranks, then a short training run of the example trainer (300k policy
-# steps, about 7 minutes on 2 cores) and its policy against pure fabrics on 100 held-out problems.
+# steps, about 5 minutes on 2 cores; 270 s on the 2-core AVX-512 AMD EPYC, 2026-12-24) and its policy against pure fabrics on 100 held-out problems.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/install_deps.sh
