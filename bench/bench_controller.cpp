@@ -7,6 +7,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "fabric_kernels.hpp"
 #include "isa.hpp"
 
 #include <random>

@@ -4,12 +4,11 @@
 // updates (rollout + learning) in policy steps per second on 1 and 2 threads.
 #include <benchmark/benchmark.h>
 
+#include "fabric_kernels.hpp"
+#include "isa.hpp"
+
 #include <fabrics/robots/robots.hpp>
 #include <fabrics/sim/scenes.hpp>
-
-#include <fabrics/core/simd.hpp>
-
-#include "isa.hpp"  // after the fabrics headers: its "fabric kernels" line
 
 #include "../examples/trainer/config.hpp"
 

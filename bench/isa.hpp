@@ -17,10 +17,3 @@ static inline const char* compiled_isa() { return FABRICS_COMPILED_ISA; }
 
 }  // namespace fabrics::bench
 
-#if defined(FABRICS_SIMD_BASE)  // after fabrics/core/simd.hpp: the fabric kernels' set
-namespace fabrics::bench {
-/// Registers the "fabric kernels" context line: the instruction set the batched pair kernels run on
-/// in this binary on this CPU (core/simd.hpp: a portable build dispatches to the widest the CPU runs).
-[[maybe_unused]] static const bool kKernelsContext = (benchmark::AddCustomContext("fabric kernels", simd_name(simd_kernels())), true);
-}  // namespace fabrics::bench
-#endif

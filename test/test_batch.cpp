@@ -103,7 +103,7 @@ struct LanesErrors {
 #include <fabrics/core/simd_foreach.hpp>
 
 /// Each kernel set this binary compiled and this CPU runs, with its check_lanes.
-std::vector<std::pair<SimdLevel, internal::LanesErrors (*)(const BarrierParams&, const Eigen::ArrayXd&, const Eigen::ArrayXd&)>> lanes_sets() {
+static std::vector<std::pair<SimdLevel, internal::LanesErrors (*)(const BarrierParams&, const Eigen::ArrayXd&, const Eigen::ArrayXd&)>> lanes_sets() {
   std::vector<std::pair<SimdLevel, internal::LanesErrors (*)(const BarrierParams&, const Eigen::ArrayXd&, const Eigen::ArrayXd&)>> sets;
 #if FABRICS_SIMD_BASE == 0
   sets.emplace_back(SimdLevel::kGeneric, &internal::simd_generic::check_lanes);

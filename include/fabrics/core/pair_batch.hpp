@@ -221,10 +221,8 @@ class PairBatch : public SoaBatchTag {
     out.Jdot_qdot[0] = jdq_[k];
   }
 
-  /// Adds Aᵀ diag(w) A, Aᵀ a and Aᵀ b (w, a, b: arrays over the batch) into M, va and vb.
-  /// Row by row over whole packets: the metric as rank-1 updates wᵢ aᵢ aᵢᵀ of its lower triangle
-  /// (mirrored once at the end, so M stays exactly symmetric), two accumulators each so that
-  /// consecutive rows do not wait on one another.
+  /// Adds Aᵀ diag(w) A, Aᵀ a and Aᵀ b (w, a, b: arrays over the whole batch, with data()) into M,
+  /// va and vb; M stays exactly symmetric (internal::pull_rows).
   template <class WArr, class AArr, class BArr>
   void pull_back(const WArr& w, const AArr& a, const BArr& b, Mat<N, N>& M, Vec<N>& va, Vec<N>& vb) const {
     pull_back(size_, w, a, b, M, va, vb);
