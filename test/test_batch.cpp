@@ -250,6 +250,38 @@ TEST_CASE("the batches' stored rows: whole padded packets, padding lanes 0, equa
   CHECK(rows > 1000);  // the batches were full: obstacle, self and limit pairs
 }
 
+TEST_CASE("a batch's reliefs: set where pushed, none elsewhere, across clears, appends and growth", "[components][batch]") {
+  // PairBatch writes reliefs only for pairs pushed with one (the others' entries already hold
+  // none's values) and puts them back to none at clear(): a pair is never left with a relief of a
+  // past tick, whichever way it was pushed.
+  const PairRelief none{};
+  const PairRelief some{0.05, 1.5, 0.2, 0.004};
+  auto same = [](const PairRelief& a, const PairRelief& b) {
+    return a.offset == b.offset && a.slope == b.slope && a.bend == b.bend && a.keep == b.keep;
+  };
+  PairBatch<7> b(4), other(4);
+  const double x[3] = {0.1, 0.2, 0.3}, xd[3] = {-1, 1, -1}, c[3] = {0, 0, 0};
+  const int idx[3] = {0, 1, 2};
+  const PairRelief rel[3] = {some, none, some};
+  for (int tick = 0; tick < 3; ++tick) {
+    b.clear();
+    other.clear();
+    const bool relieved = tick == 1;  // reliefs in the middle tick only
+    b.push(0.4, -1.0, 0.0, relieved ? some : none);
+    b.push_gathered(3, idx, x, xd, c, relieved ? rel : nullptr);
+    other.push_gathered(3, idx, x, xd, c, relieved ? rel : nullptr);
+    b.append(other);
+    for (int k = 0; k < 12; ++k) b.push(0.05 * k, 0.5, 0.0);  // past the capacity: the batch grows
+    REQUIRE(b.size() == 19);
+    for (int k = 0; k < b.size(); ++k) {
+      const bool has = relieved && (k == 0 || k == 1 || k == 3 || k == 4 || k == 6);
+      INFO("tick " << tick << " pair " << k);
+      CHECK(same(b.relief(k), has ? some : none));
+      CHECK(b.relief_keeps()[k] == (has ? some.keep : none.keep));
+    }
+  }
+}
+
 TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule selects, with and without the goal approach",
           "[world][components][batch]") {
   // A box is evaluated over the span of spheres of the links that pass the screen in one packet

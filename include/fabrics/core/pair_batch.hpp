@@ -89,14 +89,19 @@ class PairBatch : public SoaBatchTag {
     x_.head(n) = x0;
     xd_.head(n) = xd0;
     jdq_.head(n) = c0;
-    offset_.head(n) = o0;
+    offset_.head(n) = o0;  // the reliefs beyond relief_end_ are none again: the defaults above
     slope_.head(n) = l0;
     bend_.head(n) = b0;
     keep_.head(n) = k0;
     J_.topRows(n) = J0;
   }
-  /// Removes every pair (keeps the capacity).
-  void clear() { size_ = approach_end_ = 0; }
+  /// Removes every pair (keeps the capacity). The reliefs stored go back to none (only the pairs
+  /// that had one: most batches have none, and their pushes then write no relief at all).
+  void clear() {
+    size_ = approach_end_ = 0;
+    if (relief_end_ > 0) no_relief(0, relief_end_);
+    relief_end_ = 0;
+  }
   /// Appends a pair and returns its index; its Jacobian row is row(k) (to be filled by the caller).
   /// \p relief says how x relates to the geometric distance (PairRelief; none by default).
   /// Past the capacity it grows (allocates): reserve enough outside the control loop.
@@ -105,18 +110,21 @@ class PairBatch : public SoaBatchTag {
     x_[size_] = x;
     xd_[size_] = xd;
     jdq_[size_] = jdot_qdot;
-    offset_[size_] = relief.offset;
-    slope_[size_] = relief.slope;
-    bend_[size_] = relief.bend;
-    keep_[size_] = relief.keep;
+    if (relief.offset != 0.0 || relief.slope != 1.0 || relief.bend != 0.0 || relief.keep != std::numeric_limits<double>::infinity()) {
+      offset_[size_] = relief.offset;
+      slope_[size_] = relief.slope;
+      bend_[size_] = relief.bend;
+      keep_[size_] = relief.keep;
+      relief_end_ = size_ + 1;
+    }  // else none, which the entry already holds
     if (xd < 0) approach_end_ = size_ + 1;
     if constexpr (padded > N) J_.row(size_).template tail<padded - N>().setZero();
     return size_++;
   }
   /// Appends \p m pairs at once: pair k's distance, rate and J̇q̇ are x[idx[k]], xd[idx[k]] and
   /// jdq[idx[k]], its relief relief[idx[k]] (none where \p relief is null); their Jacobian rows are
-  /// rows(begin, m), to be filled by the caller. Returns begin, the index of the first. Past the
-  /// capacity it grows (allocates).
+  /// rows(begin, m), to be filled by the caller (their padding lanes hold 0 already: every writer
+  /// keeps them 0). Returns begin, the index of the first. Past the capacity it grows (allocates).
   int push_gathered(int m, const int* idx, const double* x, const double* xd, const double* jdq, const PairRelief* relief = nullptr) {
     if (size_ + m > capacity_) reserve(std::max(size_ + m, 2 * capacity_));
     const int begin = size_;
@@ -139,14 +147,9 @@ class PairBatch : public SoaBatchTag {
         pb[k] = r.bend;
         pk[k] = r.keep;
       }
-    } else {  // none: constant runs (vectorised stores)
-      std::fill(po, po + m, 0.0);
-      std::fill(pl, pl + m, 1.0);
-      std::fill(pb, pb + m, 0.0);
-      std::fill(pk, pk + m, std::numeric_limits<double>::infinity());
-    }
+      relief_end_ = begin + m;
+    }  // else none, which the entries beyond relief_end_ hold already
     if (last >= 0) approach_end_ = begin + last + 1;
-    if constexpr (padded > N) J_.middleRows(begin, m).template rightCols<padded - N>().setZero();
     size_ += m;
     return begin;
   }
@@ -158,10 +161,13 @@ class PairBatch : public SoaBatchTag {
     x_.segment(size_, n) = other.x_.head(n);
     xd_.segment(size_, n) = other.xd_.head(n);
     jdq_.segment(size_, n) = other.jdq_.head(n);
-    offset_.segment(size_, n) = other.offset_.head(n);
-    slope_.segment(size_, n) = other.slope_.head(n);
-    bend_.segment(size_, n) = other.bend_.head(n);
-    keep_.segment(size_, n) = other.keep_.head(n);
+    if (const int r = other.relief_end_; r > 0) {  // beyond r the other's are none, as ours from size_ on
+      offset_.segment(size_, r) = other.offset_.head(r);
+      slope_.segment(size_, r) = other.slope_.head(r);
+      bend_.segment(size_, r) = other.bend_.head(r);
+      keep_.segment(size_, r) = other.keep_.head(r);
+      relief_end_ = size_ + r;
+    }
     J_.middleRows(size_, n) = other.J_.topRows(n);
     if (other.approach_end_ > 0) approach_end_ = size_ + other.approach_end_;
     size_ += n;
@@ -247,7 +253,16 @@ class PairBatch : public SoaBatchTag {
   [[nodiscard]] Scratch scratch() const { return Scratch{s0_, s1_, s2_, s3_}; }
 
  private:
+  /// No relief for pairs [\p begin, \p begin + \p m): constant runs (vectorised stores).
+  void no_relief(int begin, int m) {
+    std::fill_n(offset_.data() + begin, m, 0.0);
+    std::fill_n(slope_.data() + begin, m, 1.0);
+    std::fill_n(bend_.data() + begin, m, 0.0);
+    std::fill_n(keep_.data() + begin, m, std::numeric_limits<double>::infinity());
+  }
+
   int size_ = 0, capacity_ = 0, approach_end_ = 0;
+  int relief_end_ = 0;  // the pairs from here on have no relief (their entries hold none's values)
   Eigen::ArrayXd x_, xd_, jdq_, offset_, slope_, bend_, keep_;
   Rows J_;
   mutable Eigen::ArrayXd s0_, s1_, s2_, s3_;
