@@ -89,17 +89,18 @@ class PairBatch : public SoaBatchTag {
     x_.head(n) = x0;
     xd_.head(n) = xd0;
     jdq_.head(n) = c0;
-    offset_.head(n) = o0;  // the reliefs beyond relief_end_ are none again: the defaults above
+    offset_.head(n) = o0;  // the entries beyond the pairs hold none again: the defaults above
     slope_.head(n) = l0;
     bend_.head(n) = b0;
     keep_.head(n) = k0;
     J_.topRows(n) = J0;
+    stale_end_ = 0;
   }
-  /// Removes every pair (keeps the capacity). The reliefs stored go back to none (only the pairs
-  /// that had one: most batches have none, and their pushes then write no relief at all).
+  /// Removes every pair (keeps the capacity). The reliefs stored stay until a push without one
+  /// overwrites them with none (a batch that never had one writes no relief at all).
   void clear() {
     size_ = approach_end_ = 0;
-    if (relief_end_ > 0) no_relief(0, relief_end_);
+    stale_end_ = std::max(stale_end_, relief_end_);
     relief_end_ = 0;
   }
   /// Appends a pair and returns its index; its Jacobian row is row(k) (to be filled by the caller).
@@ -110,14 +111,16 @@ class PairBatch : public SoaBatchTag {
     x_[size_] = x;
     xd_[size_] = xd;
     jdq_[size_] = jdot_qdot;
-    if (relief.offset != 0.0 || relief.slope != 1.0 || relief.bend != 0.0 || relief.keep != std::numeric_limits<double>::infinity()) {
+    const bool none = relief.offset == 0.0 && relief.slope == 1.0 && relief.bend == 0.0 && relief.keep == std::numeric_limits<double>::infinity();
+    if (!none || size_ < stale_end_) {
       offset_[size_] = relief.offset;
       slope_[size_] = relief.slope;
       bend_[size_] = relief.bend;
       keep_[size_] = relief.keep;
-      relief_end_ = size_ + 1;
-    }  // else none, which the entry already holds
+    }  // else none, which the entry holds already
+    if (!none) relief_end_ = size_ + 1;
     if (xd < 0) approach_end_ = size_ + 1;
+    if (size_ + 1 >= stale_end_) stale_end_ = 0;
     if constexpr (padded > N) J_.row(size_).template tail<padded - N>().setZero();
     return size_++;
   }
@@ -148,9 +151,12 @@ class PairBatch : public SoaBatchTag {
         pk[k] = r.keep;
       }
       relief_end_ = begin + m;
-    }  // else none, which the entries beyond relief_end_ hold already
+    } else {
+      fill_none(begin, m);  // only where a past relief may be left
+    }
     if (last >= 0) approach_end_ = begin + last + 1;
     size_ += m;
+    if (size_ >= stale_end_) stale_end_ = 0;  // beyond the pairs every entry holds none
     return begin;
   }
   /// Appends every pair of \p other (distances, rates, J̇q̇ and rows), in order.
@@ -161,16 +167,19 @@ class PairBatch : public SoaBatchTag {
     x_.segment(size_, n) = other.x_.head(n);
     xd_.segment(size_, n) = other.xd_.head(n);
     jdq_.segment(size_, n) = other.jdq_.head(n);
-    if (const int r = other.relief_end_; r > 0) {  // beyond r the other's are none, as ours from size_ on
+    const int r = other.relief_end_;  // beyond r the other's pairs have none
+    if (r > 0) {
       offset_.segment(size_, r) = other.offset_.head(r);
       slope_.segment(size_, r) = other.slope_.head(r);
       bend_.segment(size_, r) = other.bend_.head(r);
       keep_.segment(size_, r) = other.keep_.head(r);
       relief_end_ = size_ + r;
     }
+    fill_none(size_ + r, n - r);
     J_.middleRows(size_, n) = other.J_.topRows(n);
     if (other.approach_end_ > 0) approach_end_ = size_ + other.approach_end_;
     size_ += n;
+    if (size_ >= stale_end_) stale_end_ = 0;  // beyond the pairs every entry holds none
   }
   /// One past the last approaching pair (ẋ < 0). The barrier term reads rows [0, approach_end()):
   /// beyond it every pair moves away and its metric is 0. A batch that lists its approaching pairs
@@ -253,16 +262,21 @@ class PairBatch : public SoaBatchTag {
   [[nodiscard]] Scratch scratch() const { return Scratch{s0_, s1_, s2_, s3_}; }
 
  private:
-  /// No relief for pairs [\p begin, \p begin + \p m): constant runs (vectorised stores).
-  void no_relief(int begin, int m) {
-    std::fill_n(offset_.data() + begin, m, 0.0);
-    std::fill_n(slope_.data() + begin, m, 1.0);
-    std::fill_n(bend_.data() + begin, m, 0.0);
-    std::fill_n(keep_.data() + begin, m, std::numeric_limits<double>::infinity());
+  /// No relief for pairs [\p begin, \p begin + \p m) where a past relief may be left (below
+  /// stale_end_; the entries beyond hold none already): constant runs (vectorised stores).
+  void fill_none(int begin, int m) {
+    const int n = std::min(begin + m, stale_end_) - begin;
+    if (n <= 0) return;
+    std::fill_n(offset_.data() + begin, n, 0.0);
+    std::fill_n(slope_.data() + begin, n, 1.0);
+    std::fill_n(bend_.data() + begin, n, 0.0);
+    std::fill_n(keep_.data() + begin, n, std::numeric_limits<double>::infinity());
   }
 
   int size_ = 0, capacity_ = 0, approach_end_ = 0;
-  int relief_end_ = 0;  // the pairs from here on have no relief (their entries hold none's values)
+  // reliefs: the pairs from relief_end_ on have none; beyond the pairs the entries hold none from
+  // stale_end_ on (below it a past pair's relief may be left: a push without one writes none there)
+  int relief_end_ = 0, stale_end_ = 0;
   Eigen::ArrayXd x_, xd_, jdq_, offset_, slope_, bend_, keep_;
   Rows J_;
   mutable Eigen::ArrayXd s0_, s1_, s2_, s3_;
