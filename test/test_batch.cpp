@@ -251,9 +251,9 @@ TEST_CASE("the batches' stored rows: whole padded packets, padding lanes 0, equa
 }
 
 TEST_CASE("a batch's reliefs: set where pushed, none elsewhere, across clears, appends and growth", "[components][batch]") {
-  // PairBatch writes reliefs only for pairs pushed with one (the others' entries already hold
-  // none's values) and puts them back to none at clear(): a pair is never left with a relief of a
-  // past tick, whichever way it was pushed.
+  // PairBatch writes reliefs only for pairs pushed with one (the entries beyond its pairs hold
+  // none's values) and overwrites a past tick's reliefs only where a later pair lands on them: a
+  // pair never shows the relief of a past tick, whichever way it was pushed.
   const PairRelief none{};
   const PairRelief some{0.05, 1.5, 0.2, 0.004};
   auto same = [](const PairRelief& a, const PairRelief& b) {
