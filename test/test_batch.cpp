@@ -280,6 +280,17 @@ TEST_CASE("a batch's reliefs: set where pushed, none elsewhere, across clears, a
       CHECK(b.relief_keeps()[k] == (has ? some.keep : none.keep));
     }
   }
+  // growth with reliefs stored, after a relieved tick's clear: the kept reliefs move along, the
+  // entries beyond are none
+  PairBatch<7> g(2);
+  g.push(0.1, -1.0, 0.0, some);
+  g.push(0.1, -1.0, 0.0, some);
+  g.clear();
+  g.push(0.1, -1.0, 0.0, some);
+  for (int k = 0; k < 6; ++k) g.push(0.1, 1.0, 0.0);  // past the capacity of 2
+  REQUIRE(g.size() == 7);
+  CHECK(same(g.relief(0), some));
+  for (int k = 1; k < g.size(); ++k) CHECK(same(g.relief(k), none));
 }
 
 TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule selects, with and without the goal approach",
