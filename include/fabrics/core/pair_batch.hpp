@@ -121,8 +121,7 @@ class PairBatch : public SoaBatchTag {
     if (!none) relief_end_ = size_ + 1;
     if (xd < 0) approach_end_ = size_ + 1;
     if (size_ + 1 >= stale_end_) stale_end_ = 0;
-    if constexpr (padded > N) J_.row(size_).template tail<padded - N>().setZero();
-    return size_++;
+    return size_++;  // the row's padding lanes hold 0 already (every writer keeps them 0)
   }
   /// Appends \p m pairs at once: pair k's distance, rate and J̇q̇ are x[idx[k]], xd[idx[k]] and
   /// jdq[idx[k]], its relief relief[idx[k]] (none where \p relief is null); their Jacobian rows are
