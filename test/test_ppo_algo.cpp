@@ -416,6 +416,45 @@ TEST_CASE("Policy export: ppo::Policy reproduces the trainer's deterministic act
   std::remove(path.c_str());
 }
 
+TEST_CASE("Policy ensemble: the mean of its members' actions, without allocating; mismatched members refused", "[ppo][policy]") {
+  auto a = small_trainer(1, 3), b = small_trainer(1, 4);
+  a.update(), b.update();
+  const std::string pa = temp_path("member_a.safetensors"), pb = temp_path("member_b.safetensors");
+  a.export_policy(pa), b.export_policy(pb);
+  auto actor = [] { return mlp<float>(3, {16, 16}, 1, Activation::kTanh, 0.01); };
+  Policy one_a(actor(), pa), one_b(actor(), pb), both(actor, {pa, pb}), twice(actor, {pa, pa});
+  CHECK(both.members() == 2);
+  CHECK(one_a.members() == 1);
+  Eigen::VectorXf obs(3), ya(1), yb(1), y2(1), yt(1);
+  ppo::Rng rng(5);
+  double spread = 0;
+  for (int k = 0; k < 20; ++k) {
+    for (Index i = 0; i < 3; ++i) obs(i) = static_cast<float>(4 * rng.uniform() - 2);
+    one_a.act(obs, ya), one_b.act(obs, yb);
+    Eigen::internal::set_is_malloc_allowed(false);
+    try {
+      both.act(obs, y2), twice.act(obs, yt);
+    } catch (...) {
+      Eigen::internal::set_is_malloc_allowed(true);
+      throw;
+    }
+    Eigen::internal::set_is_malloc_allowed(true);
+    CHECK(y2(0) == Approx(0.5f * (ya(0) + yb(0))).margin(1e-6));
+    CHECK(yt(0) == Approx(ya(0)).margin(1e-6));  // an export averaged with itself is itself
+    spread = std::max(spread, static_cast<double>(std::abs(ya(0) - yb(0))));
+  }
+  CHECK(spread > 1e-3);  // the two seeds' policies differ, so the mean is a third action
+  // A member of another network is refused naming its file.
+  auto c = PPO<envs::Pendulum>(std::vector<envs::Pendulum>(4),
+                               ActorCritic<float>(mlp<float>(3, {8}, 1, Activation::kTanh, 0.01), mlp<float>(3, {8}, 1, Activation::kTanh, 1.0)),
+                               PPOConfig{});
+  const std::string pc = temp_path("member_c.safetensors");
+  c.export_policy(pc);
+  REQUIRE_THROWS_WITH(Policy(actor, {pa, pc}), Catch::Contains("member_c") && Catch::Contains("structure"));
+  REQUIRE_THROWS_WITH(Policy(actor, {}), Catch::Contains("at least one"));
+  for (const std::string& p : {pa, pb, pc}) std::remove(p.c_str());
+}
+
 TEST_CASE("Behaviour cloning fits the policy mean to an expert, ignores zero-weight samples, deterministic", "[ppo][clone]") {
   // An expert of the Pendulum's observation (cos θ, sin θ, θ̇): a smooth nonlinear map in [−1, 1].
   auto expert = [](const Eigen::VectorXf& o) { return std::tanh(1.5f * o(1) - 0.4f * o(2) + 0.5f * o(0) * o(1)); };

@@ -6,10 +6,12 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <random>
 
 #include <nlohmann/json.hpp>
 
+#include <fabrics/io.hpp>
 #include <fabrics/robots/robots.hpp>
 #include <fabrics/sim/scenes.hpp>
 
@@ -351,6 +353,61 @@ TEST_CASE("trainer env: takeover hands the arm to the policy and back (the thesi
   CHECK_THROWS_WITH(FabricEnv<7>(panda(), c), Catch::Contains("takeover") && Catch::Contains("switch_to_pure_fabrics"));
 }
 
+TEST_CASE("trainer env: a stalled fabric hands the arm to the policy (stall_speed)", "[trainer]") {
+  EnvConfig c = small_config();
+  c.bps.resolution = 4, c.explore.resolution = 4;
+  c.switch_to_pure_fabrics = c.takeover = true;
+  c.switch_deadline = 0.75;
+  EnvConfig plain = c;
+  // Pressed into this wall the fabric jitters at 0.2–1.3 rad/s (measured), so the test's threshold
+  // is higher than the deployed 0.1: what is checked is the rule, not its value.
+  c.stall_speed = 0.6;
+  // Drives \p p with the switch always +1 ("keep the fabric") and returns the policy steps at which
+  // the policy had the arm, checking each step against the rule as documented.
+  auto run = [&](const EnvConfig& cfg, const fabrics::Problem& p, fabrics::ProblemResult& result) {
+    FabricEnv<7> env(panda(), cfg);
+    env.set_stage(2);
+    env.reset_to(p);
+    const Eigen::Index A = env.act_dim(), D = env.obs_dim();
+    Eigen::VectorXf on = Eigen::VectorXf::Zero(A);
+    on[A - 1] = 1.0f;
+    std::vector<int> taken;
+    for (int k = 0;; ++k) {
+      const bool near = env.result().final_keypoint_error < cfg.success_threshold;
+      const bool stalled = cfg.stall_speed >= 0 && env.switch_on() && k > 0 && k < 30 && !near && env.fabric_state().qd.norm() < cfg.stall_speed;
+      const ppo::StepResult r = env.step(on);
+      CHECK(r.observation[D - 2] == (stalled ? 0.0f : 1.0f));  // the observation's switch: who drove this step
+      CHECK(env.switch_on() == !stalled);
+      if (stalled) taken.push_back(k);
+      if (r.terminated || r.truncated) break;
+    }
+    result = env.result();
+    return taken;
+  };
+  fabrics::ProblemResult with, without;
+  SECTION("a fabric that reaches the goal never stalls: the rule leaves it pure fabrics") {
+    const fabrics::Problem p = free_problem(panda()->q_neutral, panda()->q_neutral + fabrics::Vec<7>::Constant(0.3));
+    CHECK(run(c, p, with).empty());
+    run(plain, p, without);
+    CHECK(with.success_strict);
+    CHECK(with.path_length == without.path_length);
+    CHECK(with.final_keypoint_error == without.final_keypoint_error);
+  }
+  SECTION("a wall stalls it: the policy drives, the switch hands back, and the rule takes over again") {
+    const fabrics::Problem p = fabrics::family_problem(*panda(), "wall", "panda_hand", 11, 0, "w0");
+    const std::vector<int> taken = run(c, p, with);
+    CHECK(run(plain, p, without).empty());
+    CHECK_FALSE(without.success_keypoint);  // pure fabrics stays behind the wall
+    INFO("takeovers at policy steps " << Catch::Detail::stringify(taken));
+    CHECK(taken.size() >= 2);  // measured: it stalls again after each hand-back
+    CHECK(with.path_length != without.path_length);  // the policy's steps moved the arm elsewhere
+  }
+  c.takeover = false;
+  CHECK_THROWS_WITH(FabricEnv<7>(panda(), c), Catch::Contains("stall_speed") && Catch::Contains("takeover"));
+  c.takeover = true, c.stall_speed = std::nan("");
+  CHECK_THROWS_WITH(FabricEnv<7>(panda(), c), Catch::Contains("stall_speed"));
+}
+
 TEST_CASE("trainer: reset_switch_output makes the switch a constant above the threshold, the policy is pure fabrics", "[trainer]") {
   const fabrics::Problem p = fabrics::family_problem(*panda(), "shelves", "panda_hand", 5, 0, "shelves-0");
   EnvConfig c = small_config();
@@ -479,6 +536,9 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   fails("{\"env\": {\"takeover\": true}}", "switch_to_pure_fabrics");
   fails("{\"demonstrations\": {\"stuck_time\": 0}}", "demonstrations.stuck_time");
   fails("{\"demonstrations\": {\"stuck_speed\": -1}}", "demonstrations.stuck_speed");
+  fails("{\"env\": {\"stall_speed\": 0.1}}", "env.stall_speed");  // needs takeover
+  CHECK(trainer::config_from_json("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true, \"stall_speed\": 0.1}}", "cfg.json").env.stall_speed == 0.1);
+  CHECK(d.env.stall_speed < 0);  // off by default
   fails("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true}, \"demonstrations\": {\"problems\": 5, \"plan_direct\": true}}",
         "env.takeover");
   CHECK(trainer::config_from_json("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true}, \"demonstrations\": {\"problems\": 5, \"dagger_rounds\": 1}}",
@@ -489,6 +549,7 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   e.bps.resolution = 7;
   e.exploration_map = false;
   e.switch_to_pure_fabrics = e.takeover = true;
+  e.stall_speed = 0.15;
   EnvConfig back;
   trainer::env_from_json(trainer::env_to_json(e), back);
   CHECK(trainer::env_to_json(back) == trainer::env_to_json(e));
@@ -570,6 +631,33 @@ TEST_CASE("trainer: a short training run checkpoints, resumes and exports a poli
   // ...identically on one thread.
   const auto res1 = trainer::evaluate_policy<7>(model, info, pol, problems, 2, 1);
   for (int i = 0; i < 2; ++i) CHECK(res1[i].final_keypoint_error == res[i].final_keypoint_error);
+  // An ensemble description ("ensemble": other exports, relative to its folder): the policy
+  // averaged with itself acts as the policy alone; with the trained-on copy, as neither.
+  fs::create_directories(dir / "members");
+  const std::string pol2 = (dir / "members" / "policy2.safetensors").string(), ens = (dir / "ensemble.safetensors").string();
+  again.export_policy(pol2);
+  fs::copy_file(pol, ens);
+  trainer::PolicyInfo self = info;
+  self.ensemble = {pol};
+  trainer::save_policy_info(ens + ".json", self);
+  const auto res_self = trainer::evaluate_policy<7>(model, trainer::load_policy_info(ens + ".json"), ens, problems, 2, 2);
+  for (int i = 0; i < 2; ++i) CHECK(res_self[i].final_keypoint_error == Approx(res[i].final_keypoint_error).margin(1e-6));
+  trainer::PolicyInfo pair = info;
+  pair.ensemble = {pol2};
+  trainer::save_policy_info(ens + ".json", pair);
+  CHECK(nlohmann::json::parse(fabrics::read_file(ens + ".json"))["ensemble"] == nlohmann::json::array({"members/policy2.safetensors"}));
+  const trainer::PolicyInfo pair_back = trainer::load_policy_info(ens + ".json");
+  REQUIRE(pair_back.ensemble.size() == 1);
+  CHECK(fs::equivalent(pair_back.ensemble[0], pol2));
+  const auto actor_of = [&] { return trainer::load_policy(pair_back, ens, algo.envs()[0].obs_dim(), algo.envs()[0].act_dim()); };
+  CHECK(actor_of()->members() == 2);
+  {
+    std::ofstream(ens + ".json") << "{\"format\": \"fabrics-trainer-policy\", \"robot\": \"panda\", \"network\": \"mlp\", \"mlp_hidden\": [32], \"env\": {}, \"ensembel\": []}";
+    CHECK_THROWS_WITH(trainer::load_policy_info(ens + ".json"), Catch::Contains("ensemble.safetensors.json") && Catch::Contains("ensembel"));
+    std::ofstream(ens + ".json") << "{\"format\": \"fabrics-trainer-policy\", \"robot\": \"panda\", \"network\": \"mlp\", \"mlp_hidden\": [32], \"env\": {}, \"ensemble\": [\"gone.safetensors\"]}";
+    const trainer::PolicyInfo gone = trainer::load_policy_info(ens + ".json");
+    CHECK_THROWS_WITH(trainer::load_policy(gone, ens, algo.envs()[0].obs_dim(), algo.envs()[0].act_dim()), Catch::Contains("gone.safetensors"));
+  }
   fs::remove_all(dir);
 }
 
@@ -654,6 +742,7 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   c.joint_action = true, c.joint_posture_gain = 50, c.translation_scale = 0.3, c.rotation_scale = 0.5;
   c.switch_to_pure_fabrics = c.takeover = true;
   c.episode_time = 14.0;
+  c.stall_speed = 0.6;  // a stall rule these walls trigger (see the stall_speed test): the expert's roll-outs leave it off (checked below)
   trainer::DemoConfig dc;
   dc.problems = static_cast<int>(problems.size());
   dc.planning_time = 0.5;
@@ -670,6 +759,7 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
     const bool full = d.weights.col(k).head(A - 1).sum() > 0;
     if (!full) {  // the switch alone: "keep the fabric" (or hand back), or "take over" in a state pure fabrics stalled in
       CHECK(std::abs(d.actions(A - 1, k)) == 1.0f);
+      if (d.actions(A - 1, k) < 0) CHECK(d.obs(d.obs.rows() - 2, k) == 1.0f);  // "take over": pure fabrics drove into it (no stall rule in the expert's roll-out)
       ++(d.actions(A - 1, k) > 0 ? waits : stalled);
       continue;
     }
@@ -703,6 +793,10 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   };
   auto actor = [&](Eigen::Index D, Eigen::Index act) { return trainer::make_actor(trainer::NetworkKind::kMlp, {16}, c, D, act); };
   dc.dagger_rounds = 1;
+  // The roll-outs run as deployed: with the stall rule on, a policy that keeps the fabric is handed
+  // the arm where the walls stall it, and those states are relabelled.
+  CHECK(trainer::relabel<7>(panda(), c, problems, d, dc, export_constant_switch(1.5), actor, 2).obs.cols() > 0);
+  c.stall_speed = -1.0;
   const trainer::Demonstrations kept_on = trainer::relabel<7>(panda(), c, problems, d, dc, export_constant_switch(1.5), actor, 2);
   CHECK(kept_on.obs.cols() == 0);
   const trainer::Demonstrations taken = trainer::relabel<7>(panda(), c, problems, d, dc, export_constant_switch(-1.5), actor, 2);

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <thread>
 
 #include <fabrics/io.hpp>
@@ -55,7 +56,7 @@ nlohmann::json grid_to_json(const Grid& g) {
 /// Reads an EnvConfig from \p j over the defaults of \p cfg. \throws Error naming an unknown or mistyped field.
 void env_from_json(const nlohmann::json& j, EnvConfig& c) {
     check_keys(j, "env", {"policy_rate", "control_rate", "episode_time", "dynamics", "translation_scale", "rotation_scale",
-                                "joint_action", "joint_posture_gain", "switch_threshold", "switch_deadline", "switch_to_pure_fabrics", "takeover", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
+                                "joint_action", "joint_posture_gain", "switch_threshold", "switch_deadline", "switch_to_pure_fabrics", "takeover", "stall_speed", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
                                 "success_reward", "dense_reward", "dense_weight", "intrinsic_reward", "intrinsic_weight",
                                 "intrinsic_offset", "intrinsic_decay", "collision_penalty"});
   get(j, "policy_rate", c.policy_rate, "env");
@@ -70,6 +71,7 @@ void env_from_json(const nlohmann::json& j, EnvConfig& c) {
   get(j, "switch_deadline", c.switch_deadline, "env");
   get(j, "switch_to_pure_fabrics", c.switch_to_pure_fabrics, "env");
   get(j, "takeover", c.takeover, "env");
+  get(j, "stall_speed", c.stall_speed, "env");
   if (j.contains("bps")) grid_from_json(j["bps"], c.bps, "env.bps");
   get(j, "bps_cap", c.bps_cap, "env");
   get(j, "exploration_map", c.exploration_map, "env");
@@ -93,7 +95,7 @@ nlohmann::json env_to_json(const EnvConfig& c) {
           {"joint_action", c.joint_action},     {"joint_posture_gain", c.joint_posture_gain},
           {"switch_threshold", c.switch_threshold},
           {"switch_deadline", c.switch_deadline},       {"switch_to_pure_fabrics", c.switch_to_pure_fabrics},
-          {"takeover", c.takeover},
+          {"takeover", c.takeover},           {"stall_speed", c.stall_speed},
           {"bps", grid_to_json(c.bps)},
           {"bps_cap", c.bps_cap},               {"exploration_map", c.exploration_map},
           {"explore", grid_to_json(c.explore)}, {"success_threshold", c.success_threshold},
@@ -207,6 +209,8 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   if (!(c.demos.stuck_speed >= 0 && std::isfinite(c.demos.stuck_speed))) fail("field 'demonstrations.stuck_speed' must be >= 0");
   if (!(c.demos.stuck_time > 0)) fail("field 'demonstrations.stuck_time' must be positive");
   if (c.env.takeover && !c.env.switch_to_pure_fabrics) fail("field 'env.takeover' needs env.switch_to_pure_fabrics true");
+  if (!std::isfinite(c.env.stall_speed)) fail("field 'env.stall_speed' must be finite (negative: off)");
+  if (c.env.stall_speed >= 0 && !c.env.takeover) fail("field 'env.stall_speed' needs env.takeover true");
   if (c.env.takeover && c.demos.problems > 0 && c.demos.plan_direct) fail("field 'env.takeover': its expert has no demonstrations.plan_direct");
   if (c.demos.problems > 0 && !c.env.joint_action) fail("field 'demonstrations' needs env.joint_action true (the expert sets the joint target)");
   try {
@@ -290,6 +294,12 @@ void save_policy_info(const std::string& path, const PolicyInfo& info) {
                       {"network", info.network == NetworkKind::kCnn ? "cnn" : "mlp"},
                       {"mlp_hidden", info.mlp_hidden},
                       {"env", env_to_json(info.env)}};
+  if (!info.ensemble.empty()) {  // relative to the description's folder, as load_policy_info reads them
+    nlohmann::json members = nlohmann::json::array();
+    const std::filesystem::path dir = std::filesystem::absolute(std::filesystem::path(path)).parent_path();
+    for (const std::string& m : info.ensemble) members.push_back(std::filesystem::absolute(m).lexically_relative(dir).generic_string());
+    j["ensemble"] = members;
+  }
   fabrics::write_file_atomic(path, j.dump(2) + "\n");
 }
 
@@ -306,6 +316,17 @@ PolicyInfo load_policy_info(const std::string& path) {
     p.network = net == "cnn" ? NetworkKind::kCnn : NetworkKind::kMlp;
     p.mlp_hidden = j.at("mlp_hidden").get<std::vector<Eigen::Index>>();
     env_from_json(j.at("env"), p.env);
+    for (const auto& k : j.items())
+      if (k.key() != "format" && k.key() != "robot" && k.key() != "network" && k.key() != "mlp_hidden" && k.key() != "env" && k.key() != "ensemble")
+        throw Error("unknown field '" + k.key() + "'");
+    if (j.contains("ensemble")) {
+      if (!j["ensemble"].is_array() || j["ensemble"].empty()) throw Error("field 'ensemble' must be a non-empty list of policy files");
+      const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+      for (const auto& m : j["ensemble"]) {
+        if (!m.is_string() || m.get<std::string>().empty()) throw Error("field 'ensemble' must list policy files (strings)");
+        p.ensemble.push_back((dir / m.get<std::string>()).string());
+      }
+    }
     p.env.keypoints = fabrics::KeypointBox::for_robot(p.robot);  // as the trainer set it (not in the file: the robot's)
     return p;
   } catch (const std::exception& e) {
@@ -313,6 +334,15 @@ PolicyInfo load_policy_info(const std::string& path) {
   }
 }
 
+
+/// The policy \p policy_path describes, its ensemble's members averaged in. \throws Error naming the file.
+std::unique_ptr<ppo::Policy> load_policy(const PolicyInfo& info, const std::string& policy_path, Eigen::Index obs_dim, Eigen::Index act_dim) {
+  auto actor = [&] { return make_actor(info.network, info.mlp_hidden, info.env, obs_dim, act_dim); };
+  if (info.ensemble.empty()) return std::make_unique<ppo::Policy>(actor(), policy_path);
+  std::vector<std::string> paths{policy_path};
+  paths.insert(paths.end(), info.ensemble.begin(), info.ensemble.end());
+  return std::make_unique<ppo::Policy>(actor, paths);
+}
 
 /// Rolls \p policy out on \p problem in \p env: one deterministic action per policy step until the
 /// episode ends (collision or time). reaction_time of the result is the median wall time of one
@@ -358,9 +388,9 @@ std::vector<fabrics::ProblemResult> evaluate_policy(std::shared_ptr<const fabric
   auto worker = [&](int w) {
     try {
       FabricEnv<N> env(model, info.env);
-      ppo::Policy policy(make_actor(info.network, info.mlp_hidden, info.env, env.obs_dim(), env.act_dim()), policy_path);
+      const std::unique_ptr<ppo::Policy> policy = load_policy(info, policy_path, env.obs_dim(), env.act_dim());
       for (int i; (i = next++) < n;)
-        results[i] = rollout_policy(env, policy, problems[i], recordings ? &(*recordings)[static_cast<std::size_t>(i)] : nullptr);
+        results[i] = rollout_policy(env, *policy, problems[i], recordings ? &(*recordings)[static_cast<std::size_t>(i)] : nullptr);
     } catch (const std::exception& e) {
       errors[w] = e.what();
       next = n;

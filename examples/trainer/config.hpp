@@ -128,6 +128,10 @@ struct PolicyInfo {
   NetworkKind network = NetworkKind::kMlp;  ///< Network family.
   std::vector<Eigen::Index> mlp_hidden;  ///< MLP hidden sizes.
   EnvConfig env;                      ///< The environment's configuration.
+  /// An ensemble (the file's optional "ensemble": other exports of the same network, paths relative
+  /// to the description's folder): their deterministic actions are averaged with the policy's own
+  /// (ppo::Policy's ensemble). Resolved paths on load; empty: the policy alone.
+  std::vector<std::string> ensemble;
 };
 
 /// Writes \p info to \p path atomically.
@@ -135,6 +139,11 @@ void save_policy_info(const std::string& path, const PolicyInfo& info);
 /// Reads `<policy>.json`; the environment's keypoint box is the robot's (KeypointBox::for_robot, as the
 /// trainer sets it; the file does not hold it). \throws Error naming the file and field.
 PolicyInfo load_policy_info(const std::string& path);
+
+/// The policy \p policy_path describes (\p info, from `<policy>.json`) ready to act in environments of
+/// \p obs_dim / \p act_dim: the export alone, or with info.ensemble's members averaged in.
+/// \throws Error naming the file at fault.
+std::unique_ptr<ppo::Policy> load_policy(const PolicyInfo& info, const std::string& policy_path, Eigen::Index obs_dim, Eigen::Index act_dim);
 
 /// Rolls \p policy out on \p problem in \p env: one deterministic action per policy step until the
 /// episode ends (collision or time). reaction_time of the result is the median wall time of one

@@ -291,6 +291,10 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
   const auto t0 = std::chrono::steady_clock::now();
   const int n = std::min<int>(config.problems, static_cast<int>(pool.size()));
   std::vector<Episode> eps(static_cast<std::size_t>(n));
+  // The expert watches pure fabrics as it is: EnvConfig::stall_speed's rule would hand its
+  // "keep the fabric" roll-out to the (zero) hand actions at the stall it is looking for.
+  EnvConfig expert_env = env_config;
+  expert_env.stall_speed = -1.0;
   struct Job {
     std::shared_ptr<const fabrics::RobotModel<N>> model;
     const EnvConfig& cfg;
@@ -305,9 +309,9 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
     void operator()(int i, int w) {
       eps[static_cast<std::size_t>(i)] = demonstrate_one<N>(*model, *envs[static_cast<std::size_t>(w)], pool[static_cast<std::size_t>(i)], config);
     }
-  } job{model, env_config, pool, config, eps, std::vector<std::unique_ptr<FabricEnv<N>>>(static_cast<std::size_t>(std::max(threads, 1)))};
+  } job{model, expert_env, pool, config, eps, std::vector<std::unique_ptr<FabricEnv<N>>>(static_cast<std::size_t>(std::max(threads, 1)))};
   parallel(n, threads, "demonstrations", job);
-  Demonstrations d = gather(eps, FabricEnv<N>(model, env_config));
+  Demonstrations d = gather(eps, FabricEnv<N>(model, expert_env));
   for (const Episode& e : eps) {
     d.direct += e.direct, d.planned += e.planned, d.plan_failures += e.plan_failed, d.kept += e.kept && !e.direct;
     d.kinds.push_back(e.direct ? 1 : e.kept ? 2 : 0);

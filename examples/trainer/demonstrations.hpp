@@ -98,7 +98,8 @@ struct Demonstrations {
 
 /// Demonstrates the first \p config.problems problems of \p pool in environments of \p env_config
 /// (stage 2) over \p threads threads. Samples are in problem order and do not depend on the thread
-/// count (the plans do depend on the machine's timing). \throws Error when the planner is not built
+/// count (the plans do depend on the machine's timing). The expert's roll-outs leave
+/// EnvConfig::stall_speed off: it watches pure fabrics as it is, stalls included. \throws Error when the planner is not built
 /// in or the environment has no joint-space action.
 template <int N>
 Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, const EnvConfig& env_config,
@@ -112,7 +113,8 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
 /// policy's first takeover on are labelled (those before are pure fabrics' own, labelled
 /// already): "hand back" (the switch +1 alone) on a problem pure fabrics solves; on a planned
 /// one the stored plan's carrot (the switch −1) until the path's end, then "hand back".
-/// Deterministic (the policy's mean, the stored plans) and independent of \p threads.
+/// The policy drives as deployed, EnvConfig::stall_speed's takeovers included (each counts as
+/// its takeover). Deterministic (the policy's mean, the stored plans) and independent of \p threads.
 template <int N>
 Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, const EnvConfig& env_config,
                        const std::vector<fabrics::Problem>& pool, const Demonstrations& first, const DemoConfig& config,

@@ -155,6 +155,16 @@ struct EnvConfig {
   /// whether a scene's direct route is free; a policy whose switch stays above the threshold is pure
   /// fabrics. false (the thesis): the policy drives first and the switch, once on, stays on.
   bool takeover = false;
+  /// Takeover at a stall (with takeover; a value ≥ 0 turns it on): where pure fabrics drives and
+  /// has stalled short of the goal — the hand not within success_threshold and the fabric's joint
+  /// speed ‖q̇‖ below stall_speed (rad/s), the takeover expert's own test (DemoConfig::stuck_speed)
+  /// — the policy's hand and joint actions drive the next policy step, whatever its switch says.
+  /// Otherwise the switch decides as with takeover alone: it may take over earlier and hands back
+  /// when it will; if the fabric then stalls again, the policy drives again. Not at the episode's
+  /// first step nor after switch_deadline. The policy's switch then need not learn the expert's
+  /// speed test, only what it cannot see (a fabric crawling toward a late success, or one that
+  /// stalls for good). Negative: off.
+  double stall_speed = -1.0;
   // --- observations (Table 3.2) ---
   Grid bps{};                       ///< Static BPS grid (16³, thesis).
   double bps_cap = 1.0;             ///< Longest BPS vector / dynamic-BPS distance passed in (m).

@@ -25,6 +25,8 @@ FabricEnv<N>::FabricEnv(std::shared_ptr<const fabrics::RobotModel<N>> model, Env
   if (!((cfg_.bps.hi - cfg_.bps.lo).minCoeff() > 0) || !((cfg_.explore.hi - cfg_.explore.lo).minCoeff() > 0))
     throw Error("EnvConfig: grid boxes must have hi > lo on every axis");
   if (cfg_.takeover && !cfg_.switch_to_pure_fabrics) throw Error("EnvConfig: takeover needs switch_to_pure_fabrics true");
+  if (!std::isfinite(cfg_.stall_speed)) throw Error("EnvConfig: stall_speed must be finite (negative: off)");
+  if (cfg_.stall_speed >= 0 && !cfg_.takeover) throw Error("EnvConfig: stall_speed (takeover at a stall) needs takeover true");
   metrics_.keypoints = cfg_.keypoints;
   metrics_.keypoint_threshold = cfg_.success_threshold;
   ticks_per_action_ = static_cast<int>(std::lround(cfg_.control_rate / cfg_.policy_rate));
@@ -147,7 +149,13 @@ void FabricEnv<N>::set_pure_fabrics() {
 
 template <int N>
 void FabricEnv<N>::apply_action(const Eigen::VectorXd& a) {
-  const bool want = a[act_dim() - 1] > cfg_.switch_threshold || actions_ >= cfg_.switch_deadline * max_actions_;
+  const bool deadline = actions_ >= cfg_.switch_deadline * max_actions_;
+  bool want = a[act_dim() - 1] > cfg_.switch_threshold || deadline;
+  if (stage_ == 2 && cfg_.takeover && cfg_.stall_speed >= 0 && switch_on_ && actions_ > 0 && !deadline) {
+    // EnvConfig::stall_speed: pure fabrics drives and has stalled short of the goal
+    const bool near = result_.final_keypoint_error < cfg_.success_threshold;
+    if (!near && state_.qd.norm() < cfg_.stall_speed) want = false;
+  }
   if (stage_ == 2 && cfg_.takeover) {  // both ways: pure fabrics set up afresh whenever it takes back over
     if (want && !switch_on_) set_pure_fabrics();
     switch_on_ = want;

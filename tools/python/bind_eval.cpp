@@ -34,7 +34,7 @@ struct TrainedPolicy {
     info = trainer::load_policy_info(path + ".json");
     if (info.robot != model->name) throw Error("policy '" + path + "' was trained for " + info.robot + ", not " + model->name);
     trainer::FabricEnv<N> env(model, info.env);
-    policy = std::make_unique<ppo::Policy>(trainer::make_actor(info.network, info.mlp_hidden, info.env, env.obs_dim(), env.act_dim()), path);
+    policy = trainer::load_policy(info, path, env.obs_dim(), env.act_dim());
   }
   /// The environment the policy was trained in (dynamics: simulator in the loop; None: as trained).
   std::unique_ptr<trainer::FabricEnv<N>> make_env(const py::object& dynamics) const {
