@@ -416,7 +416,7 @@ TEST_CASE("Policy export: ppo::Policy reproduces the trainer's deterministic act
   std::remove(path.c_str());
 }
 
-TEST_CASE("Policy ensemble: the mean of its members' actions, without allocating; mismatched members refused", "[ppo][policy]") {
+TEST_CASE("Policy ensemble: acts with the mean of the member actions without allocating and refuses mismatched members", "[ppo][policy]") {
   auto a = small_trainer(1, 3), b = small_trainer(1, 4);
   a.update(), b.update();
   const std::string pa = temp_path("member_a.safetensors"), pb = temp_path("member_b.safetensors");

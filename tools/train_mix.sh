@@ -3,7 +3,7 @@
 # against pure fabrics (ideal tracking, both rows) per source; prints the markdown table and writes
 # it to OUT/results.md, and the per-problem outcomes of both rows to OUT/outcomes.md.
 #
-#   tools/train_mix.sh CONFIG OUT [--resume] [--steps N] [--eval-only] [--policy FILE.safetensors]
+#   tools/train_mix.sh CONFIG OUT [--resume] [--steps N] [--eval-only] [--policy FILE.safetensors] [--validation]
 #
 # --eval-only evaluates OUT/policy.safetensors without training; --policy evaluates another export
 # (e.g. the committed examples/trainer/results/panda_mix/policy.safetensors) and implies --eval-only.
@@ -14,6 +14,9 @@
 #     config's "dataset") and 33 held out (mbm_SCENE.test.json, every third problem);
 #   - procedural families (forest, shelves, flying): the training pool draws them from the config's
 #     seed (derive_seed(seed, 0x900D)); held out are `fabrics-scenes --seed 7`, 100 problems each.
+# --validation (with --eval-only or --policy) evaluates on a validation split instead, for choices
+# made before the held-out sets are looked at: the dataset's train problems (mbm_SCENE.train.json,
+# which the policy trained on) and the families drawn with `fabrics-scenes --seed 8`.
 # The in-training evaluations (the learning curve) use the same held-out files, at most
 # eval_limit problems of them; the final policy is the one reported (no selection by the curve).
 # Needs the release build (cmake --workflow --preset release).
@@ -21,18 +24,22 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 CONFIG=$1 OUT=$2
 shift 2
-resume=() eval_only=0 steps=() policy=
+resume=() eval_only=0 steps=() policy= validation=0
 while [[ $# -gt 0 ]]; do
   case $1 in
     --resume) resume=(--resume) ;;
     --eval-only) eval_only=1 ;;
     --steps) steps=(--steps "$2"); shift ;;
     --policy) policy=$2 eval_only=1; shift ;;
+    --validation) validation=1 ;;
     *) echo "train_mix.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
 done
 B=build/release
+if [[ $validation == 1 && $eval_only == 0 ]]; then echo "train_mix.sh: --validation needs --eval-only or --policy" >&2; exit 2; fi
+split=test family_seed=7 mbm_split=test
+if [[ $validation == 1 ]]; then split=val family_seed=8 mbm_split=train; fi
 policy=${policy:-$OUT/policy.safetensors}
 robot=$(sed -n 's/^ *"robot": *"\([a-z0-9]*\)".*/\1/p' "$CONFIG" | head -1)
 robot=${robot:-panda}
@@ -45,31 +52,37 @@ if [[ $robot == panda ]]; then
     for s in bookshelf_small bookshelf_tall bookshelf_thin box cage table_pick; do
       $B/tools/fabrics-mbm-import --scene-dir "$MBM/${s}_panda" --out "$SETS/mbm_$s.train.json" \
         --hold-out 3 "$SETS/mbm_$s.test.json" > /dev/null
-      tests+=("mbm_$s")
+      tests+=("mbm_$s.$mbm_split")
     done
   else
     echo "train_mix.sh: $MBM not found: the dataset source is skipped (and a config naming its files fails)" >&2
   fi
 fi
 for f in forest shelves flying; do
-  $B/tools/fabrics-scenes --family "$f" --count 100 --seed 7 --robot "$robot" --out "$SETS/$f.test.json" > /dev/null
-  tests+=("$f")
+  $B/tools/fabrics-scenes --family "$f" --count 100 --seed $family_seed --robot "$robot" --out "$SETS/$f.$split.json" > /dev/null
+  tests+=("$f.$split")
 done
 evals=()
-for t in "${tests[@]}"; do evals+=(--eval-problems "$SETS/$t.test.json"); done
+for t in "${tests[@]}"; do evals+=(--eval-problems "$SETS/$t.json"); done
 if [[ $eval_only == 0 ]]; then
   $B/examples/trainer --config "$CONFIG" --out "$OUT" "${evals[@]}" "${resume[@]}" "${steps[@]}"
 fi
+names=()
 for t in "${tests[@]}"; do
-  $B/tools/fabrics-eval --problems "$SETS/$t.test.json" --sim ideal --jobs 2 --quiet --json "$OUT/$t.fabrics.json" \
-    --records "$OUT/$t.fabrics.jsonl"
-  $B/tools/fabrics-eval --problems "$SETS/$t.test.json" --sim ideal --jobs 2 --quiet --json "$OUT/$t.policy.json" \
-    --records "$OUT/$t.policy.jsonl" --policy "$policy"
+  n=${t%.*}  # the source's name in OUT and in the tables
+  names+=("$n")
+  $B/tools/fabrics-eval --problems "$SETS/$t.json" --sim ideal --jobs 2 --quiet --json "$OUT/$n.fabrics.json" \
+    --records "$OUT/$n.fabrics.jsonl"
+  $B/tools/fabrics-eval --problems "$SETS/$t.json" --sim ideal --jobs 2 --quiet --json "$OUT/$n.policy.json" \
+    --records "$OUT/$n.policy.jsonl" --policy "$policy"
 done
-python3 - "$OUT" "${tests[@]}" <<'EOF' | tee "$OUT/results.md"
+label=held-out
+[[ $validation == 1 ]] && label=validation
+LABEL=$label python3 - "$OUT" "${names[@]}" <<'EOF' | tee "$OUT/results.md"
 import json, sys
 out, tests = sys.argv[1], sys.argv[2:]
-print("| held-out source | problems | fabrics: success / strict / collision | policy + fabrics: success / strict / collision | Δ success |")
+import os
+print(f"| {os.environ['LABEL']} source | problems | fabrics: success / strict / collision | policy + fabrics: success / strict / collision | Δ success |")
 print("|---|---|---|---|---|")
 pct = lambda x: f"{100 * x:.0f} %"
 rows = []
@@ -81,7 +94,7 @@ for t in tests:
           f"{100 * (p['success_keypoint'] - f['success_keypoint']):+.0f} |")
 def avg(group, key, which):
     return sum(r[which][key] for r in group) / len(group)
-groups = [("mean over held-out sets", rows)]
+groups = [(f"mean over {os.environ['LABEL']} sets", rows)]
 mbm = [r for r in rows if r[0].startswith("mbm_")]
 if mbm:
     # Sources as the issue counts them: the dataset (its scenes pooled) and each procedural family.
@@ -98,10 +111,11 @@ EOF
 # Per problem, the two rows' outcomes (OUT/outcomes.md): both succeed, the policy gains or loses a
 # problem, or neither succeeds; of the last, whether the policy changed the motion at all (its path
 # length differs from pure fabrics': it took over) or never took over.
-python3 - "$OUT" "${tests[@]}" <<'EOF' | tee "$OUT/outcomes.md"
+LABEL=$label python3 - "$OUT" "${names[@]}" <<'EOF' | tee "$OUT/outcomes.md"
 import json, sys
 out, tests = sys.argv[1], sys.argv[2:]
-print("| held-out source | both succeed | policy gains | policy loses | neither: policy took over / never did |")
+import os
+print(f"| {os.environ['LABEL']} source | both succeed | policy gains | policy loses | neither: policy took over / never did |")
 print("|---|---|---|---|---|")
 for t in tests:
     rec = lambda w: [json.loads(l) for l in open(f"{out}/{t}.{w}.jsonl")]
