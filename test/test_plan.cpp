@@ -153,6 +153,71 @@ TEST_CASE("planner: a path through a window in a wall, every state of it collisi
   CHECK_FALSE(in_contact(m, cc, w, r.path.back()));
 }
 
+TEST_CASE("planner: nearest_turn keeps the pose and brings each joint within half a turn of the reference", "[plan]") {
+  const RobotModel<6> ur = robots::ur5e();
+  KinematicsData<6> kin(ur), kin_turned(ur);
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  int moved = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    Vec<6> u, v;
+    for (int j = 0; j < 6; ++j) u[j] = u01(rng), v[j] = u01(rng);
+    const Vec<6> q = ur.configuration_at(u), ref = ur.configuration_at(v), t = nearest_turn(ur, q, ref);
+    forward_kinematics(ur, kin, q);
+    forward_kinematics(ur, kin_turned, t);
+    const Eigen::Isometry3d X = frame_pose(ur, kin, ur.tip_frame), Xt = frame_pose(ur, kin_turned, ur.tip_frame);
+    REQUIRE((X.matrix() - Xt.matrix()).cwiseAbs().maxCoeff() < 1e-9);  // the same hand pose
+    for (int j = 0; j < 6; ++j) {
+      REQUIRE(t[j] >= ur.q_min[j]);
+      REQUIRE(t[j] <= ur.q_max[j]);
+      const double k = (t[j] - q[j]) / (2 * M_PI);
+      REQUIRE(std::abs(k - std::round(k)) < 1e-12);  // whole turns
+      REQUIRE(std::abs(t[j] - ref[j]) <= std::abs(q[j] - ref[j]) + 1e-12);  // never farther
+      // within half a turn of ref wherever that equivalent lies within the ±2π limits
+      const double best = q[j] - 2 * M_PI * std::round((q[j] - ref[j]) / (2 * M_PI));
+      if (best >= ur.q_min[j] && best <= ur.q_max[j]) REQUIRE(std::abs(t[j] - ref[j]) <= M_PI + 1e-12);
+    }
+    moved += (t - q).norm() > 1.0;
+  }
+  CHECK(moved > 50);  // on the UR5e's ±2π joints most random pairs have a joint a turn nearer
+  // The Panda's ranges are under a turn: nothing moves.
+  const RobotModel<7> panda = robots::panda();
+  const Vec<7> q = panda.q_neutral, ref = panda.q_max;
+  CHECK(nearest_turn(panda, q, ref) == q);
+}
+
+TEST_CASE("planner: UR5e goal poses planned from random starts end within half a turn of them on every joint", "[plan]") {
+  const RobotModel<6> ur = robots::ur5e();
+  KinematicsData<6> kin(ur);
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> u01(0.2, 0.8);  // the middle of the ±2π ranges: every joint can turn either way
+  PlannerOptions opt;
+  opt.time = 0.5;
+  opt.seed = 5;
+  int planned = 0, turns_saved = 0;
+  for (int trial = 0; trial < 12; ++trial) {
+    Vec<6> u, v;
+    for (int j = 0; j < 6; ++j) u[j] = u01(rng), v[j] = u01(rng);
+    const Vec<6> start = ur.configuration_at(u), goal = ur.configuration_at(v);
+    KinematicsData<6> check(ur);
+    forward_kinematics(ur, check, start);
+    sphere_kinematics(ur, check);
+    if (self_spheres_overlap(ur, check)) continue;
+    forward_kinematics(ur, kin, goal);
+    const PlanResult<6> r = plan_joint_path<6>(ur, World(), start, {}, frame_pose(ur, kin, ur.tip_frame), ur.tip_frame, opt);
+    if (!r.success) continue;
+    ++planned;
+    for (int j = 0; j < 6; ++j) {  // within half a turn wherever that equivalent angle lies within the limits
+      const double q = r.path.back()[j], best = q - 2 * M_PI * std::round((q - start[j]) / (2 * M_PI));
+      if (best >= ur.q_min[j] && best <= ur.q_max[j]) CHECK(std::abs(q - start[j]) <= M_PI + 1e-9);
+    }
+    turns_saved += (goal - start).cwiseAbs().maxCoeff() > M_PI;  // the goal's own configuration is a turn away somewhere
+  }
+  INFO(planned << " planned, " << turns_saved << " with the goal configuration more than half a turn away");
+  CHECK(planned >= 8);
+  CHECK(turns_saved >= 4);
+}
+
 TEST_CASE("planner: a goal inside an obstacle, or a start in one, is a failure with a message, not a fault", "[plan]") {
   const RobotModel<7> m = robots::panda();
   World w = window_scene(m, kWindowMargin);

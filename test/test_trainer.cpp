@@ -820,7 +820,7 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   dc.plan_to_pose = true;
   const trainer::Demonstrations dp = trainer::demonstrate<7>(panda(), c, problems, dc, 2);
   CHECK(dp.settings == trainer::demo_settings(dc, c));
-  CHECK(dp.settings.find(";plan_to_pose=1") != std::string::npos);
+  CHECK(dp.settings.find(";plan_to_pose=2") != std::string::npos);
   CHECK(dp.kept >= 1);
   fabrics::KinematicsData<7> kin(*panda());
   for (std::size_t i = 0; i < dp.kinds.size(); ++i) {

@@ -440,7 +440,9 @@ std::string demo_settings(const DemoConfig& c, const EnvConfig& env) {
                 c.plan_direct ? 1 : 0);
   std::string s = b;
   if (c.plans != 1) s += ";plans=" + std::to_string(c.plans);  // one plan: the settings of files made before the field
-  if (c.plan_to_pose) s += ";plan_to_pose=1";                    // likewise
+  // likewise; 2: the goal's IK solutions turned by whole turns nearest the start (plan_joint_path
+  // since 2026-12-24), so a file of the first version's plans is refused
+  if (c.plan_to_pose) s += ";plan_to_pose=2";
   if (env.takeover) {  // the takeover expert (files made without it keep their settings)
     std::snprintf(b, sizeof b, ";takeover=1;stuck_speed=%g;stuck_time=%g", c.stuck_speed, c.stuck_time);
     s += b;

@@ -122,7 +122,7 @@ Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, cons
                        int threads);
 
 /// The settings a demonstrations file was made with, as its metadata records them ("problems=…;
-/// planning_time=…;lookahead=…;plan_direct=…", then ";plans=…", ";plan_to_pose=1" and the takeover expert's
+/// planning_time=…;lookahead=…;plan_direct=…", then ";plans=…", ";plan_to_pose=2" and the takeover expert's
 /// ";takeover=1;stuck_speed=…;stuck_time=…" where they apply): a cached file is used only for the same ones.
 std::string demo_settings(const DemoConfig& c, const EnvConfig& env);
 

@@ -75,7 +75,10 @@ PlanResult<N> plan_joint_path(const RobotModel<N>& model, const World& world, co
     std::uniform_real_distribution<double> u01(0.0, 1.0);
     Vec<N> seed = start;
     for (int attempt = 0; attempt < 20 * options.goal_samples && static_cast<int>(goals.size()) < options.goal_samples; ++attempt) {
-      const IkResult<N> r = solve_ik(model, frame, X_goal, seed, ik, [&](const Vec<N>& q) { return clearance_at(q) >= 0; });
+      IkResult<N> r = solve_ik(model, frame, X_goal, seed, ik, [&](const Vec<N>& q) { return clearance_at(q) >= 0; });
+      // The same pose nearest the start: a joint a whole turn away (UR arms' ±2π joints) only
+      // lengthens the path, and a randomly seeded IK solution lands anywhere in the range.
+      if (r.success) r.q = nearest_turn(model, r.q, start);
       if (r.success && std::none_of(goals.begin(), goals.end(), [&](const Vec<N>& g) { return (g - r.q).norm() < 0.1; }))
         goals.push_back(r.q);
       Vec<N> u;

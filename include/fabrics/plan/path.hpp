@@ -107,11 +107,30 @@ double path_length(const std::vector<Vec<N>>& path) {
   return l;
 }
 
+/// \p q with each rotating joint turned by whole turns (2π) to the equivalent angle nearest \p ref
+/// that its limits allow (a continuous joint: the planner's ±2π). The frames' poses are \p q's (up
+/// to rounding); the joint-space way from \p ref is shorter wherever a joint's range exceeds a
+/// turn (the UR arms' ±2π); a joint whose range is under a turn keeps an angle within it, and a
+/// prismatic joint is left as it is. plan_joint_path applies it to the goal pose's IK solutions.
+template <int N>
+Vec<N> nearest_turn(const RobotModel<N>& model, Vec<N> q, const Vec<N>& ref) {
+  constexpr double kTurn = 2 * M_PI;
+  for (int j = 0; j < N; ++j) {
+    if (model.joint_types[static_cast<std::size_t>(j)] == JointType::kPrismatic) continue;
+    const double lo = std::isfinite(model.q_min[j]) ? model.q_min[j] : -kTurn, hi = std::isfinite(model.q_max[j]) ? model.q_max[j] : kTurn;
+    // q + k·2π for the k nearest ref among those within the limits (|q + 2πk − ref| is convex in k)
+    const double k_lo = std::ceil((lo - q[j]) / kTurn), k_hi = std::floor((hi - q[j]) / kTurn);
+    if (k_lo <= k_hi) q[j] += kTurn * std::clamp(std::round((ref[j] - q[j]) / kTurn), k_lo, k_hi);
+  }
+  return q;
+}
+
 /// A plan of the arm from \p start to the goal in \p world (its obstacles where they are now):
 /// states valid when every counted sphere keeps options.clearance from the obstacles and no
 /// self-collision pair overlaps (the evaluator's checks), edges checked at options.max_sphere_travel,
 /// joint limits as bounds. The goal is \p q_goal when it has N values, else IK solutions of the
-/// pose \p X_goal of frame \p frame (a goal region). Defined in fabrics/plan/ompl_planner.hpp
+/// pose \p X_goal of frame \p frame (a goal region; each solution turned nearest \p start,
+/// nearest_turn). Defined in fabrics/plan/ompl_planner.hpp
 /// (OMPL); the project's tools link it compiled for N = 6 and 7 (the fabrics_planner library).
 /// \throws Error on bad options or a start of the wrong size; an invalid start or goal, or no path
 /// in time, is a result with success false and a message.
