@@ -372,9 +372,21 @@ TEST_CASE("trainer env: a stalled fabric hands the arm to the policy (stall_spee
     Eigen::VectorXf on = Eigen::VectorXf::Zero(A);
     on[A - 1] = 1.0f;
     std::vector<int> taken;
+    // The hand's keypoint error at the start of every policy step, from the arm's configuration
+    // (ideal tracking: the fabric's), for stall_progress's window.
+    fabrics::KinematicsData<7> kin(*panda());
+    auto error_at = [&](const fabrics::Vec<7>& q) {
+      fabrics::forward_kinematics(*panda(), kin, q);
+      return cfg.keypoints.error(fabrics::frame_pose(*panda(), kin, panda()->frame_index(p.goal.frame)), p.goal.X_BG);
+    };
+    const int window = std::max(1, static_cast<int>(std::lround(cfg.stall_window * cfg.policy_rate)));
+    std::vector<double> errors;
     for (int k = 0;; ++k) {
+      errors.push_back(error_at(env.fabric_state().q));
       const bool near = env.result().final_keypoint_error < cfg.success_threshold;
-      const bool stalled = cfg.stall_speed >= 0 && env.switch_on() && k > 0 && k < 30 && !near && env.fabric_state().qd.norm() < cfg.stall_speed;
+      const bool slow = env.fabric_state().qd.norm() < cfg.stall_speed;
+      const bool crawling = cfg.stall_progress >= 0 && k >= window && errors[k - window] - errors[k] < cfg.stall_progress;
+      const bool stalled = cfg.stall_speed >= 0 && env.switch_on() && k > 0 && k < 30 && !near && (slow || crawling);
       const ppo::StepResult r = env.step(on);
       CHECK(r.observation[D - 2] == (stalled ? 0.0f : 1.0f));  // the observation's switch: who drove this step
       CHECK(env.switch_on() == !stalled);
@@ -402,10 +414,34 @@ TEST_CASE("trainer env: a stalled fabric hands the arm to the policy (stall_spee
     CHECK(taken.size() >= 2);  // measured: it stalls again after each hand-back
     CHECK(with.path_length != without.path_length);  // the policy's steps moved the arm elsewhere
   }
+  SECTION("stall_progress: a hand whose error stops falling is taken over though the arm still moves") {
+    // The speed test alone never fires here (‖q̇‖ < 0 is false): what hands the arm over is the
+    // hand's error, which the wall stops from falling by 2 cm over 2 s.
+    c.stall_speed = 0.0, c.stall_progress = 0.02, c.stall_window = 2.0;
+    const fabrics::Problem wall = fabrics::family_problem(*panda(), "wall", "panda_hand", 11, 0, "w0");
+    const std::vector<int> taken = run(c, wall, with);
+    INFO("takeovers at policy steps " << Catch::Detail::stringify(taken));
+    CHECK_FALSE(taken.empty());
+    CHECK(taken.front() >= 4);  // not before a whole window has passed
+    run(plain, wall, without);
+    CHECK(with.path_length != without.path_length);  // the policy's steps moved the arm elsewhere
+    // Converging in free space the error falls fast: the rule leaves it pure fabrics to the bit.
+    const fabrics::Problem p = free_problem(panda()->q_neutral, panda()->q_neutral + fabrics::Vec<7>::Constant(0.3));
+    CHECK(run(c, p, with).empty());
+    run(plain, p, without);
+    CHECK(with.success_strict);
+    CHECK(with.path_length == without.path_length);
+  }
   c.takeover = false;
   CHECK_THROWS_WITH(FabricEnv<7>(panda(), c), Catch::Contains("stall_speed") && Catch::Contains("takeover"));
   c.takeover = true, c.stall_speed = std::nan("");
   CHECK_THROWS_WITH(FabricEnv<7>(panda(), c), Catch::Contains("stall_speed"));
+  c.stall_speed = -1.0, c.stall_progress = 0.02;
+  CHECK_THROWS_WITH(FabricEnv<7>(panda(), c), Catch::Contains("stall_progress") && Catch::Contains("stall_speed"));
+  c.stall_speed = 0.1, c.stall_window = 0.0;
+  CHECK_THROWS_WITH(FabricEnv<7>(panda(), c), Catch::Contains("stall_window"));
+  c.stall_window = 2.0, c.stall_progress = std::nan("");
+  CHECK_THROWS_WITH(FabricEnv<7>(panda(), c), Catch::Contains("stall_progress"));
 }
 
 TEST_CASE("trainer: reset_switch_output makes the switch a constant above the threshold, the policy is pure fabrics", "[trainer]") {
@@ -537,6 +573,9 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   fails("{\"demonstrations\": {\"stuck_time\": 0}}", "demonstrations.stuck_time");
   fails("{\"demonstrations\": {\"stuck_speed\": -1}}", "demonstrations.stuck_speed");
   fails("{\"env\": {\"stall_speed\": 0.1}}", "env.stall_speed");  // needs takeover
+  fails("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true, \"stall_progress\": 0.02}}", "env.stall_progress");  // needs stall_speed
+  fails("{\"demonstrations\": {\"problems\": 5, \"fallback_plans\": true}}", "demonstrations.fallback_plans");  // needs takeover
+  fails("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true, \"stall_speed\": 0.1, \"stall_window\": -1}}", "env.stall_window");
   CHECK(trainer::config_from_json("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true, \"stall_speed\": 0.1}}", "cfg.json").env.stall_speed == 0.1);
   CHECK(d.env.stall_speed < 0);  // off by default
   fails("{\"env\": {\"switch_to_pure_fabrics\": true, \"takeover\": true}, \"demonstrations\": {\"problems\": 5, \"plan_direct\": true}}",
@@ -550,6 +589,7 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   e.exploration_map = false;
   e.switch_to_pure_fabrics = e.takeover = true;
   e.stall_speed = 0.15;
+  e.stall_progress = 0.03, e.stall_window = 5.0;
   EnvConfig back;
   trainer::env_from_json(trainer::env_to_json(e), back);
   CHECK(trainer::env_to_json(back) == trainer::env_to_json(e));
@@ -608,7 +648,7 @@ TEST_CASE("trainer: a short training run checkpoints, resumes and exports a poli
   const std::string ckpt = (dir / "ckpt.safetensors").string(), pol = (dir / "policy.safetensors").string();
   algo.save_checkpoint(ckpt);
   algo.export_policy(pol);
-  trainer::save_policy_info(pol + ".json", {"panda", trainer::NetworkKind::kMlp, {32}, c});
+  trainer::save_policy_info(pol + ".json", {"panda", trainer::NetworkKind::kMlp, {32}, c, {}});
   // The checkpoint loads into a fresh trainer with the same parameters.
   auto again_ptr = make(99);
   auto& again = *again_ptr;
@@ -743,17 +783,20 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   c.switch_to_pure_fabrics = c.takeover = true;
   c.episode_time = 14.0;
   c.stall_speed = 0.6;  // a stall rule these walls trigger (see the stall_speed test): the expert's roll-outs leave it off (checked below)
+  c.stall_progress = 0.02, c.stall_window = 2.0;  // and its crawl test, off in the expert's roll-outs too
   trainer::DemoConfig dc;
   dc.problems = static_cast<int>(problems.size());
   dc.planning_time = 0.5;
   dc.stuck_time = 3.0;  // the walls hold pure fabrics well before that
   const trainer::Demonstrations d = trainer::demonstrate<7>(panda(), c, problems, dc, 2);
+  const Eigen::Index A = d.actions.rows();
+  // The labels of a takeover expert's demonstrations \p d, as documented.
+  auto check_labels = [&](const trainer::Demonstrations& d) {
   INFO("direct " << d.direct << ", planned " << d.planned << ", plans not found " << d.plan_failures << ", kept " << d.kept);
   CHECK(d.direct >= 1);  // the free-space problem at least
   CHECK(d.planned >= 2);
   CHECK(d.kept >= 1);    // measured: every planned wall
   CHECK(d.settings.find("takeover=1") != std::string::npos);
-  const Eigen::Index A = d.actions.rows();
   int waits = 0, stalled = 0, takeovers = 0;
   for (Eigen::Index k = 0; k < d.weights.cols(); ++k) {
     const bool full = d.weights.col(k).head(A - 1).sum() > 0;
@@ -772,6 +815,21 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   CHECK(takeovers == d.kept);  // one takeover per kept planned rollout, each after the fabric drove
   CHECK(waits >= d.direct + 2 * d.kept);  // a direct problem's states, and a kept one's wait and hand-back
   CHECK(stalled >= d.kept);  // pure fabrics' states from the stall on (the wall holds it to the episode's end)
+  };
+  check_labels(d);
+  {  // fallback_plans: a failed rollout's plan is followed by the next; one trail per kept problem, labelled alike
+    trainer::DemoConfig fc = dc;
+    fc.plans = 3, fc.fallback_plans = true;
+    const trainer::Demonstrations f = trainer::demonstrate<7>(panda(), c, problems, fc, 2);
+    CHECK(f.settings.find(";fallback_plans=1") != std::string::npos);
+    CHECK(trainer::demo_settings(fc, c) != trainer::demo_settings(dc, c));  // a cached file of the other kind is refused
+    check_labels(f);
+    CHECK(f.kept + f.plan_failures <= f.planned);
+    for (std::size_t i = 0; i < f.kinds.size(); ++i) CHECK((f.kinds[i] == 2) == !f.paths[i].empty());  // each kept problem stores the plan it followed
+    EnvConfig plain = c;
+    plain.takeover = false, plain.stall_speed = plain.stall_progress = -1.0;
+    CHECK_THROWS_WITH(trainer::demonstrate<7>(panda(), plain, problems, fc, 2), Catch::Contains("fallback_plans"));
+  }
 
   // DAgger for this expert (relabel): a policy that keeps the fabric never leaves its route, whose
   // states are labelled already, so there is nothing to relabel; one that takes over at once is
@@ -796,7 +854,7 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   // The roll-outs run as deployed: with the stall rule on, a policy that keeps the fabric is handed
   // the arm where the walls stall it, and those states are relabelled.
   CHECK(trainer::relabel<7>(panda(), c, problems, d, dc, export_constant_switch(1.5), actor, 2).obs.cols() > 0);
-  c.stall_speed = -1.0;
+  c.stall_speed = c.stall_progress = -1.0;
   const trainer::Demonstrations kept_on = trainer::relabel<7>(panda(), c, problems, d, dc, export_constant_switch(1.5), actor, 2);
   CHECK(kept_on.obs.cols() == 0);
   const trainer::Demonstrations taken = trainer::relabel<7>(panda(), c, problems, d, dc, export_constant_switch(-1.5), actor, 2);

@@ -4,6 +4,7 @@
 # it to OUT/results.md, and the per-problem outcomes of both rows to OUT/outcomes.md.
 #
 #   tools/train_mix.sh CONFIG OUT [--resume] [--steps N] [--eval-only] [--policy FILE.safetensors] [--validation]
+#                     [--family-seed K]
 #
 # --eval-only evaluates OUT/policy.safetensors without training; --policy evaluates another export
 # (e.g. the committed examples/trainer/results/panda_mix/policy.safetensors) and implies --eval-only.
@@ -17,6 +18,8 @@
 # --validation (with --eval-only or --policy) evaluates on a validation split instead, for choices
 # made before the held-out sets are looked at: the dataset's train problems (mbm_SCENE.train.json,
 # which the policy trained on) and the families drawn with `fabrics-scenes --seed 8`.
+# --family-seed K (with --eval-only or --policy) draws the held-out families with seed K instead of
+# 7 (a further held-out set, e.g. one never looked at while choosing); the dataset keeps its split.
 # The in-training evaluations (the learning curve) use the same held-out files, at most
 # eval_limit problems of them; the final policy is the one reported (no selection by the curve).
 # Needs the release build (cmake --workflow --preset release).
@@ -24,7 +27,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 CONFIG=$1 OUT=$2
 shift 2
-resume=() eval_only=0 steps=() policy= validation=0
+resume=() eval_only=0 steps=() policy= validation=0 family_seed_opt=
 while [[ $# -gt 0 ]]; do
   case $1 in
     --resume) resume=(--resume) ;;
@@ -32,6 +35,7 @@ while [[ $# -gt 0 ]]; do
     --steps) steps=(--steps "$2"); shift ;;
     --policy) policy=$2 eval_only=1; shift ;;
     --validation) validation=1 ;;
+    --family-seed) family_seed_opt=$2; shift ;;
     *) echo "train_mix.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -40,6 +44,11 @@ B=build/release
 if [[ $validation == 1 && $eval_only == 0 ]]; then echo "train_mix.sh: --validation needs --eval-only or --policy" >&2; exit 2; fi
 split=test family_seed=7 mbm_split=test
 if [[ $validation == 1 ]]; then split=val family_seed=8 mbm_split=train; fi
+if [[ -n $family_seed_opt ]]; then
+  if [[ $eval_only == 0 || $validation == 1 ]]; then echo "train_mix.sh: --family-seed needs --eval-only or --policy, and no --validation" >&2; exit 2; fi
+  [[ $family_seed_opt =~ ^[0-9]+$ ]] || { echo "train_mix.sh: --family-seed needs a whole number" >&2; exit 2; }
+  split=test$family_seed_opt family_seed=$family_seed_opt
+fi
 policy=${policy:-$OUT/policy.safetensors}
 robot=$(sed -n 's/^ *"robot": *"\([a-z0-9]*\)".*/\1/p' "$CONFIG" | head -1)
 robot=${robot:-panda}
@@ -78,6 +87,7 @@ for t in "${tests[@]}"; do
 done
 label=held-out
 [[ $validation == 1 ]] && label=validation
+[[ -n $family_seed_opt ]] && label="held-out (families of seed $family_seed_opt)"
 LABEL=$label python3 - "$OUT" "${names[@]}" <<'EOF' | tee "$OUT/results.md"
 import json, sys
 out, tests = sys.argv[1], sys.argv[2:]

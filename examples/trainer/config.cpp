@@ -56,7 +56,7 @@ nlohmann::json grid_to_json(const Grid& g) {
 /// Reads an EnvConfig from \p j over the defaults of \p cfg. \throws Error naming an unknown or mistyped field.
 void env_from_json(const nlohmann::json& j, EnvConfig& c) {
     check_keys(j, "env", {"policy_rate", "control_rate", "episode_time", "dynamics", "translation_scale", "rotation_scale",
-                                "joint_action", "joint_posture_gain", "switch_threshold", "switch_deadline", "switch_to_pure_fabrics", "takeover", "stall_speed", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
+                                "joint_action", "joint_posture_gain", "switch_threshold", "switch_deadline", "switch_to_pure_fabrics", "takeover", "stall_speed", "stall_progress", "stall_window", "bps", "bps_cap", "exploration_map", "explore", "success_threshold",
                                 "success_reward", "dense_reward", "dense_weight", "intrinsic_reward", "intrinsic_weight",
                                 "intrinsic_offset", "intrinsic_decay", "collision_penalty"});
   get(j, "policy_rate", c.policy_rate, "env");
@@ -72,6 +72,8 @@ void env_from_json(const nlohmann::json& j, EnvConfig& c) {
   get(j, "switch_to_pure_fabrics", c.switch_to_pure_fabrics, "env");
   get(j, "takeover", c.takeover, "env");
   get(j, "stall_speed", c.stall_speed, "env");
+  get(j, "stall_progress", c.stall_progress, "env");
+  get(j, "stall_window", c.stall_window, "env");
   if (j.contains("bps")) grid_from_json(j["bps"], c.bps, "env.bps");
   get(j, "bps_cap", c.bps_cap, "env");
   get(j, "exploration_map", c.exploration_map, "env");
@@ -96,6 +98,7 @@ nlohmann::json env_to_json(const EnvConfig& c) {
           {"switch_threshold", c.switch_threshold},
           {"switch_deadline", c.switch_deadline},       {"switch_to_pure_fabrics", c.switch_to_pure_fabrics},
           {"takeover", c.takeover},           {"stall_speed", c.stall_speed},
+          {"stall_progress", c.stall_progress}, {"stall_window", c.stall_window},
           {"bps", grid_to_json(c.bps)},
           {"bps_cap", c.bps_cap},               {"exploration_map", c.exploration_map},
           {"explore", grid_to_json(c.explore)}, {"success_threshold", c.success_threshold},
@@ -168,7 +171,7 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
     get(j, "switch_bias", c.switch_bias, "");
     if (j.contains("demonstrations")) {
       const auto& d = j["demonstrations"];
-      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "plan_to_pose", "stuck_speed", "stuck_time", "seed", "file", "extends", "epochs",
+      check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "plan_to_pose", "fallback_plans", "stuck_speed", "stuck_time", "seed", "file", "extends", "epochs",
                                        "minibatch_size", "lr", "log_std", "validation_fraction", "weight_decay", "critic_warmup_updates", "dagger_rounds"});
       get(d, "problems", c.demos.problems, "demonstrations");
       get(d, "planning_time", c.demos.planning_time, "demonstrations");
@@ -176,6 +179,7 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
       get(d, "plan_direct", c.demos.plan_direct, "demonstrations");
       get(d, "plans", c.demos.plans, "demonstrations");
       get(d, "plan_to_pose", c.demos.plan_to_pose, "demonstrations");
+      get(d, "fallback_plans", c.demos.fallback_plans, "demonstrations");
       get(d, "stuck_speed", c.demos.stuck_speed, "demonstrations");
       get(d, "stuck_time", c.demos.stuck_time, "demonstrations");
       get(d, "seed", c.demos.seed, "demonstrations");
@@ -208,9 +212,13 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
   if (c.demos.plans < 1) fail("field 'demonstrations.plans' must be at least 1");
   if (!(c.demos.stuck_speed >= 0 && std::isfinite(c.demos.stuck_speed))) fail("field 'demonstrations.stuck_speed' must be >= 0");
   if (!(c.demos.stuck_time > 0)) fail("field 'demonstrations.stuck_time' must be positive");
+  if (c.demos.fallback_plans && !c.env.takeover) fail("field 'demonstrations.fallback_plans' needs env.takeover true (the takeover expert's)");
   if (c.env.takeover && !c.env.switch_to_pure_fabrics) fail("field 'env.takeover' needs env.switch_to_pure_fabrics true");
   if (!std::isfinite(c.env.stall_speed)) fail("field 'env.stall_speed' must be finite (negative: off)");
   if (c.env.stall_speed >= 0 && !c.env.takeover) fail("field 'env.stall_speed' needs env.takeover true");
+  if (!std::isfinite(c.env.stall_progress)) fail("field 'env.stall_progress' must be finite (negative: off)");
+  if (c.env.stall_progress >= 0 && c.env.stall_speed < 0) fail("field 'env.stall_progress' needs env.stall_speed on");
+  if (!(c.env.stall_window > 0 && std::isfinite(c.env.stall_window))) fail("field 'env.stall_window' must be positive (s)");
   if (c.env.takeover && c.demos.problems > 0 && c.demos.plan_direct) fail("field 'env.takeover': its expert has no demonstrations.plan_direct");
   if (c.demos.problems > 0 && !c.env.joint_action) fail("field 'demonstrations' needs env.joint_action true (the expert sets the joint target)");
   try {

@@ -77,7 +77,7 @@ struct TrainerConfig {
   /// from planner demonstrations of the training pool (demonstrations.hpp; ppo::PPO::clone with
   /// `clone`), written as policy_clone.safetensors and evaluated; PPO then fine-tunes it in
   /// curriculum stage 2 (the demonstrations replace stage 1's exploration). JSON keys: problems,
-  /// planning_time, lookahead, plan_direct, plans, plan_to_pose, stuck_speed, stuck_time, dagger_rounds, seed
+  /// planning_time, lookahead, plan_direct, plans, plan_to_pose, fallback_plans, stuck_speed, stuck_time, dagger_rounds, seed
   /// (DemoConfig), file (demo_file), extends (demo_extends), epochs, minibatch_size, lr, log_std, validation_fraction,
   /// weight_decay (`clone`) and critic_warmup_updates.
   DemoConfig demos{};

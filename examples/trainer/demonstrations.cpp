@@ -131,11 +131,12 @@ void finish_with_fabric(FabricEnv<N>& env) {
   }
 }
 
-// The best of config.plans RRT-Connect plans (the shortest in joint space) from \p from to the
-// problem's goal, in the evaluator's collision model of \p problem's world.
+// Every plan found of config.plans RRT-Connect tries from \p from to the problem's goal, in the
+// evaluator's collision model of \p problem's world, shortest (joint-space length) first; plans of
+// equal length keep the order found. DemoConfig::fallback_plans follows them in this order.
 template <int N>
-fabrics::PlanResult<N> best_plan(const fabrics::RobotModel<N>& model, const fabrics::Problem& problem, const fabrics::Vec<N>& from, int frame,
-                                 const DemoConfig& config) {
+std::vector<fabrics::PlanResult<N>> plans_by_length(const fabrics::RobotModel<N>& model, const fabrics::Problem& problem, const fabrics::Vec<N>& from,
+                                                    int frame, const DemoConfig& config) {
   fabrics::EvalOptions eo;
   const fabrics::World world = fabrics::rollout_world(model, problem, eo);
   fabrics::PlannerOptions popt;
@@ -143,12 +144,21 @@ fabrics::PlanResult<N> best_plan(const fabrics::RobotModel<N>& model, const fabr
   popt.time = config.planning_time;
   popt.seed = config.seed;
   popt.plan_to_pose = config.plan_to_pose;
-  fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, from, problem.goal.configuration, problem.goal.X_BG, frame, popt);
-  for (int k = 1; k < config.plans; ++k) {  // DemoConfig::plans: the shortest of several
-    fabrics::PlanResult<N> other = fabrics::plan_joint_path<N>(model, world, from, problem.goal.configuration, problem.goal.X_BG, frame, popt);
-    if (other.success && (!plan.success || other.length < plan.length)) plan = std::move(other);
+  std::vector<fabrics::PlanResult<N>> found;
+  for (int k = 0; k < config.plans; ++k) {
+    fabrics::PlanResult<N> plan = fabrics::plan_joint_path<N>(model, world, from, problem.goal.configuration, problem.goal.X_BG, frame, popt);
+    if (plan.success) found.push_back(std::move(plan));
   }
-  return plan;
+  std::stable_sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.length < b.length; });
+  return found;
+}
+
+// The best of config.plans plans (DemoConfig::plans: the shortest); success false where none was found.
+template <int N>
+fabrics::PlanResult<N> best_plan(const fabrics::RobotModel<N>& model, const fabrics::Problem& problem, const fabrics::Vec<N>& from, int frame,
+                                 const DemoConfig& config) {
+  std::vector<fabrics::PlanResult<N>> found = plans_by_length(model, problem, from, frame, config);
+  return found.empty() ? fabrics::PlanResult<N>{} : std::move(found.front());
 }
 
 // Follows \p plan from the env's current state (observation \p obs) with the carrot action until the
@@ -221,24 +231,35 @@ Episode demonstrate_takeover(const fabrics::RobotModel<N>& model, FabricEnv<N>& 
   Episode trail;
   // Pure fabrics' own states from the stall on are "take over" labels (the switch alone): where the
   // fabric fails, every state it stalls in says so, as every state of a route it finishes says
-  // "keep" (above), so a state both kinds pass through is labelled by how often each happens.
-  for (std::size_t k = static_cast<std::size_t>(stall) + 1; k < seen.size(); ++k) trail.obs.push_back(seen[k]), trail.act.push_back(off), trail.w.push_back(only_switch);
-  // The states before the stall are "keep" labels; the replay (deterministic) brings the env back to the stall.
-  obs = env.reset_to(problem);
-  for (int k = 0; k < stall; ++k) {
-    trail.obs.push_back(seen[static_cast<std::size_t>(k)]), trail.act.push_back(on), trail.w.push_back(only_switch);
-    obs = env.step(on).observation;
-  }
+  // "keep" (above), so a state both kinds pass through is labelled by how often each happens. The
+  // states before the stall are "keep" labels; the replay (deterministic) brings the env back to
+  // the stall, once per plan followed.
+  auto replay_to_stall = [&] {
+    trail = {};
+    for (std::size_t k = static_cast<std::size_t>(stall) + 1; k < seen.size(); ++k) trail.obs.push_back(seen[k]), trail.act.push_back(off), trail.w.push_back(only_switch);
+    obs = env.reset_to(problem);
+    for (int k = 0; k < stall; ++k) {
+      trail.obs.push_back(seen[static_cast<std::size_t>(k)]), trail.act.push_back(on), trail.w.push_back(only_switch);
+      obs = env.step(on).observation;
+    }
+  };
+  replay_to_stall();
   const int frame = model.frame_index(problem.goal.frame);
-  const fabrics::PlanResult<N> plan = best_plan(model, problem, env.fabric_state().q, frame, config);
-  if (!plan.success) {
+  std::vector<fabrics::PlanResult<N>> plans;
+  if (config.fallback_plans) plans = plans_by_length(model, problem, env.fabric_state().q, frame, config);
+  else if (fabrics::PlanResult<N> best = best_plan(model, problem, env.fabric_state().q, frame, config); best.success) plans.push_back(std::move(best));
+  if (plans.empty()) {
     ep.plan_failed = true;
     return ep;
   }
-  if (!follow_plan(model, env, plan, frame, config, obs, false, trail)) return ep;
-  ep.kept = true;
-  take_samples(ep, trail);
-  keep_path(ep, plan);
+  for (std::size_t i = 0; i < plans.size(); ++i) {  // the shortest first; with fallback_plans the next where a rollout fails
+    if (i > 0) replay_to_stall();
+    if (!follow_plan(model, env, plans[i], frame, config, obs, false, trail)) continue;
+    ep.kept = true;
+    take_samples(ep, trail);
+    keep_path(ep, plans[i]);
+    return ep;
+  }
   return ep;
 }
 
@@ -288,6 +309,7 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
   if (env_config.takeover && !(config.stuck_speed >= 0 && config.stuck_time > 0))
     throw Error("demonstrations: stuck_speed must be >= 0 and stuck_time positive");
   if (env_config.takeover && config.plan_direct) throw Error("demonstrations: env.takeover's expert has no plan_direct");
+  if (!env_config.takeover && config.fallback_plans) throw Error("demonstrations: fallback_plans is the env.takeover expert's");
   const auto t0 = std::chrono::steady_clock::now();
   const int n = std::min<int>(config.problems, static_cast<int>(pool.size()));
   std::vector<Episode> eps(static_cast<std::size_t>(n));
@@ -295,6 +317,7 @@ Demonstrations demonstrate(std::shared_ptr<const fabrics::RobotModel<N>> model, 
   // "keep the fabric" roll-out to the (zero) hand actions at the stall it is looking for.
   EnvConfig expert_env = env_config;
   expert_env.stall_speed = -1.0;
+  expert_env.stall_progress = -1.0;
   struct Job {
     std::shared_ptr<const fabrics::RobotModel<N>> model;
     const EnvConfig& cfg;
@@ -443,6 +466,7 @@ std::string demo_settings(const DemoConfig& c, const EnvConfig& env) {
   // likewise; 2: the goal's IK solutions turned by whole turns nearest the start (plan_joint_path
   // since 2026-12-24), so a file of the first version's plans is refused
   if (c.plan_to_pose) s += ";plan_to_pose=2";
+  if (c.fallback_plans) s += ";fallback_plans=1";
   if (env.takeover) {  // the takeover expert (files made without it keep their settings)
     std::snprintf(b, sizeof b, ";takeover=1;stuck_speed=%g;stuck_time=%g", c.stuck_speed, c.stuck_time);
     s += b;

@@ -54,6 +54,11 @@ struct DemoConfig {
   /// (fabrics::PlannerOptions::plan_to_pose): the plan ends at any collision-free IK solution of
   /// the hand's goal pose, which the fabric's goal approach then finishes.
   bool plan_to_pose = false;
+  /// With EnvConfig::takeover: every plan of the `plans` tries is kept, and where the shortest's
+  /// rollout fails (a contact, or the goal not reached in the episode), the next shortest is followed
+  /// from the same stalled state, and so on; false: the shortest alone. More of the problems pure
+  /// fabrics fails are demonstrated, at the cost of the extra rollouts.
+  bool fallback_plans = false;
   /// With EnvConfig::takeover, the expert lets pure fabrics drive and takes over where it stalls:
   /// at the first policy step after the start at which the hand is not yet within the keypoint
   /// threshold and the fabric's joint speed ‖q̇‖ is below this (rad/s), or the episode has run
@@ -122,7 +127,7 @@ Demonstrations relabel(std::shared_ptr<const fabrics::RobotModel<N>> model, cons
                        int threads);
 
 /// The settings a demonstrations file was made with, as its metadata records them ("problems=…;
-/// planning_time=…;lookahead=…;plan_direct=…", then ";plans=…", ";plan_to_pose=2" and the takeover expert's
+/// planning_time=…;lookahead=…;plan_direct=…", then ";plans=…", ";plan_to_pose=2", ";fallback_plans=1" and the takeover expert's
 /// ";takeover=1;stuck_speed=…;stuck_time=…" where they apply): a cached file is used only for the same ones.
 std::string demo_settings(const DemoConfig& c, const EnvConfig& env);
 

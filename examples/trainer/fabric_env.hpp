@@ -165,6 +165,14 @@ struct EnvConfig {
   /// speed test, only what it cannot see (a fabric crawling toward a late success, or one that
   /// stalls for good). Negative: off.
   double stall_speed = -1.0;
+  /// Takeover at a crawl (with stall_speed on; a value ≥ 0 turns it on): the fabric also counts as
+  /// stalled where the hand's keypoint error (m, KeypointBox::error) has fallen by less than
+  /// stall_progress over the last stall_window seconds of policy steps. It catches a fabric that is
+  /// jostled about a local minimum (moving obstacles) above stall_speed; it also hands over one
+  /// crawling toward a late success, so it is a choice per robot and scene mix, made on a
+  /// validation split. Negative: off.
+  double stall_progress = -1.0;
+  double stall_window = 3.0;  ///< The window of stall_progress (s; a whole number of policy steps, at least one).
   // --- observations (Table 3.2) ---
   Grid bps{};                       ///< Static BPS grid (16³, thesis).
   double bps_cap = 1.0;             ///< Longest BPS vector / dynamic-BPS distance passed in (m).
@@ -327,6 +335,8 @@ class FabricEnv {
   bool moving_ = false, switch_on_ = false, ever_success_ = false, in_episode_ = false, first_tick_ = true;
   ExplorationMap map_;
   std::vector<int> visited_now_;
+  std::vector<double> errors_;  // the hand's keypoint error at the start of every policy step (stall_progress)
+  int window_steps_ = 1;        // stall_window in policy steps
   Obs obs_;
   EpisodeStats stats_;
   fabrics::ProblemResult result_;

@@ -27,11 +27,16 @@ FabricEnv<N>::FabricEnv(std::shared_ptr<const fabrics::RobotModel<N>> model, Env
   if (cfg_.takeover && !cfg_.switch_to_pure_fabrics) throw Error("EnvConfig: takeover needs switch_to_pure_fabrics true");
   if (!std::isfinite(cfg_.stall_speed)) throw Error("EnvConfig: stall_speed must be finite (negative: off)");
   if (cfg_.stall_speed >= 0 && !cfg_.takeover) throw Error("EnvConfig: stall_speed (takeover at a stall) needs takeover true");
+  if (!std::isfinite(cfg_.stall_progress)) throw Error("EnvConfig: stall_progress must be finite (negative: off)");
+  if (cfg_.stall_progress >= 0 && cfg_.stall_speed < 0) throw Error("EnvConfig: stall_progress (takeover at a crawl) needs stall_speed on");
+  if (!(cfg_.stall_window > 0 && std::isfinite(cfg_.stall_window))) throw Error("EnvConfig: stall_window must be positive (s)");
   metrics_.keypoints = cfg_.keypoints;
   metrics_.keypoint_threshold = cfg_.success_threshold;
   ticks_per_action_ = static_cast<int>(std::lround(cfg_.control_rate / cfg_.policy_rate));
   max_actions_ = static_cast<int>(std::ceil(cfg_.episode_time * cfg_.policy_rate - 1e-9));
   spheres_ = static_cast<int>(model_->spheres.size());
+  window_steps_ = std::max(1, static_cast<int>(std::lround(cfg_.stall_window * cfg_.policy_rate)));
+  errors_.assign(static_cast<std::size_t>(max_actions_) + 1, 0.0);
   visited_now_.reserve(ticks_per_action_);
   obs_.setZero(obs_dim());
 }
@@ -80,7 +85,11 @@ typename FabricEnv<N>::Obs FabricEnv<N>::reset_to(const fabrics::Problem& proble
   first_tick_ = true;
   fabrics::forward_kinematics(*model_, kin_, q_robot_);
   fabrics::sphere_kinematics(*model_, kin_);
-  p_prev_ = fabrics::frame_pose(*model_, kin_, frame_).translation();
+  {
+    const Eigen::Isometry3d X0 = fabrics::frame_pose(*model_, kin_, frame_);
+    p_prev_ = X0.translation();
+    errors_[0] = cfg_.keypoints.error(X0, goal_);
+  }
   ticks_ = 0;
   if (rec_) {
     *rec_ = fabrics::Recording();
@@ -114,6 +123,7 @@ ppo::StepResult FabricEnv<N>::step(const Eigen::VectorXf& action) {
   const double intrinsic = map_.visit(visited_now_, goal_.translation());
   const bool task = stage_ == 2;
   const double d = cfg_.keypoints.error(fabrics::frame_pose(*model_, current_kin(), frame_), goal_);
+  errors_[static_cast<std::size_t>(std::min(actions_, max_actions_))] = d;
   const bool success = !hit && d < cfg_.success_threshold;
   ever_success_ |= success;
   if (cfg_.intrinsic_reward) reward += cfg_.intrinsic_weight * intrinsic;
@@ -154,7 +164,9 @@ void FabricEnv<N>::apply_action(const Eigen::VectorXd& a) {
   if (stage_ == 2 && cfg_.takeover && cfg_.stall_speed >= 0 && switch_on_ && actions_ > 0 && !deadline) {
     // EnvConfig::stall_speed: pure fabrics drives and has stalled short of the goal
     const bool near = result_.final_keypoint_error < cfg_.success_threshold;
-    if (!near && state_.qd.norm() < cfg_.stall_speed) want = false;
+    const bool crawling = cfg_.stall_progress >= 0 && actions_ >= window_steps_ &&
+                          errors_[static_cast<std::size_t>(actions_ - window_steps_)] - errors_[static_cast<std::size_t>(actions_)] < cfg_.stall_progress;
+    if (!near && (state_.qd.norm() < cfg_.stall_speed || crawling)) want = false;
   }
   if (stage_ == 2 && cfg_.takeover) {  // both ways: pure fabrics set up afresh whenever it takes back over
     if (want && !switch_on_) set_pure_fabrics();
