@@ -116,7 +116,7 @@ if mbm:
 for name, g in groups:
     print(f"| **{name}** | | {pct(avg(g, 'success_keypoint', 1))} / {pct(avg(g, 'success_strict', 1))} / {pct(avg(g, 'collision', 1))} | "
           f"{pct(avg(g, 'success_keypoint', 2))} / {pct(avg(g, 'success_strict', 2))} / {pct(avg(g, 'collision', 2))} | "
-          f"{100 * (avg(g, 'success_keypoint', 2) - avg(g, 'success_keypoint', 1)):+.0f} |")
+          f"{100 * (avg(g, 'success_keypoint', 2) - avg(g, 'success_keypoint', 1)):+.1f} |")
 EOF
 # Per problem, the two rows' outcomes (OUT/outcomes.md): both succeed, the policy gains or loses a
 # problem, or neither succeeds; of the last, whether the policy changed the motion at all (its path
