@@ -817,7 +817,8 @@ TEST_CASE("trainer: the takeover expert lets pure fabrics drive, then plans from
   CHECK(stalled >= d.kept);  // pure fabrics' states from the stall on (the wall holds it to the episode's end)
   };
   check_labels(d);
-  {  // fallback_plans: a failed rollout's plan is followed by the next; one trail per kept problem, labelled alike
+  {  // fallback_plans: the expert's labels and records keep their invariants (the walls may all be kept on
+     // their first plan, so the fallback itself is not forced here), and its settings differ
     trainer::DemoConfig fc = dc;
     fc.plans = 3, fc.fallback_plans = true;
     const trainer::Demonstrations f = trainer::demonstrate<7>(panda(), c, problems, fc, 2);

@@ -245,9 +245,8 @@ Episode demonstrate_takeover(const fabrics::RobotModel<N>& model, FabricEnv<N>& 
   };
   replay_to_stall();
   const int frame = model.frame_index(problem.goal.frame);
-  std::vector<fabrics::PlanResult<N>> plans;
-  if (config.fallback_plans) plans = plans_by_length(model, problem, env.fabric_state().q, frame, config);
-  else if (fabrics::PlanResult<N> best = best_plan(model, problem, env.fabric_state().q, frame, config); best.success) plans.push_back(std::move(best));
+  std::vector<fabrics::PlanResult<N>> plans = plans_by_length(model, problem, env.fabric_state().q, frame, config);
+  if (!config.fallback_plans && plans.size() > 1) plans.resize(1);  // the shortest alone
   if (plans.empty()) {
     ep.plan_failed = true;
     return ep;
