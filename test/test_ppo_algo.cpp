@@ -519,6 +519,35 @@ TEST_CASE("Behaviour cloning fits the policy mean to an expert, ignores zero-wei
     bad_decay.weight_decay = -1;
     REQUIRE_THROWS_WITH(pw.clone(obs, act, w, bad_decay), Catch::Contains("weight_decay"));
   }
+  // Input noise: a clone trained on noisy observations still fits a smooth expert, its draws come
+  // from the seed alone (1 or 2 threads alike), and it cannot memorise labels that no smooth map
+  // explains (random actions on a few points), which the same clone without noise fits closely.
+  {
+    CloneConfig cn = cc;
+    cn.input_noise = 0.05;
+    auto p1 = small_trainer(1, 5), p2 = small_trainer(2, 5);
+    p1.clone(obs, act, w, cn), p2.clone(obs, act, w, cn);
+    CHECK(p1.model().params() == p2.model().params());
+    CHECK(p1.model().params() != a.model().params());  // the noise reached the training
+    CHECK(error(p1) < 0.1);
+    const Eigen::Index few = 40;
+    Eigen::MatrixXf ro = draw(rng, few), ra(1, few), rw = Eigen::MatrixXf::Ones(1, few);
+    for (Eigen::Index k = 0; k < few; ++k) ra(0, k) = static_cast<float>(2 * rng.uniform() - 1);
+    CloneConfig cm = cc;
+    cm.epochs = 400;
+    cm.minibatch_size = few;
+    cm.lr = 1e-2;
+    CloneConfig cmn = cm;
+    cmn.input_noise = 1.0;  // one running standard deviation of each observation entry
+    auto q0 = small_trainer(1, 5), qn = small_trainer(1, 5);
+    const double fit = q0.clone(ro, ra, rw, cm).train_loss.back(), noisy = qn.clone(ro, ra, rw, cmn).train_loss.back();
+    INFO("random labels on " << few << " points: loss without noise " << fit << ", with σ = 1 " << noisy);
+    CHECK(fit < 0.01);    // measured 7e-5
+    CHECK(noisy > 0.1);   // measured 0.24 (the labels' variance is 1/3)
+    CloneConfig bad_noise = cc;
+    bad_noise.input_noise = -0.1;
+    REQUIRE_THROWS_WITH(p1.clone(obs, act, w, bad_noise), Catch::Contains("input_noise"));
+  }
   // Bit-identical for a seed, with 1 or 2 threads.
   auto b = small_trainer(1, 5), c = small_trainer(2, 5);
   b.clone(obs, act, w, cc), c.clone(obs, act, w, cc);

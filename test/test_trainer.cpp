@@ -542,7 +542,8 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   // The warm start's fields.
   const trainer::TrainerConfig dm = trainer::config_from_json(
       "{\"env\": {\"joint_action\": true, \"joint_posture_gain\": 50}, \"demonstrations\": {\"problems\": 40, \"planning_time\": 0.25, "
-      "\"lookahead\": 0.5, \"file\": \"d.safetensors\", \"epochs\": 7, \"lr\": 0.002, \"log_std\": -2, \"validation_fraction\": 0.1, \"weight_decay\": 0.05}}",
+      "\"lookahead\": 0.5, \"file\": \"d.safetensors\", \"epochs\": 7, \"lr\": 0.002, \"log_std\": -2, \"validation_fraction\": 0.1, \"weight_decay\": 0.05, "
+      "\"input_noise\": 0.1}}",
       "cfg.json");
   CHECK(dm.demos.problems == 40);
   CHECK(dm.demos.planning_time == 0.25);
@@ -554,6 +555,8 @@ TEST_CASE("trainer config: defaults, round trip and errors naming the field", "[
   CHECK(dm.clone.validation_fraction == 0.1);
   CHECK(dm.clone.weight_decay == 0.05);
   fails("{\"demonstrations\": {\"weight_decay\": -0.1}}", "weight_decay");
+  CHECK(dm.clone.input_noise == 0.1);
+  fails("{\"demonstrations\": {\"input_noise\": -1}}", "input_noise");
   CHECK(dm.env.joint_posture_gain == 50);
   CHECK(d.demos.problems == 0);  // no warm start by default
   fails("{\"demonstrations\": {\"problemz\": 3}}", "demonstrations.problemz");

@@ -172,7 +172,7 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
     if (j.contains("demonstrations")) {
       const auto& d = j["demonstrations"];
       check_keys(d, "demonstrations", {"problems", "planning_time", "lookahead", "plan_direct", "plans", "plan_to_pose", "fallback_plans", "stuck_speed", "stuck_time", "seed", "file", "extends", "epochs",
-                                       "minibatch_size", "lr", "log_std", "validation_fraction", "weight_decay", "critic_warmup_updates", "dagger_rounds"});
+                                       "minibatch_size", "lr", "log_std", "validation_fraction", "weight_decay", "input_noise", "critic_warmup_updates", "dagger_rounds"});
       get(d, "problems", c.demos.problems, "demonstrations");
       get(d, "planning_time", c.demos.planning_time, "demonstrations");
       get(d, "lookahead", c.demos.lookahead, "demonstrations");
@@ -191,6 +191,7 @@ TrainerConfig config_from_json(const std::string& text, const std::string& sourc
       get(d, "log_std", c.clone.log_std, "demonstrations");
       get(d, "validation_fraction", c.clone.validation_fraction, "demonstrations");
       get(d, "weight_decay", c.clone.weight_decay, "demonstrations");
+      get(d, "input_noise", c.clone.input_noise, "demonstrations");
       get(d, "critic_warmup_updates", c.critic_warmup_updates, "demonstrations");
       get(d, "dagger_rounds", c.demos.dagger_rounds, "demonstrations");
     }

@@ -79,7 +79,7 @@ struct TrainerConfig {
   /// curriculum stage 2 (the demonstrations replace stage 1's exploration). JSON keys: problems,
   /// planning_time, lookahead, plan_direct, plans, plan_to_pose, fallback_plans, stuck_speed, stuck_time, dagger_rounds, seed
   /// (DemoConfig), file (demo_file), extends (demo_extends), epochs, minibatch_size, lr, log_std, validation_fraction,
-  /// weight_decay (`clone`) and critic_warmup_updates.
+  /// weight_decay, input_noise (`clone`) and critic_warmup_updates.
   DemoConfig demos{};
   ppo::CloneConfig clone{};  ///< Behaviour cloning's options.
   /// PPO updates after cloning that train the critic alone (ppo::PPO::set_actor_frozen), so the

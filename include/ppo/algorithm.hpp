@@ -129,6 +129,13 @@ struct CloneConfig {
   /// whole network) are scaled by 1 − lr·λ. Regularises a clone that fits its demonstrations far
   /// better than held-back ones; 0: off.
   double weight_decay = 0.0;
+  /// Standard deviation of Gaussian noise added to every entry of each training minibatch's
+  /// observations after normalisation (so in units of each entry's running standard deviation
+  /// where PPOConfig::normalize_obs is on; raw units otherwise), drawn from the trainer's seeded
+  /// generator: a fresh draw every minibatch, none on the loss evaluations. Regularises a clone
+  /// that memorises its demonstrations' scenes (Bishop 1995: training with input noise is a
+  /// Tikhonov penalty on the network's input gradient); 0: off.
+  double input_noise = 0.0;
 
   /// \throws Error naming the field out of range.
   void validate() const {
@@ -138,6 +145,7 @@ struct CloneConfig {
     if (!(validation_fraction >= 0 && validation_fraction < 1)) throw Error("CloneConfig::validation_fraction must be in [0, 1)");
     if (!(weight_decay >= 0 && std::isfinite(weight_decay) && lr * weight_decay < 1))
       throw Error("CloneConfig::weight_decay must be >= 0 with lr * weight_decay < 1");
+    if (!(input_noise >= 0 && std::isfinite(input_noise))) throw Error("CloneConfig::input_noise must be finite and >= 0");
   }
 };
 
@@ -453,6 +461,11 @@ class PPO {
         const double wsum = wb.leftCols(m).template cast<double>().sum();
         if (!(wsum > 0)) continue;
         normalise_batch(m);
+        if (config.input_noise > 0) {  // one thread, column by column: the same seed, the same draws
+          const float sigma = static_cast<float>(config.input_noise);
+          for (Index j = 0; j < m; ++j)
+            for (Index i = 0; i < D; ++i) xb(i, j) += sigma * static_cast<float>(rng_.normal());
+        }
         pass(xb, ab, wb, m, wsum, true);
         grad.setZero();
         for (Index s = 0; s < (m + cap - 1) / cap; ++s) grad += grads[static_cast<std::size_t>(s)];
