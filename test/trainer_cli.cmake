@@ -71,7 +71,7 @@ if(rc EQUAL 0 OR NOT err MATCHES "unknown field 'envz'")
   message(FATAL_ERROR "a bad config was not refused clearly: ${err}")
 endif()
 # The warm start (where the planner is built): demonstrations of the wall pool, one cloning round
-# and one DAgger round, the cloned policy and its logs written, the log's first row the cloned
+# and one DAgger round, the cloned policy (and round 0's) and its logs written, the log's first row the cloned
 # policy's evaluation; a second run reads the demonstrations file, and one with other settings is
 # refused naming it.
 if(HAVE_PLANNER)
@@ -86,11 +86,17 @@ if(HAVE_PLANNER)
     message(FATAL_ERROR "trainer with demonstrations failed: ${err}")
   endif()
   foreach(f ${D}/demos.safetensors ${D}/demo/policy_clone.safetensors ${D}/demo/policy_clone.safetensors.json ${D}/demo/clone.csv
-          ${D}/demo/clone_rounds.csv)
+          ${D}/demo/clone_rounds.csv ${D}/demo/policy_clone_round0.safetensors ${D}/demo/policy_clone_round0.safetensors.json)
     if(NOT EXISTS ${f})
       message(FATAL_ERROR "the warm start did not write ${f}")
     endif()
   endforeach()
+  # round 0's clone is kept as it was: the DAgger round cloned on from it, so the last one differs
+  file(SHA256 ${D}/demo/policy_clone_round0.safetensors h0)
+  file(SHA256 ${D}/demo/policy_clone.safetensors h1)
+  if(h0 STREQUAL h1)
+    message(FATAL_ERROR "policy_clone_round0.safetensors equals the last round's clone")
+  endif()
   file(STRINGS ${D}/demo/clone_rounds.csv rounds)
   file(STRINGS ${D}/demo/log.csv rows)
   list(LENGTH rounds nr)

@@ -75,7 +75,8 @@ struct TrainerConfig {
   double switch_bias = 0.0;
   /// Warm start (JSON object "demonstrations"): with demos.problems > 0 the policy is first cloned
   /// from planner demonstrations of the training pool (demonstrations.hpp; ppo::PPO::clone with
-  /// `clone`), written as policy_clone.safetensors and evaluated; PPO then fine-tunes it in
+  /// `clone`), written as policy_clone.safetensors (with DAgger rounds, each round's clone before the
+  /// last also as policy_clone_roundK.safetensors) and evaluated; PPO then fine-tunes it in
   /// curriculum stage 2 (the demonstrations replace stage 1's exploration). JSON keys: problems,
   /// planning_time, lookahead, plan_direct, plans, plan_to_pose, fallback_plans, stuck_speed, stuck_time, dagger_rounds, seed
   /// (DemoConfig), file (demo_file), extends (demo_extends), epochs, minibatch_size, lr, log_std, validation_fraction,

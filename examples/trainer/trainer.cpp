@@ -362,6 +362,11 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
         fabrics::write_file_atomic(a.out + "/clone.csv", text);
         algo.export_policy(clone_path);
         save_policy_info(clone_path + ".json", info);
+        if (round < cfg.demos.dagger_rounds) {  // the rounds before the last stay, to be compared
+          const std::string kept = a.out + "/policy_clone_round" + std::to_string(round) + ".safetensors";
+          algo.export_policy(kept);
+          save_policy_info(kept + ".json", info);
+        }
       }
       if (!a.quiet)
         std::fprintf(stderr, "trainer: round %d cloned on %lld samples in %.0f s: loss %.4f (validation %s) after %d epochs\n", round,
