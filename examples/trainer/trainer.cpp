@@ -338,6 +338,10 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
     // Round 0 clones the expert's own rollouts; each DAgger round adds the expert's labels of the
     // states the cloned policy visits and clones again (from the current weights).
     const std::string clone_path = a.out + "/policy_clone.safetensors";
+    auto export_clone = [&](const std::string& path) {  // the export and its description
+      algo.export_policy(path);
+      save_policy_info(path + ".json", info);
+    };
     std::string text = "round,epoch,samples,train_loss,validation_loss,seconds\n", rounds = "round,samples,eval_success,eval_collision\n";
     Row r;
     r.stage = 2;
@@ -360,13 +364,9 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
                 (e < cs.validation_loss.size() ? fmt(cs.validation_loss[e]) : "") + "," + fmt(secs) + "\n";
       if (root) {
         fabrics::write_file_atomic(a.out + "/clone.csv", text);
-        algo.export_policy(clone_path);
-        save_policy_info(clone_path + ".json", info);
-        if (round < cfg.demos.dagger_rounds) {  // the rounds before the last stay, to be compared
-          const std::string kept = a.out + "/policy_clone_round" + std::to_string(round) + ".safetensors";
-          algo.export_policy(kept);
-          save_policy_info(kept + ".json", info);
-        }
+        export_clone(clone_path);
+        if (round < cfg.demos.dagger_rounds)  // the rounds before the last stay, to be compared
+          export_clone(a.out + "/policy_clone_round" + std::to_string(round) + ".safetensors");
       }
       if (!a.quiet)
         std::fprintf(stderr, "trainer: round %d cloned on %lld samples in %.0f s: loss %.4f (validation %s) after %d epochs\n", round,
@@ -382,8 +382,7 @@ int run(const fabrics::RobotModel<N>& robot, trainer::TrainerConfig cfg, Args a,
       }
     }
     if (root) {  // the last round's clone stays beside the fine-tuned policy
-      algo.export_policy(clone_path);
-      save_policy_info(clone_path + ".json", info);
+      export_clone(clone_path);
     }
     stage = 2;
     for (auto& e : algo.envs()) e.set_stage(2);
