@@ -339,6 +339,7 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
     struct Want {
       double x, xd, jdq;
       Eigen::Matrix<double, 1, 7> row;
+      double slope = 1.0, keep = std::numeric_limits<double>::infinity();  // the relief the guard reads
     };
     std::vector<Want> approaching, away;  // the batch lists the approaching pairs first, each group in order
     double closest = std::numeric_limits<double>::infinity();
@@ -352,6 +353,7 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
         closest = std::min(closest, x);
         const Eigen::Vector3d rel = tick.sphere_velocity(s) - o.velocity_at(c);
         double xd = pd.normal.dot(rel), jdq = pd.normal.dot(tick.sphere_accel(s)) + rel.dot(pd.hessian * rel), slope = 1.0;
+        double keep = std::numeric_limits<double>::infinity();
         if (x < op.activation && rep.approach_weight(s) > 0) {  // relieved (ObstacleRepulsion::relieve, written out)
           const double g = o.distance(Eigen::Vector3d(goal.sphere_centers.row(s).transpose())).distance - r;
           const double lam = rep.approach_weight(s) * std::clamp((g + ap.contact_band) / (2 * ap.contact_band), 0.0, 1.0);
@@ -361,10 +363,11 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
           xd = m.slope * xd;
           jdq = m.slope * jdq + m.bend;
           slope = m.slope;
+          keep = std::max(g - ap.tolerance, ap.min_clearance) + (1.0 - lam) * ap.reference;
           relieved += slope != 1.0 || m.offset != 0.0;
         }
         if (!(x < op.activation) || (!(xd < 0) && !(x < op.forcing_range))) continue;
-        Want want{x, xd, jdq, {}};
+        Want want{x, xd, jdq, {}, slope, keep};
         tick.project(pd.normal, s, want.row);
         want.row *= slope;
         (xd < 0 ? approaching : away).push_back(want);
@@ -378,12 +381,85 @@ TEST_CASE("the obstacle batch holds exactly the sphere-obstacle pairs its rule s
       CHECK(b.xd(k) == Approx(approaching[k].xd).margin(1e-12));
       CHECK(b.jdot_qdot(k) == Approx(approaching[k].jdq).epsilon(1e-12).margin(1e-12));
       CHECK((b.row(k) - approaching[k].row).norm() < 1e-12);
+      CHECK(b.relief(k).slope == Approx(approaching[k].slope).epsilon(1e-12));
+      if (std::isinf(approaching[k].keep))
+        CHECK(std::isinf(b.relief(k).keep));
+      else
+        CHECK(b.relief(k).keep == Approx(approaching[k].keep).margin(1e-12));
     }
     if (closest < op.activation) CHECK(rep.min_clearance() == Approx(closest).margin(1e-12));
     kept += b.size();
   }
   CHECK(kept > 3000);  // the scenes put many pairs in range (6,671 when written)
   CHECK(relieved > 800);  // and the goal approach relieved many of them (1,994)
+}
+
+TEST_CASE("an obstacle component reused across moved boxes and new goals equals a fresh one", "[world][components][batch]") {
+  // ObstacleRepulsion keeps each box's goal clearances between updates (per box pose and goal):
+  // after a box moves, a new goal, or none, its batch must be the one a fresh component gives.
+  const RobotModel<7> panda = robots::panda();
+  Rng rng(406);
+  const ObstacleRepulsionParams op;
+  auto random_world = [&]() {
+    World w;
+    for (int k = 0; k < 5; ++k) {
+      Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+      X.translation() = Eigen::Vector3d(uniform(rng, 0.2, 0.6), uniform(rng, -0.4, 0.4), uniform(rng, 0.1, 0.8));
+      X.linear() = Eigen::AngleAxisd(uniform(rng, -3, 3), random_mat<3, 1>(rng).normalized()).toRotationMatrix();
+      w.add(Obstacle::box(random_mat<3, 1>(rng, 0.05, 0.3), X));
+    }
+    return w;
+  };
+  World w = random_world();
+  ObstacleRepulsion<7> reused(panda, op);
+  reused.reserve(w);
+  TickKinematics<7> tick(panda);
+  const Vec<7> q0 = panda.configuration_at(random_mat<7, 1>(rng, 0.2, 0.8));
+  Vec<7> q_goal = q0 + random_mat<7, 1>(rng, -0.05, 0.05);
+  reused.set_goal_configuration(q_goal);
+  int relieved_steps = 0, compared = 0;
+  for (int t = 0; t < 60; ++t) {
+    if (t % 10 == 5) {  // one box moves (the same world edited between updates)
+      World moved;
+      for (int k = 0; k < static_cast<int>(w.size()); ++k) {
+        Obstacle o = w.obstacles()[static_cast<size_t>(k)];
+        if (k == t % 5) o.X_WO.translation() += random_mat<3, 1>(rng, -0.05, 0.05);
+        moved.add(o);
+      }
+      w = moved;
+    }
+    if (t == 20) {  // a new goal
+      q_goal = q0 + random_mat<7, 1>(rng, -0.05, 0.05);
+      reused.set_goal_configuration(q_goal);
+    }
+    if (t == 30) w = random_world();  // another world, as many boxes
+    if (t == 40) reused.clear_goal();
+    if (t == 50) reused.set_goal_configuration(q_goal);
+    tick.set_world(&w);
+    const Vec<7> q = q0 + random_mat<7, 1>(rng, -0.02, 0.02), qd = random_mat<7, 1>(rng, -1, 1);
+    tick.update(q, qd);
+    ObstacleRepulsion<7> fresh(panda, op);
+    fresh.reserve(w);
+    if (t < 40 || t >= 50) fresh.set_goal_configuration(q_goal);
+    reused.update(tick);
+    fresh.update(tick);
+    const PairBatch<7>&a = reused.pairs(), &b = fresh.pairs();
+    REQUIRE(a.size() == b.size());
+    bool any = false;
+    for (int k = 0; k < a.size(); ++k) {
+      CHECK(a.x(k) == b.x(k));
+      CHECK(a.xd(k) == b.xd(k));
+      CHECK(a.jdot_qdot(k) == b.jdot_qdot(k));
+      CHECK(a.row(k) == b.row(k));
+      const PairRelief ra = a.relief(k), rb = b.relief(k);
+      CHECK((ra.offset == rb.offset && ra.slope == rb.slope && ra.bend == rb.bend && ra.keep == rb.keep));
+      any |= ra.slope != 1.0 || ra.offset != 0.0;
+      ++compared;
+    }
+    relieved_steps += any;
+  }
+  CHECK(compared > 500);        // the boxes are near the arm
+  CHECK(relieved_steps >= 20);  // and the goal approach acted on many of the steps with a goal
 }
 
 TEST_CASE("the batch rule's selection keeps exactly the pairs of the per-pair rule, in order", "[components][batch]") {

@@ -38,6 +38,16 @@ struct BoxPairInputs {
 struct BoxPairOutputs {
   double *x, *nx, *ny, *nz, *xd, *jdq;
 };
+/// The inputs of goal_reliefs, by sphere (relief weights λ, goal positions' clearances) and the
+/// goal approach's parameters (GoalApproachParams) with the activation range.
+struct GoalReliefInputs {
+  const double *lambda, *goal_x;
+  double act, reference, tolerance, min_clearance, contact_band, inv_twice_band;  ///< inv_twice_band = 1/(2·contact_band)
+};
+/// The arrays goal_reliefs maps (distances, rates, J̇q̇) and writes (the reliefs' fields), by sphere.
+struct GoalReliefOutputs {
+  double *x, *xd, *jdq, *offset, *slope, *bend, *keep;
+};
 }  // namespace internal
 }  // namespace fabrics
 
@@ -230,8 +240,9 @@ class BarrierPairs {
   /// PaddedRow values with zero padding, e.g. TickKinematics::project_padded, or only the first N
   /// columns; scaled by the slope where a relief maps x), once for the approaching
   /// pairs and once for the others. The same pairs, values and order as add() once per candidate.
-  template <class FillRows>
-  void add_all(int n, const double* x, const double* xd, const double* jdq, FillRows&& fill, const PairRelief* relief = nullptr) {
+  /// The reliefs may also come as arrays (ReliefArrays: entry i of each is candidate i's).
+  template <class FillRows, class Relief = PairRelief>
+  void add_all(int n, const double* x, const double* xd, const double* jdq, FillRows&& fill, const Relief* relief = nullptr) {
     if (n <= 0) return;
     if (static_cast<int>(sel_.size()) < 2 * n) sel_.resize(2 * static_cast<size_t>(n));  // beyond the reserved room: grows
     int* first = sel_.data();
@@ -323,13 +334,14 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     const int S = static_cast<int>(model.spheres.size());
     radius_.resize(S);
     for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
-    for (Eigen::ArrayXd* a : {&x_, &lambda_, &nx_, &ny_, &nz_, &xd_, &jdq_, &goal_x_}) a->setZero(S);
+    for (Eigen::ArrayXd* a : {&x_, &lambda_, &nx_, &ny_, &nz_, &xd_, &jdq_}) a->setZero(S);
     rel_v_.setZero(S, 3);  // the box pass's packets read entries beyond a span: always finite
-    relief_.resize(static_cast<size_t>(S));  // PairRelief{} but where a box pass relieves, until its add_all
+    clear_reliefs(0, S);  // none but where a box pass relieves, until its add_all
     weighted_.reserve(static_cast<size_t>(S));
     lambda_.setZero();
     goal_centers_.setZero(S, 3);
     has_goal_.assign(static_cast<size_t>(S), 0);
+    goal_list_.reserve(static_cast<size_t>(S));
     if (p.approaching_first) this->partition_approaching_first();
   }
 
@@ -347,6 +359,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
       goal_centers_.row(static_cast<Eigen::Index>(s)) = (X_BL * m.spheres[s].center).transpose();
       has_goal_[s] = 1;
     }
+    goal_changed();
   }
   /// The goal approach from the configuration \p q_goal the arm will have at the goal: every
   /// sphere gets its goal position. \throws Error if \p q_goal is not finite.
@@ -357,9 +370,13 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     sphere_kinematics(*model_, kin);
     goal_centers_ = kin.sphere_centers;
     for (size_t s = 0; s < has_goal_.size(); ++s) has_goal_[s] = model_->spheres[s].link >= 0;
+    goal_changed();
   }
   /// No goal positions: every pair keeps the full barrier and margin.
-  void clear_goal() { std::fill(has_goal_.begin(), has_goal_.end(), 0); }
+  void clear_goal() {
+    std::fill(has_goal_.begin(), has_goal_.end(), 0);
+    goal_changed();
+  }
   /// Spheres with a goal position.
   [[nodiscard]] int goal_spheres() const { return static_cast<int>(std::count(has_goal_.begin(), has_goal_.end(), 1)); }
   /// The goal approach's relief weight λ of sphere \p s in the last update (0: none, 1: full).
@@ -367,6 +384,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   /// Room for every pair of \p world, so updates do not allocate.
   void reserve(const World& world) {
     this->reserve_pairs(static_cast<int>(model_->spheres.size()) * std::max<int>(1, static_cast<int>(world.size())));
+    reserve_goal_clearances(static_cast<int>(world.size()));
   }
 
   /// This tick's sphere–obstacle pairs.
@@ -377,7 +395,9 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     if (!world) return;
     update_approach(tick);
     const double act = this->activation();
+    int o = -1;  // the obstacle's index in the world
     for (const Obstacle& ob : world->obstacles()) {
+      ++o;
       const Aabb box = ob.aabb();
       const bool is_box = ob.type == ShapeType::kBox;
       // a box's candidates: each run of consecutive links that pass the screen, one span of spheres
@@ -394,12 +414,12 @@ class ObstacleRepulsion : public BarrierPairs<N> {
         } else if (s_begin == end) {
           end = s_end;  // extends the run
         } else {
-          if (end > begin) add_box_pairs(tick, ob, begin, end);
+          if (end > begin) add_box_pairs(tick, ob, o, begin, end);
           begin = s_begin;
           end = s_end;
         }
       }
-      if (end > begin) add_box_pairs(tick, ob, begin, end);
+      if (end > begin) add_box_pairs(tick, ob, o, begin, end);
     }
     this->finish();
   }
@@ -437,16 +457,26 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     weighted_.clear();
     if (!approach_.enabled) return;
     const double in = approach_.inner_radius, out = approach_.outer_radius;
-    for (Eigen::Index s = 0; s < lambda_.size(); ++s) {
-      if (!has_goal_[static_cast<size_t>(s)]) {
+    const auto& C = tick.kin.sphere_centers;
+    for (const int s : goal_list_) {  // the others' weights stay 0 (goal_changed)
+      const double d2 = (C.row(s) - goal_centers_.row(s)).squaredNorm();
+      if (!(d2 < out * out)) {  // beyond the outer radius (or NaN): no relief, no square root
         lambda_[s] = 0.0;
         continue;
       }
-      const double d = (tick.kin.sphere_centers.row(s) - goal_centers_.row(s)).norm();
-      const double u = std::clamp((out - d) / (out - in), 0.0, 1.0);
+      const double u = std::clamp((out - std::sqrt(d2)) / (out - in), 0.0, 1.0);
       lambda_[s] = u * u * (3.0 - 2.0 * u);
-      if (lambda_[s] > 0) weighted_.push_back(static_cast<int>(s));
+      if (lambda_[s] > 0) weighted_.push_back(s);
     }
+  }
+  /// After a new goal (or none): the list of spheres with a goal position, every weight 0 until the
+  /// next update, and the goal clearances cached per box stale.
+  void goal_changed() {
+    goal_list_.clear();
+    for (size_t s = 0; s < has_goal_.size(); ++s)
+      if (has_goal_[s]) goal_list_.push_back(static_cast<int>(s));
+    lambda_.setZero();
+    ++goal_stamp_;
   }
   /// Any shape: each sphere screened by the obstacle's bounding box, then queried.
   void add_pairs(const TickKinematics<N>& tick, const Obstacle& ob, const Aabb& box, int s_begin, int s_end) {
@@ -465,7 +495,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   /// in one branch-free pass straight from the tick's by-sphere columns (internal::box_pair_scalars,
   /// over the build's packets; no gather), then the batch rule over the span (BarrierPairs::add_all)
   /// and the rows nᵀJ_s of the kept pairs.
-  void add_box_pairs(const TickKinematics<N>& tick, const Obstacle& ob, int begin, int end) {
+  void add_box_pairs(const TickKinematics<N>& tick, const Obstacle& ob, int o, int begin, int end) {
     const double act = this->activation();
     const int S = static_cast<int>(radius_.size());
     const Eigen::Matrix3d& R = ob.X_WO.linear();
@@ -487,37 +517,65 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     }
     double *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
     min_clearance_ = std::min(min_clearance_, FABRICS_SIMD_CALL(box_pair_scalars, begin, end, S, R, t, h, in, {x, nx_.data(), ny_.data(), nz_.data(), xd, jdq}));
-    // the goal approach (GoalApproachParams) on the spheres of the span with a relief weight that
-    // are in range: the goal positions' clearances in one pass, then per pair
+    // the goal approach (GoalApproachParams) on the spheres of the span with a relief weight, where
+    // one is in range: one packet pass over their range (internal::goal_reliefs) with the goal
+    // positions' clearances from this box (cached per box and goal)
     const auto first = std::lower_bound(weighted_.begin(), weighted_.end(), begin);
     const auto last = std::lower_bound(first, weighted_.end(), end);
     bool relieved = false;
     for (auto it = first; it != last; ++it) relieved |= x[*it] < act;
+    const int w_begin = relieved ? *first : 0, w_end = relieved ? *(last - 1) + 1 : 0;
     if (relieved) {
-      FABRICS_SIMD_CALL(box_distances, begin, end, S, R, t, h, goal_centers_.col(0).data(), goal_centers_.col(1).data(),
-                              goal_centers_.col(2).data(), radius_.data(), goal_x_.data());
-      for (auto it = first; it != last; ++it)
-        if (x[*it] < act) relief_[static_cast<size_t>(*it)] = relieve(*it, goal_x_[*it], x[*it], xd[*it], jdq[*it]);
+      const GoalApproachParams& a = approach_;
+      const internal::GoalReliefInputs gin{lambda_.data(), goal_clearances(ob, o, R, t, h), act, a.reference, a.tolerance, a.min_clearance,
+                                           a.contact_band, 0.5 / a.contact_band};
+      relieved = FABRICS_SIMD_CALL(goal_reliefs, w_begin, w_end, S, gin,
+                                   {x, xd, jdq, rel_offset_.data(), rel_slope_.data(), rel_bend_.data(), rel_keep_.data()}) > 0;
     }
-    // rows nᵀ J_s (J_s is 0 beyond its link's joints), through local pointers (a row's store would
-    // otherwise reload every member pointer)
+    // rows nᵀ J_s (J_s is 0 beyond its link's joints; times the slope where relieved: J = slope·∂d/∂q)
     const double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *J = tick.sphere_jacobian_by_sphere(0);
-    const PairRelief* relief = relief_.data();
+    const double* slope = relieved ? rel_slope_.data() : nullptr;
+    const ReliefArrays reliefs{rel_offset_.data() + begin, rel_slope_.data() + begin, rel_bend_.data() + begin, rel_keep_.data() + begin};
     this->add_all(
         end - begin, x + begin, xd + begin, jdq + begin,
         [&](const int* idx, int count, auto&& rows) {
-          double* out = rows.data();
-          FABRICS_SIMD_CALL(project_rows<N>, count, idx, begin, nullptr, J, nx, ny, nz, nullptr, out);
-          if (!relieved) return;
-          constexpr int P = PairBatch<N>::padded;
-          for (int k = 0; k < count; ++k) {  // the goal approach's relieved pairs: J = slope·∂d/∂q
-            const double slope = relief[begin + idx[k]].slope;
-            if (slope != 1.0) Eigen::Map<typename PairBatch<N>::PaddedRow>(out + k * P) *= slope;
-          }
+          FABRICS_SIMD_CALL(project_rows<N>, count, idx, begin, nullptr, J, nx, ny, nz, nullptr, rows.data(), slope);
         },
-        relieved ? relief_.data() + begin : nullptr);
-    if (relieved)
-      for (auto it = first; it != last; ++it) relief_[static_cast<size_t>(*it)] = PairRelief{};  // the rest of relief_ stays none
+        relieved ? &reliefs : nullptr);
+    if (relieved) clear_reliefs(w_begin, w_end - w_begin);  // the rest stays none
+  }
+  /// No relief for the spheres [\p begin, \p begin + \p n) of the by-sphere relief columns.
+  void clear_reliefs(int begin, int n) {
+    const Eigen::Index S = lambda_.size();
+    for (Eigen::ArrayXd* a : {&rel_offset_, &rel_slope_, &rel_bend_, &rel_keep_})
+      if (a->size() != S) a->resize(S);
+    rel_offset_.segment(begin, n).setZero();
+    rel_slope_.segment(begin, n).setOnes();
+    rel_bend_.segment(begin, n).setZero();
+    rel_keep_.segment(begin, n).setConstant(std::numeric_limits<double>::infinity());
+  }
+  /// Room for the goal clearances of \p obstacles boxes (beyond it goal_clearances grows: allocates).
+  void reserve_goal_clearances(int obstacles) {
+    if (obstacles <= static_cast<int>(goal_x_for_.size())) return;
+    goal_x_.conservativeResize(lambda_.size(), obstacles);
+    goal_x_for_.resize(static_cast<size_t>(obstacles));
+    goal_x_stamp_.resize(static_cast<size_t>(obstacles), 0);
+  }
+  /// The clearances (m) of every sphere's goal position from box \p ob, the world's obstacle \p o
+  /// (rotation \p R, centre \p t, half sizes \p h), by sphere: computed once per goal and box pose
+  /// (so every tick for a moving box) and kept in column o of goal_x_.
+  const double* goal_clearances(const Obstacle& ob, int o, const Eigen::Matrix3d& R, const Eigen::Vector3d& t, const Eigen::Vector3d& h) {
+    reserve_goal_clearances(o + 1);
+    double* g = goal_x_.col(o).data();
+    const size_t k = static_cast<size_t>(o);
+    if (goal_x_stamp_[k] != goal_stamp_ || goal_x_for_[k] != ob) {
+      const int S = static_cast<int>(lambda_.size());
+      FABRICS_SIMD_CALL(box_distances, 0, S, S, R, t, h, goal_centers_.col(0).data(), goal_centers_.col(1).data(), goal_centers_.col(2).data(),
+                              radius_.data(), g);
+      goal_x_for_[k] = ob;
+      goal_x_stamp_[k] = goal_stamp_;
+    }
+    return g;
   }
   /// The goal approach's relief of a pair of sphere \p s whose goal position is \p g clear of the
   /// obstacle: maps its distance \p x, rate \p xd and J̇q̇ \p jdq in place and returns the relief
@@ -542,13 +600,17 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   int first_link_;               // −1: the base's spheres are repelled too
   Eigen::ArrayXd radius_;        // sphere radii, model order
   Eigen::ArrayXd lambda_;        // this tick's relief weights of the goal approach
-  // the box pass's scalars by sphere (one box at a time): distances, world normals, rates, J̇q̇,
-  // the goal positions' clearances and the reliefs
-  Eigen::ArrayXd x_, nx_, ny_, nz_, xd_, jdq_, goal_x_;
-  std::vector<PairRelief> relief_;
+  // the box pass's scalars by sphere (one box at a time): distances, world normals, rates, J̇q̇
+  // and the goal approach's reliefs (none but within a box's add_box_pairs)
+  Eigen::ArrayXd x_, nx_, ny_, nz_, xd_, jdq_, rel_offset_, rel_slope_, rel_bend_, rel_keep_;
+  Eigen::ArrayXXd goal_x_;             // column o: the goal positions' clearances from the world's box o, by sphere
+  std::vector<Obstacle> goal_x_for_;   // the box (as it was) each column was computed for
+  std::vector<unsigned> goal_x_stamp_;  // the goal (goal_stamp_) each column was computed for
+  unsigned goal_stamp_ = 1;            // bumped by every new goal
   Eigen::Matrix<double, Eigen::Dynamic, 3> rel_v_;  // sphere velocities relative to a moving box's surface
   Eigen::Matrix<double, Eigen::Dynamic, 3> goal_centers_;  // spheres' goal positions (base frame)
   std::vector<char> has_goal_;   // sphere s has a goal position
+  std::vector<int> goal_list_;   // the spheres with a goal position, ascending
   std::vector<int> weighted_;    // this tick's spheres with a relief weight > 0, ascending
   double min_clearance_ = std::numeric_limits<double>::infinity();
 };

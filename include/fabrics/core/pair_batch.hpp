@@ -43,6 +43,15 @@ struct PairRelief {
   double keep = std::numeric_limits<double>::infinity();  ///< geometric clearance the guard may let the pair come down to (m)
 };
 
+/// Reliefs as a structure of arrays (a component's by-sphere columns): entry i of each array is
+/// that field of candidate i's PairRelief (none: offset 0, slope 1, bend 0, keep +∞).
+struct ReliefArrays {
+  const double* offset;  ///< PairRelief::offset by candidate
+  const double* slope;   ///< PairRelief::slope by candidate
+  const double* bend;    ///< PairRelief::bend by candidate
+  const double* keep;    ///< PairRelief::keep by candidate
+};
+
 /// A runtime-sized batch of scalar distance states, stored as arrays. Capacity is reserved up
 /// front (reserve()); clear() and push() never allocate within it. Row k of J is ∂xₖ/∂q.
 template <int N>
@@ -128,35 +137,24 @@ class PairBatch : public SoaBatchTag {
   /// rows(begin, m), to be filled by the caller (their padding lanes hold 0 already: every writer
   /// keeps them 0). Returns begin, the index of the first. Past the capacity it grows (allocates).
   int push_gathered(int m, const int* idx, const double* x, const double* xd, const double* jdq, const PairRelief* relief = nullptr) {
-    if (size_ + m > capacity_) reserve(std::max(size_ + m, 2 * capacity_));
-    const int begin = size_;
-    double *__restrict px = x_.data() + begin, *__restrict pxd = xd_.data() + begin, *__restrict pc = jdq_.data() + begin;
-    double *__restrict po = offset_.data() + begin, *__restrict pl = slope_.data() + begin, *__restrict pb = bend_.data() + begin,
-                       *__restrict pk = keep_.data() + begin;
-    int last = -1;  // the last approaching pair
-    for (int k = 0; k < m; ++k) {  // one pass (the calls are short: a link pair's or a box's pairs)
+    return push_gathered(m, idx, x, xd, jdq, relief, [&](int k, double* po, double* pl, double* pb, double* pk) {
+      const PairRelief& r = relief[idx[k]];
+      po[k] = r.offset;
+      pl[k] = r.slope;
+      pb[k] = r.bend;
+      pk[k] = r.keep;
+    });
+  }
+  /// The same with the reliefs as arrays (\p relief may be null: none): pair k's relief is entry
+  /// idx[k] of each of \p relief's arrays.
+  int push_gathered(int m, const int* idx, const double* x, const double* xd, const double* jdq, const ReliefArrays* relief) {
+    return push_gathered(m, idx, x, xd, jdq, relief, [&](int k, double* po, double* pl, double* pb, double* pk) {
       const int i = idx[k];
-      px[k] = x[i];
-      pxd[k] = xd[i];
-      pc[k] = jdq[i];
-      last = xd[i] < 0 ? k : last;
-    }
-    if (relief) {
-      for (int k = 0; k < m; ++k) {
-        const PairRelief& r = relief[idx[k]];
-        po[k] = r.offset;
-        pl[k] = r.slope;
-        pb[k] = r.bend;
-        pk[k] = r.keep;
-      }
-      relief_end_ = begin + m;
-    } else {
-      fill_none(begin, m);  // only where a past relief may be left
-    }
-    if (last >= 0) approach_end_ = begin + last + 1;
-    size_ += m;
-    if (size_ >= stale_end_) stale_end_ = 0;  // beyond the pairs every entry holds none
-    return begin;
+      po[k] = relief->offset[i];
+      pl[k] = relief->slope[i];
+      pb[k] = relief->bend[i];
+      pk[k] = relief->keep[i];
+    });
   }
   /// Appends every pair of \p other (distances, rates, J̇q̇ and rows), in order.
   void append(const PairBatch& other) {
@@ -261,6 +259,33 @@ class PairBatch : public SoaBatchTag {
   [[nodiscard]] Scratch scratch() const { return Scratch{s0_, s1_, s2_, s3_}; }
 
  private:
+  /// push_gathered's body: \p put(k, offset, slope, bend, keep) writes pair k's relief where \p relief is not null.
+  template <class R, class Put>
+  int push_gathered(int m, const int* idx, const double* x, const double* xd, const double* jdq, const R* relief, Put&& put) {
+    if (size_ + m > capacity_) reserve(std::max(size_ + m, 2 * capacity_));
+    const int begin = size_;
+    double *__restrict px = x_.data() + begin, *__restrict pxd = xd_.data() + begin, *__restrict pc = jdq_.data() + begin;
+    double *__restrict po = offset_.data() + begin, *__restrict pl = slope_.data() + begin, *__restrict pb = bend_.data() + begin,
+                       *__restrict pk = keep_.data() + begin;
+    int last = -1;  // the last approaching pair
+    for (int k = 0; k < m; ++k) {  // one pass (the calls are short: a link pair's or a box's pairs)
+      const int i = idx[k];
+      px[k] = x[i];
+      pxd[k] = xd[i];
+      pc[k] = jdq[i];
+      last = xd[i] < 0 ? k : last;
+    }
+    if (relief) {
+      for (int k = 0; k < m; ++k) put(k, po, pl, pb, pk);
+      relief_end_ = begin + m;
+    } else {
+      fill_none(begin, m);  // only where a past relief may be left
+    }
+    if (last >= 0) approach_end_ = begin + last + 1;
+    size_ += m;
+    if (size_ >= stale_end_) stale_end_ = 0;  // beyond the pairs every entry holds none
+    return begin;
+  }
   /// No relief for pairs [\p begin, \p begin + \p m) where a past relief may be left (below
   /// stale_end_; the entries beyond hold none already): constant runs (vectorised stores).
   void fill_none(int begin, int m) {

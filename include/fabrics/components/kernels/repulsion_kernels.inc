@@ -188,3 +188,59 @@ inline double box_pair_scalars(int begin, int end, int size, const Eigen::Matrix
   });
   return std::min(least1, lanes_min(least));
 }
+
+/// The goal approach's reliefs (ObstacleRepulsion's, GoalApproachParams) of the spheres [\p begin,
+/// \p end) of by-sphere arrays of \p size entries, on packets: where a sphere has a relief weight
+/// λ = \p in.lambda[s] > 0 and its distance x[s] < \p in.act, with its goal position's clearance
+/// g = \p in.goal_x[s] from the obstacle: λ' = λ·clamp((g + band)·inv_twice_band, 0, 1), knee =
+/// max(g, min_clearance), offset = λ'·max(0, reference − knee), the map goal_approach_map(x, ẋ,
+/// knee, offset) and keep = max(g − tolerance, min_clearance) + (1 − λ')·reference; x, ẋ and J̇q̇
+/// are mapped in place (slope·x + offset, slope·ẋ, slope·J̇q̇ + bend) and the relief written to
+/// \p out's offset, slope, bend and keep at s. Every other entry keeps its values (lanes outside
+/// the span are read and written back unchanged). Returns the number of spheres relieved.
+inline int goal_reliefs(int begin, int end, int size, const GoalReliefInputs& in, const GoalReliefOutputs& out) {
+  int relieved = 0;
+  auto body = [&](int i, int lo, auto tag) {
+    using L = decltype(tag);
+    auto k = [](double v) { return ep::pset1<L>(v); };
+    const L zero = ep::pzero(tag), one = k(1.0);
+    const L lane = ep::plset<L>(static_cast<double>(i));
+    const L valid = ep::pand(ep::pcmp_le(k(static_cast<double>(lo)), lane), ep::pcmp_lt(lane, k(static_cast<double>(end))));
+    const L x = load<L>(out.x + i), xd = load<L>(out.xd + i), jdq = load<L>(out.jdq + i), lam = load<L>(in.lambda + i),
+            g = load<L>(in.goal_x + i);
+    const L on = ep::pand(valid, ep::pand(ep::pcmp_lt(zero, lam), ep::pcmp_lt(x, k(in.act))));
+    if (!any_lane(on)) return;
+    // one division a packet (the divider is the kernels' narrowest unit): 1/knee; the contact
+    // band's 1/(2 band) is the caller's
+    const L w = ep::pmul(lam, ep::pmin(ep::pmax(ep::pmul(ep::padd(g, k(in.contact_band)), k(in.inv_twice_band)), zero), one));
+    const L knee = ep::pmax(g, k(in.min_clearance));
+    const L inv_knee = ep::pdiv(one, knee);
+    const L off = ep::pmul(w, ep::pmax(zero, ep::psub(k(in.reference), knee)));
+    // goal_approach_map(x, ẋ, knee, off): beyond the knee moved out by off, at and below contact
+    // unchanged, the smoothstep in between
+    const L beyond = ep::pcmp_le(knee, x);
+    const L inside = ep::pandnot(ep::pcmp_lt(zero, x), beyond);
+    const L u = ep::pmul(x, inv_knee);
+    const L s_in = ep::padd(one, ep::pmul(ep::pmul(ep::pmul(ep::pmul(off, k(6.0)), u), ep::psub(one, u)), inv_knee));
+    const L b_in = ep::pmul(ep::pmul(ep::pmul(ep::pmul(off, ep::psub(k(6.0), ep::pmul(k(12.0), u))), ep::pmul(inv_knee, inv_knee)), xd), xd);
+    const L o_in = ep::psub(ep::padd(x, ep::pmul(ep::pmul(ep::pmul(off, u), u), ep::psub(k(3.0), ep::pmul(k(2.0), u)))), ep::pmul(s_in, x));
+    const L slope = ep::pselect(inside, s_in, one);
+    const L bend = ep::pand(inside, b_in);
+    const L offset = ep::pselect(beyond, off, ep::pand(inside, o_in));
+    const L keep = ep::padd(ep::pmax(ep::psub(g, k(in.tolerance)), k(in.min_clearance)), ep::pmul(ep::psub(one, w), k(in.reference)));
+    store(out.x + i, ep::pselect(on, ep::padd(ep::pmul(slope, x), offset), x));
+    store(out.xd + i, ep::pselect(on, ep::pmul(slope, xd), xd));
+    store(out.jdq + i, ep::pselect(on, ep::padd(ep::pmul(slope, jdq), bend), jdq));
+    store(out.offset + i, ep::pselect(on, offset, load<L>(out.offset + i)));
+    store(out.slope + i, ep::pselect(on, slope, load<L>(out.slope + i)));
+    store(out.bend + i, ep::pselect(on, bend, load<L>(out.bend + i)));
+    store(out.keep + i, ep::pselect(on, keep, load<L>(out.keep + i)));
+    relieved += static_cast<int>(lanes_sum(ep::pand(on, one)));
+  };
+  if (size < kDoubleLanes) {
+    for (int i = begin; i < end; ++i) body(i, i, 0.0);
+    return relieved;
+  }
+  for (int i = begin; i < end; i += kDoubleLanes) body(std::min(i, size - kDoubleLanes), i, ep::pset1<DoublePacket>(0.0));
+  return relieved;
+}

@@ -299,10 +299,11 @@ inline void pull_rows(int n, const double* rows, const double* d, double* v) {
 /// Jacobian rows (N joints, P = kPaddedLanes<N> doubles) along normals, straight from a by-sphere Jacobian \p J (sphere s's rows along x,
 /// y, z at J + 3P·s, P doubles each): row k of \p out (P doubles at out + k·P) = (nx[i] J_s,x +
 /// ny[i] J_s,y + nz[i] J_s,z) ⊙ \p mask for k < \p count, with i = \p offset + idx[k] and s =
-/// sphere[idx[k]] (or i where \p sphere is null); \p mask (P doubles) may be null (none).
+/// sphere[idx[k]] (or i where \p sphere is null); \p mask (P doubles) may be null (none). Where
+/// \p scale is not null, row k is then multiplied by scale[i] (the goal approach's slopes).
 template <int N, int P = kPaddedLanes<N>>
 inline void project_rows(int count, const int* idx, int offset, const int* sphere, const double* J, const double* nx, const double* ny,
-                         const double* nz, const double* mask, double* out) {
+                         const double* nz, const double* mask, double* out, const double* scale = nullptr) {
   using Pk = RowPacket<P>;
   constexpr int W = kRowLanes<P>, G = P / W;
   Pk m[G];
@@ -314,7 +315,8 @@ inline void project_rows(int count, const int* idx, int offset, const int* spher
     for (int g = 0; g < G; ++g) {
       const Pk r = ep::padd(ep::padd(ep::pmul(x, ep::ploadu<Pk>(js + g * W)), ep::pmul(y, ep::ploadu<Pk>(js + P + g * W))),
                             ep::pmul(z, ep::ploadu<Pk>(js + 2 * P + g * W)));
-      ep::pstoreu(out + static_cast<std::ptrdiff_t>(k) * P + g * W, mask ? ep::pmul(r, m[g]) : r);
+      const Pk rm = mask ? ep::pmul(r, m[g]) : r;
+      ep::pstoreu(out + static_cast<std::ptrdiff_t>(k) * P + g * W, scale ? ep::pmul(rm, ep::pset1<Pk>(scale[i])) : rm);
     }
   }
 }
