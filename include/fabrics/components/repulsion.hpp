@@ -38,16 +38,6 @@ struct BoxPairInputs {
 struct BoxPairOutputs {
   double *x, *nx, *ny, *nz, *xd, *jdq;
 };
-/// The inputs of goal_reliefs, by sphere (relief weights λ, goal positions' clearances) and the
-/// goal approach's parameters (GoalApproachParams) with the activation range.
-struct GoalReliefInputs {
-  const double *lambda, *goal_x;
-  double act, reference, tolerance, min_clearance, contact_band, inv_twice_band;  ///< inv_twice_band = 1/(2·contact_band)
-};
-/// The arrays goal_reliefs maps (distances, rates, J̇q̇) and writes (the reliefs' fields), by sphere.
-struct GoalReliefOutputs {
-  double *x, *xd, *jdq, *offset, *slope, *bend, *keep;
-};
 }  // namespace internal
 }  // namespace fabrics
 
@@ -459,12 +449,8 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     const double in = approach_.inner_radius, out = approach_.outer_radius;
     const auto& C = tick.kin.sphere_centers;
     for (const int s : goal_list_) {  // the others' weights stay 0 (goal_changed)
-      const double d2 = (C.row(s) - goal_centers_.row(s)).squaredNorm();
-      if (!(d2 < out * out)) {  // beyond the outer radius (or NaN): no relief, no square root
-        lambda_[s] = 0.0;
-        continue;
-      }
-      const double u = std::clamp((out - std::sqrt(d2)) / (out - in), 0.0, 1.0);
+      const double d = (C.row(s) - goal_centers_.row(s)).norm();
+      const double u = std::clamp((out - d) / (out - in), 0.0, 1.0);
       lambda_[s] = u * u * (3.0 - 2.0 * u);
       if (lambda_[s] > 0) weighted_.push_back(s);
     }
@@ -517,20 +503,25 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     }
     double *x = x_.data(), *xd = xd_.data(), *jdq = jdq_.data();
     min_clearance_ = std::min(min_clearance_, FABRICS_SIMD_CALL(box_pair_scalars, begin, end, S, R, t, h, in, {x, nx_.data(), ny_.data(), nz_.data(), xd, jdq}));
-    // the goal approach (GoalApproachParams) on the spheres of the span with a relief weight, where
-    // one is in range: one packet pass over their range (internal::goal_reliefs) with the goal
-    // positions' clearances from this box (cached per box and goal)
+    // the goal approach (GoalApproachParams) on the spheres of the span with a relief weight that
+    // are in range, pair by pair (relieve: the same arithmetic as every other shape's pairs), with
+    // the goal positions' clearances from this box (cached per box and goal)
     const auto first = std::lower_bound(weighted_.begin(), weighted_.end(), begin);
     const auto last = std::lower_bound(first, weighted_.end(), end);
     bool relieved = false;
     for (auto it = first; it != last; ++it) relieved |= x[*it] < act;
     const int w_begin = relieved ? *first : 0, w_end = relieved ? *(last - 1) + 1 : 0;
     if (relieved) {
-      const GoalApproachParams& a = approach_;
-      const internal::GoalReliefInputs gin{lambda_.data(), goal_clearances(ob, o, R, t, h), act, a.reference, a.tolerance, a.min_clearance,
-                                           a.contact_band, 0.5 / a.contact_band};
-      relieved = FABRICS_SIMD_CALL(goal_reliefs, w_begin, w_end, S, gin,
-                                   {x, xd, jdq, rel_offset_.data(), rel_slope_.data(), rel_bend_.data(), rel_keep_.data()}) > 0;
+      const double* g = goal_clearances(ob, o, R, t, h);
+      for (auto it = first; it != last; ++it) {
+        const int s = *it;
+        if (!(x[s] < act)) continue;
+        const PairRelief r = relieve(s, g[s], x[s], xd[s], jdq[s]);
+        rel_offset_[s] = r.offset;
+        rel_slope_[s] = r.slope;
+        rel_bend_[s] = r.bend;
+        rel_keep_[s] = r.keep;
+      }
     }
     // rows nᵀ J_s (J_s is 0 beyond its link's joints; times the slope where relieved: J = slope·∂d/∂q)
     const double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *J = tick.sphere_jacobian_by_sphere(0);
