@@ -326,6 +326,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     for (int s = 0; s < S; ++s) radius_[s] = model.spheres[s].radius;
     for (Eigen::ArrayXd* a : {&x_, &lambda_, &nx_, &ny_, &nz_, &xd_, &jdq_}) a->setZero(S);
     rel_v_.setZero(S, 3);  // the box pass's packets read entries beyond a span: always finite
+    for (Eigen::ArrayXd* a : {&rel_offset_, &rel_slope_, &rel_bend_, &rel_keep_}) a->resize(S);
     clear_reliefs(0, S);  // none but where a box pass relieves, until its add_all
     weighted_.reserve(static_cast<size_t>(S));
     lambda_.setZero();
@@ -537,9 +538,6 @@ class ObstacleRepulsion : public BarrierPairs<N> {
   }
   /// No relief for the spheres [\p begin, \p begin + \p n) of the by-sphere relief columns.
   void clear_reliefs(int begin, int n) {
-    const Eigen::Index S = lambda_.size();
-    for (Eigen::ArrayXd* a : {&rel_offset_, &rel_slope_, &rel_bend_, &rel_keep_})
-      if (a->size() != S) a->resize(S);
     rel_offset_.segment(begin, n).setZero();
     rel_slope_.segment(begin, n).setOnes();
     rel_bend_.segment(begin, n).setZero();
