@@ -507,23 +507,21 @@ class ObstacleRepulsion : public BarrierPairs<N> {
     // the goal approach (GoalApproachParams) on the spheres of the span with a relief weight that
     // are in range, pair by pair (relieve: the same arithmetic as every other shape's pairs), with
     // the goal positions' clearances from this box (cached per box and goal)
+    // (the clearances are fetched at the first sphere in range: none in range, none fetched)
     const auto first = std::lower_bound(weighted_.begin(), weighted_.end(), begin);
     const auto last = std::lower_bound(first, weighted_.end(), end);
-    bool relieved = false;
-    for (auto it = first; it != last; ++it) relieved |= x[*it] < act;
-    const int w_begin = relieved ? *first : 0, w_end = relieved ? *(last - 1) + 1 : 0;
-    if (relieved) {
-      const double* g = goal_clearances(ob, o, R, t, h);
-      for (auto it = first; it != last; ++it) {
-        const int s = *it;
-        if (!(x[s] < act)) continue;
-        const PairRelief r = relieve(s, g[s], x[s], xd[s], jdq[s]);
-        rel_offset_[s] = r.offset;
-        rel_slope_[s] = r.slope;
-        rel_bend_[s] = r.bend;
-        rel_keep_[s] = r.keep;
-      }
+    const double* g = nullptr;
+    for (auto it = first; it != last; ++it) {
+      const int s = *it;
+      if (!(x[s] < act)) continue;
+      if (!g) g = goal_clearances(ob, o, R, t, h);
+      const PairRelief r = relieve(s, g[s], x[s], xd[s], jdq[s]);
+      rel_offset_[s] = r.offset;
+      rel_slope_[s] = r.slope;
+      rel_bend_[s] = r.bend;
+      rel_keep_[s] = r.keep;
     }
+    const bool relieved = g != nullptr;
     // rows nᵀ J_s (J_s is 0 beyond its link's joints; times the slope where relieved: J = slope·∂d/∂q)
     const double *nx = nx_.data(), *ny = ny_.data(), *nz = nz_.data(), *J = tick.sphere_jacobian_by_sphere(0);
     const double* slope = relieved ? rel_slope_.data() : nullptr;
@@ -534,7 +532,7 @@ class ObstacleRepulsion : public BarrierPairs<N> {
           FABRICS_SIMD_CALL(project_rows<N>, count, idx, begin, nullptr, J, nx, ny, nz, nullptr, rows.data(), slope);
         },
         relieved ? &reliefs : nullptr);
-    if (relieved) clear_reliefs(w_begin, w_end - w_begin);  // the rest stays none
+    if (relieved) clear_reliefs(*first, *(last - 1) + 1 - *first);  // the rest stays none
   }
   /// No relief for the spheres [\p begin, \p begin + \p n) of the by-sphere relief columns.
   void clear_reliefs(int begin, int n) {
